@@ -1,1 +1,49 @@
-//! placeholder
+//! # dem-core: soft frictional disks in a periodic cell
+//!
+//! Particles, the contact law and its tangential history, neighbour search,
+//! deterministic parallel force evaluation, damped dynamics, LAMMPS data
+//! files and the observables of one state.
+//!
+//! ## Conventions
+//! - Pair vector r_ij = r_i − r_j (minimum image), normal n = r_ij/|r_ij|
+//!   (from j to i), tangent t = ẑ × n = (−n_y, n_x); overlap
+//!   δ = R_i + R_j − |r_ij|.
+//! - Force on i: F_ij = f_n n + f_t t, with f_n = k_n δ − γ_n m_eff v_n and
+//!   f_t = −k_t ξ − γ_t m_eff v_t capped at μ f_n (Coulomb), ξ the signed
+//!   tangential spring; f_n, f_t and ξ are unchanged by swapping i and j.
+//! - Torques T_i = −ρ_i f_t, T_j = −ρ_j f_t, lever arms ρ = R − δ/2.
+//! - Spring increment from displacements between evaluations,
+//!   Δξ = t_mid·Δr_ij − (ρ_i Δθ_i + ρ_j Δθ_j): affine cell steps load the
+//!   springs; nothing depends on the integrator's velocities.
+//! - Units r̄ = 1, k_n = 1, areal density 1: m = π R², I = m R²/2.
+//! - Stress σ_ab = (1/A) Σ_c F_a l_b with l = r_ij, compression positive.
+//!
+//! See [`contact_law`] for the equations in full, and [`System`] for the
+//! entry point.
+//!
+//! ## Determinism
+//! Forces are bit-identical for any rayon thread count: per-pair results are
+//! summed per disk in pair order, on one thread by direct scatter and on
+//! several by a fixed-order gather.
+
+pub mod contact_law;
+mod dynamics;
+mod error;
+mod forces;
+pub mod lammps;
+pub mod math;
+mod neighbors;
+pub mod observables;
+mod particles;
+mod system;
+
+pub use contact_law::{
+    ContactForce, ContactGeometry, ContactParams, contact_force, contact_velocities,
+    effective_mass, spring_increment,
+};
+pub use dynamics::DynamicsParams;
+pub use error::CoreError;
+pub use math::{Image, Real, Vector};
+pub use neighbors::{ContactHistory, NeighborList, PairSlot};
+pub use particles::{Particles, ParticlesMut};
+pub use system::{Dashpots, System};

@@ -1,0 +1,143 @@
+//! Deterministic force evaluation.
+//!
+//! Every pair is evaluated by one kernel. With one thread the kernel's
+//! results are scattered straight into the per-disk sums in pair order; with
+//! more threads they go to a per-pair buffer that is then gathered per disk,
+//! again in pair order. Both paths add the same numbers in the same order,
+//! so forces are bit-identical for any number of threads.
+
+use rayon::prelude::*;
+
+use crate::Particles;
+use crate::contact_law::{
+    ContactGeometry, ContactParams, contact_force, contact_velocities, effective_mass,
+    spring_increment,
+};
+use crate::math::{Real, Vector};
+use crate::neighbors::{NeighborList, PairSlot, decode_gather};
+
+/// Per-pair result: force on i and the torques on i and j.
+#[derive(Clone, Copy, Default)]
+struct PairResult {
+    force: Vector,
+    torque_i: Real,
+    torque_j: Real,
+}
+
+/// Read-only per-disk data the kernel needs.
+struct Inputs<'a> {
+    pos: &'a [Vector],
+    vel: &'a [Vector],
+    omega: &'a [Real],
+    theta: &'a [Real],
+    theta_ref: &'a [Real],
+    radius: &'a [Real],
+    mass: &'a [Real],
+}
+
+#[inline(always)]
+fn pair_kernel(
+    slot: &mut PairSlot,
+    d: &Inputs,
+    p: &ContactParams,
+    damped: bool,
+) -> Option<PairResult> {
+    let (i, j) = (slot.i as usize, slot.j as usize);
+    let r = d.pos[i] - d.pos[j] - slot.offset;
+    let Some(g) = ContactGeometry::new(r, d.radius[i], d.radius[j]) else {
+        slot.touching = false;
+        slot.xi = 0.0;
+        return None;
+    };
+    if slot.touching {
+        slot.xi += spring_increment(
+            &g,
+            slot.r_prev,
+            r,
+            d.theta[i] - d.theta_ref[i],
+            d.theta[j] - d.theta_ref[j],
+        );
+    } else {
+        slot.touching = true;
+        slot.xi = 0.0;
+    }
+    slot.r_prev = r;
+    let meff = effective_mass(d.mass[i], d.mass[j]);
+    let (vn, vt) = if damped {
+        contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j])
+    } else {
+        (0.0, 0.0)
+    };
+    let f = contact_force(p, &g, vn, vt, meff, &mut slot.xi);
+    Some(PairResult {
+        force: f.vector(&g),
+        torque_i: -g.lever_i * f.ft,
+        torque_j: -g.lever_j * f.ft,
+    })
+}
+
+/// Evaluates all contact forces and torques into `particles`, updating the
+/// contact history. The list must be up to date.
+pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, params: &ContactParams) {
+    let damped = params.gamma_n != 0.0 || params.gamma_t != 0.0;
+    let theta_ref = std::mem::take(&mut list.theta_ref);
+    {
+        let ((pos, vel, omega, theta, radius, mass), (force, torque)) = particles.kernel_views();
+        let inputs = Inputs {
+            pos,
+            vel,
+            omega,
+            theta,
+            theta_ref: &theta_ref,
+            radius,
+            mass,
+        };
+        if rayon::current_num_threads() == 1 {
+            force.fill(Vector::ZERO);
+            torque.fill(0.0);
+            for slot in list.pairs_mut() {
+                if let Some(res) = pair_kernel(slot, &inputs, params, damped) {
+                    let (i, j) = (slot.i as usize, slot.j as usize);
+                    force[i] += res.force;
+                    force[j] -= res.force;
+                    torque[i] += res.torque_i;
+                    torque[j] += res.torque_j;
+                }
+            }
+        } else {
+            let mut buffer = vec![None; list.pairs().len()];
+            list.pairs_mut()
+                .par_iter_mut()
+                .with_min_len(2048)
+                .zip(buffer.par_iter_mut())
+                .for_each(|(slot, out)| *out = pair_kernel(slot, &inputs, params, damped));
+            let (start, gather) = list.gather_lists();
+            force
+                .par_iter_mut()
+                .with_min_len(2048)
+                .zip(torque.par_iter_mut())
+                .enumerate()
+                .for_each(|(a, (f, t))| {
+                    let mut fa = Vector::ZERO;
+                    let mut ta = 0.0;
+                    for &entry in &gather[start[a] as usize..start[a + 1] as usize] {
+                        let (k, is_j) = decode_gather(entry);
+                        if let Some(res) = &buffer[k] {
+                            if is_j {
+                                fa -= res.force;
+                                ta += res.torque_j;
+                            } else {
+                                fa += res.force;
+                                ta += res.torque_i;
+                            }
+                        }
+                    }
+                    *f = fa;
+                    *t = ta;
+                });
+        }
+    }
+    let mut theta_ref = theta_ref;
+    theta_ref.copy_from_slice(particles.angles());
+    list.theta_ref = theta_ref;
+}

@@ -1,0 +1,426 @@
+//! Verlet neighbour list with skin, built by binning in fractional
+//! coordinates, that also carries the tangential contact history.
+//!
+//! A pair (i < j, k) stands for disk i and the image r_j + h k of disk j:
+//! r_ij = r_i − r_j − h k. The list holds every pair closer than the cut-off
+//! r_c = 2 R_max + skin. Bins are laid out in fractional coordinates with at
+//! least r_c of perpendicular width each (w₁/n₁ ≥ r_c, w₂/n₂ ≥ r_c), which is
+//! correct for any tilt; with fewer than three bins along an axis the list
+//! falls back to an all-pairs search over a block of images.
+//!
+//! ## Rebuild criterion
+//! With s⁰ and h⁰ the fractional positions and cell at the last build, the
+//! change of any pair vector is bounded by
+//! |Δr_ij| ≤ 2 max_i |r_i − h s⁰_i| + ‖h (h⁰)⁻¹ − I‖ r_c,
+//! so the list is rebuilt when that bound reaches the skin. Affine steps
+//! therefore count as displacement.
+//!
+//! ## History
+//! Each pair slot stores the signed spring ξ and the separation at the last
+//! evaluation. History is keyed by (i, j, K) with the image-invariant label
+//! K = k + n_i − n_j (n = the disks' wrap counters), so it survives rebuilds,
+//! wraps and Lees–Edwards flips; it is created (ξ = 0) at first overlap and
+//! deleted when the overlap ends.
+
+use std::collections::HashMap;
+
+use dem_box::{Cell, FlipEvent};
+use glam::DMat2;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::math::{Image, Real, Vector};
+use crate::{CoreError, Particles};
+
+/// Bit marking, in a gather entry, that the particle is the pair's `j`.
+const ROLE_J: u32 = 1 << 31;
+
+/// One pair of the list with its contact history.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PairSlot {
+    /// First disk (i < j).
+    pub i: u32,
+    /// Second disk.
+    pub j: u32,
+    /// Image label k of j: r_ij = r_i − r_j − h k.
+    pub image: Image,
+    /// Cached lattice vector h k.
+    pub offset: Vector,
+    /// Separation r_ij at the last force evaluation (touching pairs only).
+    pub r_prev: Vector,
+    /// Signed tangential spring ξ (zero unless touching).
+    pub xi: Real,
+    /// Whether the disks overlapped at the last evaluation.
+    pub touching: bool,
+}
+
+/// The history of one touching contact, keyed independently of the list.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactHistory {
+    /// First disk (i < j).
+    pub i: u32,
+    /// Second disk.
+    pub j: u32,
+    /// Image-invariant label K = k + n_i − n_j.
+    pub key_image: Image,
+    /// Signed tangential spring ξ.
+    pub xi: Real,
+    /// Separation r_ij at the last evaluation.
+    pub r_prev: Vector,
+}
+
+/// Verlet list with skin and the contact history it carries.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct NeighborList {
+    skin: Real,
+    cutoff: Real,
+    pairs: Vec<PairSlot>,
+    /// Gather lists: pair indices (with [`ROLE_J`]) of every particle, CSR.
+    gather_start: Vec<u32>,
+    gather: Vec<u32>,
+    ref_frac: Vec<Vector>,
+    ref_cell: Option<Cell>,
+    /// θ of every disk at the last evaluation, for the spring increments.
+    pub(crate) theta_ref: Vec<Real>,
+    force_rebuild: bool,
+    builds: u64,
+}
+
+impl NeighborList {
+    /// An empty list with the given skin; it is built on first use.
+    pub fn new(skin: Real) -> Result<NeighborList, CoreError> {
+        if !(skin.is_finite() && skin > 0.0) {
+            return Err(CoreError::InvalidParameter {
+                name: "skin",
+                value: skin,
+                reason: "must be positive and finite",
+            });
+        }
+        Ok(NeighborList {
+            skin,
+            cutoff: 0.0,
+            pairs: Vec::new(),
+            gather_start: Vec::new(),
+            gather: Vec::new(),
+            ref_frac: Vec::new(),
+            ref_cell: None,
+            theta_ref: Vec::new(),
+            force_rebuild: true,
+            builds: 0,
+        })
+    }
+
+    /// The skin.
+    pub fn skin(&self) -> Real {
+        self.skin
+    }
+
+    /// The list cut-off r_c = 2 R_max + skin of the last build.
+    pub fn cutoff(&self) -> Real {
+        self.cutoff
+    }
+
+    /// Pairs of the list, with their history.
+    pub fn pairs(&self) -> &[PairSlot] {
+        &self.pairs
+    }
+
+    pub(crate) fn pairs_mut(&mut self) -> &mut [PairSlot] {
+        &mut self.pairs
+    }
+
+    /// How many times the list was built.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Number of touching pairs at the last evaluation.
+    pub fn touching(&self) -> usize {
+        self.pairs.iter().filter(|p| p.touching).count()
+    }
+
+    /// The history of every touching contact, in list order.
+    pub fn history(&self, particles: &Particles) -> Vec<ContactHistory> {
+        let images = particles.images();
+        self.pairs
+            .iter()
+            .filter(|p| p.touching)
+            .map(|p| ContactHistory {
+                i: p.i,
+                j: p.j,
+                key_image: p.image + images[p.i as usize] - images[p.j as usize],
+                xi: p.xi,
+                r_prev: p.r_prev,
+            })
+            .collect()
+    }
+
+    /// Replaces the history by `history` (e.g. from a snapshot) and forces a
+    /// rebuild that attaches it to the new pairs.
+    pub fn restore_history(&mut self, history: &[ContactHistory], particles: &Particles) {
+        let images = particles.images();
+        self.pairs = history
+            .iter()
+            .map(|h| {
+                let image = h.key_image - images[h.i as usize] + images[h.j as usize];
+                PairSlot {
+                    i: h.i,
+                    j: h.j,
+                    image,
+                    offset: Vector::ZERO,
+                    r_prev: h.r_prev,
+                    xi: h.xi,
+                    touching: true,
+                }
+            })
+            .collect();
+        self.force_rebuild = true;
+    }
+
+    pub(crate) fn gather_lists(&self) -> (&[u32], &[u32]) {
+        (&self.gather_start, &self.gather)
+    }
+
+    /// Recomputes the cached lattice vectors h k after the cell changed.
+    pub(crate) fn refresh_offsets(&mut self, cell: &Cell) {
+        let h = cell.matrix();
+        for p in &mut self.pairs {
+            p.offset = h * p.image.as_dvec2();
+        }
+    }
+
+    /// Relabels images after a Lees–Edwards flip and schedules a rebuild.
+    pub(crate) fn apply_flip(&mut self, flip: &FlipEvent, particles: &mut Particles) {
+        for p in &mut self.pairs {
+            p.image = flip.transform_image(p.image);
+        }
+        for n in particles.images_mut() {
+            *n = flip.transform_image(*n);
+        }
+        self.force_rebuild = true;
+    }
+
+    /// Whether the list must be rebuilt before the next evaluation.
+    pub fn needs_rebuild(&self, cell: &Cell, particles: &Particles) -> bool {
+        let Some(ref_cell) = &self.ref_cell else {
+            return true;
+        };
+        if self.force_rebuild
+            || self.ref_frac.len() != particles.len()
+            || self.cutoff < 2.0 * particles.max_radius() + self.skin * (1.0 - 1e-12)
+        {
+            return true;
+        }
+        let strain = cell.matrix() * ref_cell.inverse() - DMat2::IDENTITY;
+        let strain_norm = (strain.x_axis.length_squared() + strain.y_axis.length_squared()).sqrt();
+        let h = cell.matrix();
+        let max_d2 = particles
+            .positions()
+            .par_iter()
+            .with_min_len(4096)
+            .zip(self.ref_frac.par_iter())
+            .map(|(r, s0)| (*r - h * *s0).length_squared())
+            .reduce(|| 0.0, Real::max);
+        2.0 * max_d2.sqrt() + strain_norm * self.cutoff >= self.skin
+    }
+
+    /// Wraps every disk into the cell and rebuilds the list, carrying the
+    /// history of touching pairs over to the new pairs.
+    pub fn rebuild(&mut self, cell: &Cell, particles: &mut Particles) -> Result<(), CoreError> {
+        let n = particles.len();
+        let rmax = particles.max_radius();
+        let min_width = cell.widths().min_element();
+        if n > 0 && min_width <= 2.0 * rmax + self.skin {
+            return Err(CoreError::CellTooSmall {
+                width: min_width,
+                needed: 2.0 * rmax + self.skin,
+            });
+        }
+        // History by image-invariant key, before wrapping changes the labels.
+        let old: HashMap<(u32, u32, Image), (Real, Vector)> = {
+            let images = particles.images();
+            self.pairs
+                .iter()
+                .filter(|p| p.touching)
+                .map(|p| {
+                    let key = p.image + images[p.i as usize] - images[p.j as usize];
+                    ((p.i, p.j, key), (p.xi, p.r_prev))
+                })
+                .collect()
+        };
+        wrap_all(cell, particles);
+        self.cutoff = 2.0 * rmax + self.skin;
+        let mut pairs = find_pairs(cell, particles.positions(), self.cutoff);
+        let images = particles.images();
+        for p in &mut pairs {
+            let key = p.image + images[p.i as usize] - images[p.j as usize];
+            if let Some(&(xi, r_prev)) = old.get(&(p.i, p.j, key)) {
+                p.xi = xi;
+                p.r_prev = r_prev;
+                p.touching = true;
+            }
+        }
+        self.pairs = pairs;
+        self.build_gather(n);
+        self.ref_frac = particles
+            .positions()
+            .iter()
+            .map(|r| cell.to_fractional(*r))
+            .collect();
+        self.ref_cell = Some(cell.clone());
+        if self.theta_ref.len() != n {
+            self.theta_ref = particles.angles().to_vec();
+        }
+        self.force_rebuild = false;
+        self.builds += 1;
+        Ok(())
+    }
+
+    fn build_gather(&mut self, n: usize) {
+        let mut count = vec![0u32; n + 1];
+        for p in &self.pairs {
+            count[p.i as usize + 1] += 1;
+            count[p.j as usize + 1] += 1;
+        }
+        for a in 0..n {
+            count[a + 1] += count[a];
+        }
+        let mut fill = count.clone();
+        let mut gather = vec![0u32; 2 * self.pairs.len()];
+        for (k, p) in self.pairs.iter().enumerate() {
+            let k = k as u32;
+            let (i, j) = (p.i as usize, p.j as usize);
+            gather[fill[i] as usize] = k;
+            fill[i] += 1;
+            gather[fill[j] as usize] = k | ROLE_J;
+            fill[j] += 1;
+        }
+        self.gather_start = count;
+        self.gather = gather;
+    }
+}
+
+/// Decodes a gather entry into (pair index, whether the particle is `j`).
+#[inline]
+pub(crate) fn decode_gather(entry: u32) -> (usize, bool) {
+    ((entry & !ROLE_J) as usize, entry & ROLE_J != 0)
+}
+
+fn wrap_all(cell: &Cell, particles: &mut Particles) {
+    let wrapped: Vec<(Vector, Image)> = particles
+        .positions()
+        .iter()
+        .map(|r| cell.wrap(*r))
+        .collect();
+    for (r, (w, _)) in particles.positions_mut().iter_mut().zip(&wrapped) {
+        *r = *w;
+    }
+    for (n, (_, m)) in particles.images_mut().iter_mut().zip(&wrapped) {
+        *n += *m;
+    }
+}
+
+fn new_slot(i: usize, j: usize, image: Image, cell: &Cell) -> PairSlot {
+    PairSlot {
+        i: i as u32,
+        j: j as u32,
+        image,
+        offset: cell.lattice_vector(image),
+        r_prev: Vector::ZERO,
+        xi: 0.0,
+        touching: false,
+    }
+}
+
+/// All pairs (i < j, k) with |r_i − r_j − h k| < cutoff, sorted by (i, j, k).
+/// Positions must be wrapped into the cell.
+pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<PairSlot> {
+    let w = cell.widths();
+    let nb = [
+        (w.x / cutoff).floor() as usize,
+        (w.y / cutoff).floor() as usize,
+    ];
+    if nb[0] < 3 || nb[1] < 3 || cutoff >= cell.rounding_range() {
+        return find_pairs_all_images(cell, pos, cutoff);
+    }
+    let n = pos.len();
+    let bin_of = |r: Vector| {
+        let s = cell.to_fractional(r);
+        let bx = ((s.x * nb[0] as Real) as usize).min(nb[0] - 1);
+        let by = ((s.y * nb[1] as Real) as usize).min(nb[1] - 1);
+        (bx, by)
+    };
+    // Counting sort of disks into bins, keeping index order inside a bin.
+    let nbins = nb[0] * nb[1];
+    let bins: Vec<(usize, usize)> = pos.iter().map(|r| bin_of(*r)).collect();
+    let mut start = vec![0usize; nbins + 1];
+    for &(bx, by) in &bins {
+        start[by * nb[0] + bx + 1] += 1;
+    }
+    for b in 0..nbins {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut members = vec![0u32; n];
+    for (i, &(bx, by)) in bins.iter().enumerate() {
+        let b = by * nb[0] + bx;
+        members[fill[b]] = i as u32;
+        fill[b] += 1;
+    }
+    let cut2 = cutoff * cutoff;
+    let chunk = 1024;
+    let per_chunk: Vec<Vec<PairSlot>> = (0..n.div_ceil(chunk))
+        .into_par_iter()
+        .map(|c| {
+            let mut out = Vec::new();
+            let mut local = Vec::new();
+            for i in c * chunk..((c + 1) * chunk).min(n) {
+                let (bx, by) = bins[i];
+                local.clear();
+                for dy in [nb[1] - 1, 0, 1] {
+                    for dx in [nb[0] - 1, 0, 1] {
+                        let b = ((by + dy) % nb[1]) * nb[0] + (bx + dx) % nb[0];
+                        for &j in &members[start[b]..start[b + 1]] {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let (r, k) = cell.image_by_rounding(pos[i] - pos[j]);
+                            if r.length_squared() < cut2 {
+                                local.push(new_slot(i, j, k, cell));
+                            }
+                        }
+                    }
+                }
+                local.sort_unstable_by_key(|p| (p.j, p.image.x, p.image.y));
+                out.extend_from_slice(&local);
+            }
+            out
+        })
+        .collect();
+    per_chunk.concat()
+}
+
+/// All-pairs search over a block of images, for cells too small for bins.
+fn find_pairs_all_images(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<PairSlot> {
+    let w = cell.widths().min_element();
+    let m = (cutoff / w).ceil() as i32 + 1;
+    let cut2 = cutoff * cutoff;
+    let mut out = Vec::new();
+    for i in 0..pos.len() {
+        for j in i + 1..pos.len() {
+            let d = pos[i] - pos[j];
+            let base = cell.image_by_rounding(d).1;
+            for kx in -m..=m {
+                for ky in -m..=m {
+                    let k = base + Image::new(kx, ky);
+                    if (d - cell.lattice_vector(k)).length_squared() < cut2 {
+                        out.push(new_slot(i, j, k, cell));
+                    }
+                }
+            }
+        }
+    }
+    out.sort_unstable_by_key(|p| (p.i, p.j, p.image.x, p.image.y));
+    out
+}

@@ -1,0 +1,286 @@
+//! Observables of one state: the contact list, the stress tensor and its
+//! invariants, coordination, packing fraction and mean overlap.
+//!
+//! All quantities use the elastic forces at rest (v = ω = 0), i.e. the
+//! forces of a relaxed state: f_n = k_n δ and f_t = −k_t ξ.
+
+use glam::DMat2;
+use serde::{Deserialize, Serialize};
+
+use crate::System;
+use crate::contact_law::{ContactGeometry, contact_force, effective_mass};
+use crate::math::{Image, Real, Vector};
+
+/// Relative tolerance on the mobilisation |f_t|/(μ f_n) to count a contact
+/// as sliding: the Coulomb cap leaves it at 1 up to rounding.
+pub const SLIDING_TOLERANCE: Real = 1e-9;
+
+/// One contact of a state, seen from i (i < j).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactRecord {
+    /// First disk.
+    pub i: u32,
+    /// Second disk.
+    pub j: u32,
+    /// Image label k of j (r_ij = r_i − r_j − h k).
+    pub image: Image,
+    /// Branch vector l = r_ij, centre to centre.
+    pub branch: Vector,
+    /// Orientation α = atan2(n_y, n_x) folded into [0, π).
+    pub alpha: Real,
+    /// Overlap δ.
+    pub overlap: Real,
+    /// Normal force f_n = k_n δ.
+    pub fn_: Real,
+    /// Signed tangential force f_t along t = ẑ × n.
+    pub ft: Real,
+    /// Tangential spring ξ.
+    pub xi: Real,
+    /// Whether |f_t| = μ f_n (fully mobilised, sliding).
+    pub sliding: bool,
+}
+
+impl ContactRecord {
+    /// Unit normal n = l/|l|.
+    pub fn normal(&self) -> Vector {
+        self.branch.normalize()
+    }
+
+    /// Force on i, f_n n + f_t t.
+    pub fn force(&self) -> Vector {
+        let n = self.normal();
+        self.fn_ * n + self.ft * crate::math::perp(n)
+    }
+}
+
+/// Folds an angle into [0, π).
+pub fn fold_angle(alpha: Real) -> Real {
+    let a = alpha.rem_euclid(std::f64::consts::PI);
+    if a >= std::f64::consts::PI { 0.0 } else { a }
+}
+
+/// Stress tensor and its invariants, σ_ab = (1/A) Σ_c F_a l_b.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stress {
+    /// The tensor as computed (may carry a tiny antisymmetric part), as
+    /// [[σ_xx, σ_xy], [σ_yx, σ_yy]].
+    pub tensor: [[Real; 2]; 2],
+    /// Eigenvalues σ₁ ≤ σ₂ of the symmetric part.
+    pub eigenvalues: [Real; 2],
+    /// Pressure p = (σ₁ + σ₂)/2.
+    pub pressure: Real,
+    /// Shear stress τ = (σ₂ − σ₁)/2.
+    pub shear: Real,
+    /// Direction of the major principal stress σ₂,
+    /// θ = ½ atan2(2σ_xy, σ_xx − σ_yy), in (−π/2, π/2].
+    pub major_axis: Real,
+    /// Antisymmetric part (σ_xy − σ_yx)/2, zero in torque balance.
+    pub antisymmetric: Real,
+}
+
+impl Stress {
+    /// Invariants of a tensor [[σ_xx, σ_xy], [σ_yx, σ_yy]].
+    ///
+    /// ```
+    /// use dem_core::observables::Stress;
+    /// let s = Stress::from_tensor([[3.0, 1.0], [1.0, 3.0]]);
+    /// assert!((s.pressure - 3.0).abs() < 1e-15);
+    /// assert!((s.shear - 1.0).abs() < 1e-15);
+    /// assert!((s.major_axis - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+    /// ```
+    pub fn from_tensor(t: [[Real; 2]; 2]) -> Stress {
+        let sxy = 0.5 * (t[0][1] + t[1][0]);
+        let p = 0.5 * (t[0][0] + t[1][1]);
+        let half_diff = 0.5 * (t[0][0] - t[1][1]);
+        let tau = half_diff.hypot(sxy);
+        Stress {
+            tensor: t,
+            eigenvalues: [p - tau, p + tau],
+            pressure: p,
+            shear: tau,
+            major_axis: 0.5 * (2.0 * sxy).atan2(t[0][0] - t[1][1]),
+            antisymmetric: 0.5 * (t[0][1] - t[1][0]),
+        }
+    }
+
+    /// Stress ratio τ/p.
+    pub fn ratio(&self) -> Real {
+        self.shear / self.pressure
+    }
+}
+
+/// Coordination of a state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Coordination {
+    /// Number of contacts N_c.
+    pub contacts: usize,
+    /// Z = 2 N_c / N over all disks.
+    pub z: Real,
+    /// Number of rattlers: disks left with fewer than `min_contacts`
+    /// contacts after removing rattlers iteratively.
+    pub rattlers: usize,
+    /// Z over the non-rattlers, 2 N_c′ / (N − N_r).
+    pub z_without_rattlers: Real,
+    /// The rattler threshold used.
+    pub min_contacts: usize,
+}
+
+/// Summary of one state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StateSummary {
+    /// Stress and invariants.
+    pub stress: Stress,
+    /// Coordination (rattlers: fewer than 2 contacts).
+    pub coordination: Coordination,
+    /// Packing fraction φ = Σ π R²/A.
+    pub packing_fraction: Real,
+    /// Mean overlap ⟨δ⟩ over contacts (0 without contacts).
+    pub mean_overlap: Real,
+    /// Mean normal force ⟨f_n⟩ over contacts (0 without contacts).
+    pub mean_normal_force: Real,
+    /// Fraction of sliding contacts.
+    pub sliding_fraction: Real,
+}
+
+impl System {
+    /// Contacts touching at the last force evaluation, with their elastic
+    /// forces at rest.
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        let p = self.particles();
+        let (pos, rad, mass) = (p.positions(), p.radii(), p.mass());
+        let params = self.params().without_damping();
+        self.neighbors()
+            .pairs()
+            .iter()
+            .filter(|s| s.touching)
+            .filter_map(|s| {
+                let (i, j) = (s.i as usize, s.j as usize);
+                let r = pos[i] - pos[j] - s.offset;
+                let g = ContactGeometry::new(r, rad[i], rad[j])?;
+                let mut xi = s.xi;
+                let f = contact_force(
+                    &params,
+                    &g,
+                    0.0,
+                    0.0,
+                    effective_mass(mass[i], mass[j]),
+                    &mut xi,
+                );
+                let sliding = !params.is_frictionless()
+                    && f.ft.abs() >= params.mu * f.fn_ * (1.0 - SLIDING_TOLERANCE);
+                Some(ContactRecord {
+                    i: s.i,
+                    j: s.j,
+                    image: s.image,
+                    branch: r,
+                    alpha: fold_angle(g.normal.y.atan2(g.normal.x)),
+                    overlap: g.overlap,
+                    fn_: f.fn_,
+                    ft: f.ft,
+                    xi,
+                    sliding,
+                })
+            })
+            .collect()
+    }
+
+    /// Stress tensor σ_ab = (1/A) Σ_c F_a l_b of the current contacts.
+    pub fn stress(&self) -> Stress {
+        stress_of(&self.contacts(), self.cell().area())
+    }
+
+    /// Coordination with rattlers removed iteratively (fewer than
+    /// `min_contacts` contacts).
+    pub fn coordination(&self, min_contacts: usize) -> Coordination {
+        coordination_of(&self.contacts(), self.particles().len(), min_contacts)
+    }
+
+    /// Packing fraction φ = Σ π R²/A.
+    pub fn packing_fraction(&self) -> Real {
+        self.particles().disk_area() / self.cell().area()
+    }
+
+    /// Everything above for one state.
+    pub fn summary(&self) -> StateSummary {
+        let contacts = self.contacts();
+        let nc = contacts.len();
+        let mean = |f: &dyn Fn(&ContactRecord) -> Real| {
+            if nc == 0 {
+                0.0
+            } else {
+                contacts.iter().map(f).sum::<Real>() / nc as Real
+            }
+        };
+        StateSummary {
+            stress: stress_of(&contacts, self.cell().area()),
+            coordination: coordination_of(&contacts, self.particles().len(), 2),
+            packing_fraction: self.packing_fraction(),
+            mean_overlap: mean(&|c| c.overlap),
+            mean_normal_force: mean(&|c| c.fn_),
+            sliding_fraction: mean(&|c| if c.sliding { 1.0 } else { 0.0 }),
+        }
+    }
+}
+
+/// σ_ab = (1/A) Σ_c F_a l_b for contact records in a cell of area A.
+pub fn stress_of(contacts: &[ContactRecord], area: Real) -> Stress {
+    let mut s = DMat2::ZERO;
+    for c in contacts {
+        let f = c.force();
+        // Column-major: s.x_axis = (σ_xx, σ_yx), s.y_axis = (σ_xy, σ_yy).
+        s.x_axis += f * c.branch.x;
+        s.y_axis += f * c.branch.y;
+    }
+    s /= area;
+    Stress::from_tensor([[s.x_axis.x, s.y_axis.x], [s.x_axis.y, s.y_axis.y]])
+}
+
+/// Coordination of `n` disks with the given contacts, removing rattlers
+/// (fewer than `min_contacts` contacts) iteratively.
+pub fn coordination_of(contacts: &[ContactRecord], n: usize, min_contacts: usize) -> Coordination {
+    let mut degree = vec![0usize; n];
+    for c in contacts {
+        degree[c.i as usize] += 1;
+        degree[c.j as usize] += 1;
+    }
+    let mut rattler = vec![false; n];
+    let mut alive: Vec<bool> = vec![true; contacts.len()];
+    loop {
+        let mut changed = false;
+        for a in 0..n {
+            if !rattler[a] && degree[a] < min_contacts {
+                rattler[a] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+        for (k, c) in contacts.iter().enumerate() {
+            if alive[k] && (rattler[c.i as usize] || rattler[c.j as usize]) {
+                alive[k] = false;
+                degree[c.i as usize] -= 1;
+                degree[c.j as usize] -= 1;
+            }
+        }
+    }
+    let rattlers = rattler.iter().filter(|r| **r).count();
+    let remaining = alive.iter().filter(|a| **a).count();
+    let z = if n == 0 {
+        0.0
+    } else {
+        2.0 * contacts.len() as Real / n as Real
+    };
+    let z_without_rattlers = if n == rattlers {
+        0.0
+    } else {
+        2.0 * remaining as Real / (n - rattlers) as Real
+    };
+    Coordination {
+        contacts: contacts.len(),
+        z,
+        rattlers,
+        z_without_rattlers,
+        min_contacts,
+    }
+}

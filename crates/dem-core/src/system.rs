@@ -1,0 +1,199 @@
+//! A simulation state: cell, disks, contact law and neighbour list.
+
+use dem_box::{AffineMap, Cell, CellError};
+use serde::{Deserialize, Serialize};
+
+use crate::contact_law::ContactParams;
+use crate::math::Real;
+use crate::neighbors::{ContactHistory, NeighborList};
+use crate::{CoreError, Particles, forces};
+
+/// Whether the contact dashpots act in a force evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Dashpots {
+    /// Spring–dashpot forces with the law's γ_n, γ_t.
+    On,
+    /// Elastic forces only (γ_n = γ_t = 0), as relaxers use.
+    Off,
+}
+
+/// A 2D periodic packing of frictional disks with its contact history.
+///
+/// ```
+/// use dem_box::Cell;
+/// use dem_core::{ContactParams, Dashpots, Particles, System, Vector};
+/// // Two unit disks overlapping by 0.1 along x.
+/// let cell = Cell::square(20.0).unwrap();
+/// let p = Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(6.9, 5.0)], vec![1.0, 1.0]).unwrap();
+/// let mut sys = System::new(cell, p, ContactParams::default(), 0.3).unwrap();
+/// sys.compute_forces(Dashpots::Off).unwrap();
+/// assert!((sys.particles().forces()[0].x + 0.1).abs() < 1e-12); // pushed to −x
+/// assert!((sys.particles().forces()[1].x - 0.1).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct System {
+    cell: Cell,
+    particles: Particles,
+    params: ContactParams,
+    neighbors: NeighborList,
+}
+
+impl System {
+    /// A system with Verlet skin `skin` (0.3 r̄ is a good default for
+    /// quasi-static work).
+    pub fn new(
+        cell: Cell,
+        particles: Particles,
+        params: ContactParams,
+        skin: Real,
+    ) -> Result<System, CoreError> {
+        params.validate()?;
+        let mut sys = System {
+            cell,
+            particles,
+            params,
+            neighbors: NeighborList::new(skin)?,
+        };
+        sys.neighbors.rebuild(&sys.cell, &mut sys.particles)?;
+        Ok(sys)
+    }
+
+    /// The periodic cell.
+    pub fn cell(&self) -> &Cell {
+        &self.cell
+    }
+
+    /// The disks.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The disks, mutably (positions, velocities and angles may be changed
+    /// freely: the spring increments come from displacements).
+    pub fn particles_mut(&mut self) -> &mut Particles {
+        &mut self.particles
+    }
+
+    /// The contact law.
+    pub fn params(&self) -> &ContactParams {
+        &self.params
+    }
+
+    /// Replaces the contact law.
+    pub fn set_params(&mut self, params: ContactParams) -> Result<(), CoreError> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
+    /// The neighbour list and contact history.
+    pub fn neighbors(&self) -> &NeighborList {
+        &self.neighbors
+    }
+
+    /// Rebuilds the neighbour list if the displacement bound requires it;
+    /// returns whether it did.
+    pub fn update_neighbors(&mut self) -> Result<bool, CoreError> {
+        if self.neighbors.needs_rebuild(&self.cell, &self.particles) {
+            self.neighbors.rebuild(&self.cell, &mut self.particles)?;
+            Ok(true)
+        } else {
+            Ok(false)
+        }
+    }
+
+    /// Forces a neighbour rebuild now (wrapping every disk into the cell).
+    pub fn rebuild_neighbors(&mut self) -> Result<(), CoreError> {
+        self.neighbors.rebuild(&self.cell, &mut self.particles)
+    }
+
+    /// Evaluates forces and torques on every disk, updating the tangential
+    /// springs from the displacements since the last evaluation.
+    ///
+    /// Evaluating twice at the same configuration gives the same forces:
+    /// the second spring increment is zero.
+    pub fn compute_forces(&mut self, dashpots: Dashpots) -> Result<(), CoreError> {
+        self.update_neighbors()?;
+        let params = match dashpots {
+            Dashpots::On => self.params,
+            Dashpots::Off => self.params.without_damping(),
+        };
+        forces::evaluate(&mut self.neighbors, &mut self.particles, &params);
+        Ok(())
+    }
+
+    /// Deforms the cell with `step` (any dem-box deformation), maps every
+    /// disk affinely with it, and returns the map. The affine displacement
+    /// loads the tangential springs at the next evaluation.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Particles, System, Vector};
+    /// let p = Particles::new(vec![Vector::new(2.0, 2.0)], vec![1.0]).unwrap();
+    /// let mut sys = System::new(Cell::square(10.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// sys.deform(|c| c.scale(0.5)).unwrap();
+    /// assert_eq!(sys.particles().positions()[0], Vector::new(1.0, 1.0));
+    /// ```
+    pub fn deform(
+        &mut self,
+        step: impl FnOnce(&mut Cell) -> Result<AffineMap, CellError>,
+    ) -> Result<AffineMap, CoreError> {
+        let mut cell = self.cell.clone();
+        let map = step(&mut cell)?;
+        self.cell = cell;
+        for r in self.particles.positions_mut() {
+            *r = map.apply(*r);
+        }
+        if let Some(flip) = &map.flip {
+            self.neighbors.apply_flip(flip, &mut self.particles);
+        }
+        self.neighbors.refresh_offsets(&self.cell);
+        Ok(map)
+    }
+
+    /// The history of every touching contact (for snapshots).
+    pub fn history(&self) -> Vec<ContactHistory> {
+        self.neighbors.history(&self.particles)
+    }
+
+    /// Rebuilds a system from stored parts: cell, disks (with their wrap
+    /// counters) and contact history.
+    pub fn from_parts(
+        cell: Cell,
+        particles: Particles,
+        params: ContactParams,
+        skin: Real,
+        history: &[ContactHistory],
+    ) -> Result<System, CoreError> {
+        params.validate()?;
+        let mut neighbors = NeighborList::new(skin)?;
+        let mut particles = particles;
+        neighbors.restore_history(history, &particles);
+        neighbors.theta_ref = particles.angles().to_vec();
+        neighbors.rebuild(&cell, &mut particles)?;
+        Ok(System {
+            cell,
+            particles,
+            params,
+            neighbors,
+        })
+    }
+
+    /// Elastic energy Σ_c ½ k_n δ² + ½ k_t ξ² of the touching contacts.
+    pub fn elastic_energy(&self) -> Real {
+        let pos = self.particles.positions();
+        let rad = self.particles.radii();
+        let kt = self.params.kt();
+        self.neighbors
+            .pairs()
+            .iter()
+            .filter(|p| p.touching)
+            .map(|p| {
+                let (i, j) = (p.i as usize, p.j as usize);
+                let d = (pos[i] - pos[j] - p.offset).length();
+                let delta = (rad[i] + rad[j] - d).max(0.0);
+                0.5 * self.params.kn * delta * delta + 0.5 * kt * p.xi * p.xi
+            })
+            .sum()
+    }
+}
