@@ -1,1 +1,21 @@
-//! placeholder
+//! forcestat (crate docs are completed below).
+
+pub mod anisotropy;
+pub mod csv;
+pub mod error;
+pub mod histogram;
+mod linalg;
+pub mod sample;
+
+pub use anisotropy::{
+    FourierAnisotropies, Harmonic, StressInvariants, StressRatioCheck, TensorAnisotropies,
+    fourier_anisotropies, quantile_orientations, stress_invariants, stress_ratio_check,
+    tensor_anisotropies, tensor_anisotropies_along,
+};
+pub use csv::{read_csv, read_csv_file, write_csv, write_csv_file};
+pub use error::{ForcestatError, Result};
+pub use histogram::{
+    AngleHistogram, AngularBinning, Binning, Histogram, JointHistogram, angle_histogram, histogram,
+    joint_histogram, multinomial_sigma,
+};
+pub use sample::{Contact, ContactSet, fold_angle};

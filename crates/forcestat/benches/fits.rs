@@ -1,0 +1,3 @@
+//! Criterion bench of the forcestat fits (filled in with the fitting code).
+
+fn main() {}

@@ -1,0 +1,338 @@
+//! Reading and writing contact samples as CSV, so photoelastic or other
+//! simulation data can be analysed.
+//!
+//! # Format
+//!
+//! * Lines starting with `#` and blank lines are ignored.
+//! * The first other line is a header of comma-separated column names, in
+//!   any order. Required: `f_n`, `f_t` and exactly one of `alpha` (radians)
+//!   or `alpha_deg` (degrees). Optional: `l_x` and `l_y` (branch vector,
+//!   both or neither). Other columns are ignored (e.g. particle ids).
+//! * Each data row has exactly as many fields as the header. Fields are
+//!   trimmed of surrounding whitespace and parsed as `f64`.
+//!
+//! ```text
+//! # photoelastic run 3
+//! f_n,f_t,alpha,l_x,l_y
+//! 1.25,-0.1,0.5,1.755,0.959
+//! ```
+//!
+//! Errors name the one-based line and the column.
+
+use crate::error::{ForcestatError, Result};
+use crate::sample::ContactSet;
+use std::io::{BufRead, Write};
+use std::path::Path;
+
+struct Columns {
+    f_n: usize,
+    f_t: usize,
+    alpha: usize,
+    alpha_deg: bool,
+    branch: Option<(usize, usize)>,
+    width: usize,
+}
+
+fn csv_err(line: usize, field: &str, message: impl Into<String>) -> ForcestatError {
+    ForcestatError::Csv {
+        line,
+        field: field.to_string(),
+        message: message.into(),
+    }
+}
+
+fn parse_header(line_no: usize, line: &str) -> Result<Columns> {
+    let names: Vec<&str> = line.split(',').map(str::trim).collect();
+    let find = |name: &str| -> Result<Option<usize>> {
+        let hits: Vec<usize> = names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n == name)
+            .map(|(i, _)| i)
+            .collect();
+        match hits.len() {
+            0 => Ok(None),
+            1 => Ok(Some(hits[0])),
+            _ => Err(csv_err(line_no, name, "column appears more than once")),
+        }
+    };
+    let required = |name: &str| -> Result<usize> {
+        find(name)?.ok_or_else(|| csv_err(line_no, name, "required column missing from header"))
+    };
+    let f_n = required("f_n")?;
+    let f_t = required("f_t")?;
+    let (alpha, alpha_deg) = match (find("alpha")?, find("alpha_deg")?) {
+        (Some(i), None) => (i, false),
+        (None, Some(i)) => (i, true),
+        (Some(_), Some(_)) => {
+            return Err(csv_err(
+                line_no,
+                "alpha",
+                "give either `alpha` or `alpha_deg`, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(csv_err(
+                line_no,
+                "alpha",
+                "required column `alpha` (radians) or `alpha_deg` missing from header",
+            ));
+        }
+    };
+    let branch = match (find("l_x")?, find("l_y")?) {
+        (Some(x), Some(y)) => Some((x, y)),
+        (None, None) => None,
+        (Some(_), None) => return Err(csv_err(line_no, "l_y", "`l_x` given without `l_y`")),
+        (None, Some(_)) => return Err(csv_err(line_no, "l_x", "`l_y` given without `l_x`")),
+    };
+    Ok(Columns {
+        f_n,
+        f_t,
+        alpha,
+        alpha_deg,
+        branch,
+        width: names.len(),
+    })
+}
+
+fn parse_field(line_no: usize, name: &str, raw: &str) -> Result<f64> {
+    let v: f64 = raw.trim().parse().map_err(|_| {
+        csv_err(
+            line_no,
+            name,
+            format!("cannot parse {:?} as a number", raw.trim()),
+        )
+    })?;
+    if !v.is_finite() {
+        return Err(csv_err(line_no, name, format!("value {v} is not finite")));
+    }
+    Ok(v)
+}
+
+/// Reads contacts from CSV text (see the module docs for the format).
+///
+/// ```
+/// let text = "# demo\nf_n,f_t,alpha_deg\n1.5,-0.25,90\n0.5,0.125,180\n";
+/// let set = forcestat::read_csv(text.as_bytes()).unwrap();
+/// assert_eq!(set.f_n(), &[1.5, 0.5]);
+/// assert!((set.alpha()[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+/// assert_eq!(set.alpha()[1], 0.0); // 180° folds to 0
+/// ```
+pub fn read_csv<R: BufRead>(reader: R) -> Result<ContactSet> {
+    let mut cols: Option<Columns> = None;
+    let (mut f_n, mut f_t, mut alpha, mut branch) = (vec![], vec![], vec![], vec![]);
+    for (idx, line) in reader.lines().enumerate() {
+        let line_no = idx + 1;
+        let line = line.map_err(|source| ForcestatError::Io {
+            path: format!("<reader>, line {line_no}"),
+            source,
+        })?;
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        let Some(c) = &cols else {
+            cols = Some(parse_header(line_no, trimmed)?);
+            continue;
+        };
+        let fields: Vec<&str> = trimmed.split(',').collect();
+        if fields.len() != c.width {
+            return Err(csv_err(
+                line_no,
+                "row",
+                format!("expected {} fields, found {}", c.width, fields.len()),
+            ));
+        }
+        let fnv = parse_field(line_no, "f_n", fields[c.f_n])?;
+        if fnv < 0.0 {
+            return Err(csv_err(
+                line_no,
+                "f_n",
+                format!("normal force {fnv} is negative"),
+            ));
+        }
+        f_n.push(fnv);
+        f_t.push(parse_field(line_no, "f_t", fields[c.f_t])?);
+        let a_name = if c.alpha_deg { "alpha_deg" } else { "alpha" };
+        let a = parse_field(line_no, a_name, fields[c.alpha])?;
+        alpha.push(if c.alpha_deg { a.to_radians() } else { a });
+        if let Some((x, y)) = c.branch {
+            let l = [
+                parse_field(line_no, "l_x", fields[x])?,
+                parse_field(line_no, "l_y", fields[y])?,
+            ];
+            if l == [0.0, 0.0] {
+                return Err(csv_err(line_no, "l_x", "branch vector has zero length"));
+            }
+            branch.push((line_no, l));
+        }
+    }
+    if cols.is_none() {
+        return Err(csv_err(0, "header", "no header line found"));
+    }
+    let set = ContactSet::from_slices(&f_n, &f_t, &alpha)?;
+    if branch.is_empty() {
+        return Ok(set);
+    }
+    let lv: Vec<[f64; 2]> = branch.iter().map(|b| b.1).collect();
+    set.with_branch_vectors(&lv).map_err(|e| match e {
+        ForcestatError::InvalidContact {
+            index,
+            field,
+            reason,
+            ..
+        } => csv_err(branch[index].0, field, reason),
+        other => other,
+    })
+}
+
+/// Reads a CSV file (see [`read_csv`]).
+pub fn read_csv_file(path: impl AsRef<Path>) -> Result<ContactSet> {
+    let p = path.as_ref();
+    let file = std::fs::File::open(p).map_err(|source| ForcestatError::Io {
+        path: p.display().to_string(),
+        source,
+    })?;
+    read_csv(std::io::BufReader::new(file))
+}
+
+/// Writes contacts as CSV with columns `f_n,f_t,alpha[,l_x,l_y]`. Numbers are
+/// written in Rust's shortest round-trip form, so [`read_csv`] reads them
+/// back bit for bit.
+pub fn write_csv<W: Write>(set: &ContactSet, mut out: W) -> Result<()> {
+    let io = |source| ForcestatError::Io {
+        path: "<writer>".into(),
+        source,
+    };
+    let branch = set.branch();
+    if branch.is_some() {
+        writeln!(out, "f_n,f_t,alpha,l_x,l_y").map_err(io)?;
+    } else {
+        writeln!(out, "f_n,f_t,alpha").map_err(io)?;
+    }
+    for i in 0..set.len() {
+        write!(
+            out,
+            "{:?},{:?},{:?}",
+            set.f_n()[i],
+            set.f_t()[i],
+            set.alpha()[i]
+        )
+        .map_err(io)?;
+        if let Some(b) = branch {
+            write!(out, ",{:?},{:?}", b[i][0], b[i][1]).map_err(io)?;
+        }
+        writeln!(out).map_err(io)?;
+    }
+    out.flush().map_err(io)
+}
+
+/// Writes a CSV file atomically: to a temporary file next to `path`, then
+/// renamed over it, so a reader never sees a half-written file.
+pub fn write_csv_file(set: &ContactSet, path: impl AsRef<Path>) -> Result<()> {
+    let p = path.as_ref();
+    let io = |source| ForcestatError::Io {
+        path: p.display().to_string(),
+        source,
+    };
+    let mut tmp_name = p.file_name().unwrap_or_default().to_os_string();
+    tmp_name.push(format!(".tmp{}", std::process::id()));
+    let tmp = p.with_file_name(tmp_name);
+    let result = (|| {
+        let file = std::fs::File::create(&tmp).map_err(io)?;
+        let mut w = std::io::BufWriter::new(file);
+        write_csv(set, &mut w)?;
+        w.into_inner()
+            .map_err(|e| io(e.into_error()))?
+            .sync_all()
+            .map_err(io)?;
+        std::fs::rename(&tmp, p).map_err(io)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn err_of(text: &str) -> (usize, String, String) {
+        match read_csv(text.as_bytes()).unwrap_err() {
+            ForcestatError::Csv {
+                line,
+                field,
+                message,
+            } => (line, field, message),
+            e => panic!("unexpected error {e}"),
+        }
+    }
+
+    #[test]
+    fn reads_well_formed_file_exactly() {
+        let text = "# comment\n\n id , f_t,f_n,alpha,l_x,l_y\n7, -0.1,1.25,0.5,1.7551651237807455,0.958851077208406\n8,0.0,0,3.0,-1.9799849932008908,0.2822400161197344\n";
+        let s = read_csv(text.as_bytes()).unwrap();
+        assert_eq!(s.f_n(), &[1.25, 0.0]);
+        assert_eq!(s.f_t(), &[-0.1, 0.0]);
+        assert_eq!(s.alpha(), &[0.5, 3.0]);
+        let b = s.branch().unwrap();
+        assert_eq!(b[0], [1.7551651237807455, 0.958851077208406]);
+        assert_eq!(b[1], [-1.9799849932008908, 0.2822400161197344]);
+    }
+
+    #[test]
+    fn rejects_malformed_rows_with_line_and_field() {
+        let (l, f, m) = err_of("f_n,f_t,alpha\n1,2,3\n1,abc,3\n");
+        assert_eq!((l, f.as_str()), (3, "f_t"));
+        assert!(m.contains("abc"), "{m}");
+        let (l, f, _) = err_of("f_n,f_t,alpha\n-1,2,3\n");
+        assert_eq!((l, f.as_str()), (2, "f_n"));
+        let (l, f, m) = err_of("f_n,f_t,alpha\n1,2\n");
+        assert_eq!((l, f.as_str()), (2, "row"));
+        assert!(m.contains("expected 3 fields"), "{m}");
+        let (l, f, _) = err_of("# x\nf_n,alpha\n1,2\n");
+        assert_eq!((l, f.as_str()), (2, "f_t"));
+        let (l, f, _) = err_of("f_n,f_t,alpha\n1,2,NaN\n");
+        assert_eq!((l, f.as_str()), (2, "alpha"));
+        let (l, f, _) = err_of("f_n,f_t,alpha,l_x,l_y\n1,0,0,1,0\n1,0,0.5,1,0\n");
+        assert_eq!((l, f.as_str()), (3, "alpha"));
+        let (l, f, _) = err_of("f_n,f_t,alpha,l_x\n1,0,0,1\n");
+        assert_eq!((l, f.as_str()), (1, "l_y"));
+        let (_, f, _) = err_of("# only comments\n");
+        assert_eq!(f, "header");
+    }
+
+    proptest! {
+        #[test]
+        fn write_then_read_round_trips_bitwise(
+            rows in proptest::collection::vec((0.0f64..1e3, -1e3f64..1e3, 0.0f64..3.0), 0..40)
+        ) {
+            let f_n: Vec<f64> = rows.iter().map(|r| r.0).collect();
+            let f_t: Vec<f64> = rows.iter().map(|r| r.1).collect();
+            let al: Vec<f64> = rows.iter().map(|r| r.2).collect();
+            let s = ContactSet::from_slices(&f_n, &f_t, &al).unwrap();
+            let mut buf = Vec::new();
+            write_csv(&s, &mut buf).unwrap();
+            let r = read_csv(buf.as_slice()).unwrap();
+            prop_assert_eq!(r.f_n(), s.f_n());
+            prop_assert_eq!(r.f_t(), s.f_t());
+            prop_assert_eq!(r.alpha(), s.alpha());
+        }
+    }
+
+    #[test]
+    fn atomic_file_round_trip() {
+        let dir = std::env::temp_dir().join(format!("forcestat-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.csv");
+        let s = ContactSet::from_vectors(&[[0.3, 1.0], [1.0, -0.2]], &[[0.1, 2.0], [1.9, 0.3]])
+            .unwrap();
+        write_csv_file(&s, &path).unwrap();
+        let r = read_csv_file(&path).unwrap();
+        assert_eq!(r.f_n(), s.f_n());
+        assert_eq!(r.branch(), s.branch());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

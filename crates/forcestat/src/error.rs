@@ -1,0 +1,80 @@
+//! Typed errors of forcestat: every variant says what was wrong and where.
+
+/// Result alias used throughout the crate.
+pub type Result<T> = std::result::Result<T, ForcestatError>;
+
+/// Everything that can go wrong in forcestat. Library code never panics on
+/// user input; it returns one of these.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ForcestatError {
+    /// A contact sample has an invalid field (negative normal force, NaN, ...).
+    #[error("contact {index}: field `{field}` = {value} is invalid: {reason}")]
+    InvalidContact {
+        /// Zero-based index of the contact in the input.
+        index: usize,
+        /// Name of the offending field (`f_n`, `f_t`, `alpha`, `l_x`, `l_y`).
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// Why it was rejected.
+        reason: &'static str,
+    },
+    /// Input slices that must have equal lengths do not.
+    #[error("input `{field}` has length {got}, expected {expected}")]
+    LengthMismatch {
+        /// Name of the slice with the wrong length.
+        field: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// Too few samples for the requested estimator.
+    #[error("{what}: need at least {needed} samples, got {got}")]
+    TooFewSamples {
+        /// Which estimator.
+        what: &'static str,
+        /// Minimum number of samples.
+        needed: usize,
+        /// Number of samples given.
+        got: usize,
+    },
+    /// A parameter is out of its admissible range.
+    #[error("invalid parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// Admissible range or reason.
+        reason: &'static str,
+    },
+    /// A CSV row or header is malformed.
+    #[error("CSV line {line}, field `{field}`: {message}")]
+    Csv {
+        /// One-based line number in the file.
+        line: usize,
+        /// Column name (or `header`).
+        field: String,
+        /// What was wrong.
+        message: String,
+    },
+    /// An I/O error while reading or writing `path`.
+    #[error("I/O error on {path}: {source}")]
+    Io {
+        /// File path (or `<reader>`/`<writer>`).
+        path: String,
+        /// Underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A fit could not be carried out.
+    #[error("fit of {what} failed: {message}")]
+    FitFailed {
+        /// Which fit.
+        what: &'static str,
+        /// Why.
+        message: String,
+    },
+}
