@@ -17,9 +17,11 @@
 //!   T_i = −ρ_i f_t and T_j = −ρ_j f_t (same sign, like meshing gears).
 //!
 //! The spring increment between two evaluations is the relative tangential
-//! displacement of the contact points,
-//! Δξ = t_mid·Δr_ij − (ρ_i Δθ_i + ρ_j Δθ_j), with t_mid the tangent at the
-//! mid-step normal; it contains any affine cell deformation automatically.
+//! displacement of the contact points, Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j),
+//! with Δφ the angle the branch vector turned (to first order
+//! d Δφ = t_mid·Δr_ij); it contains any affine cell deformation automatically
+//! and is exactly zero for rigid rotations and rolling (see
+//! [`spring_increment`]).
 //! In 2D the scalar ξ lives in the co-rotating contact frame, so the
 //! rotate-and-rescale step of 3D codes is exact and implicit.
 
@@ -174,8 +176,17 @@ pub fn contact_velocities(g: &ContactGeometry, vij: Vector, wi: Real, wj: Real) 
     (vn, vt)
 }
 
-/// The tangential spring increment Δξ = t_mid·Δr − (ρ_i Δθ_i + ρ_j Δθ_j)
-/// between separations `r_prev` and `r` (both r_i − r_j).
+/// The tangential spring increment between separations `r_prev` and `r`
+/// (both r_i − r_j), with rotations Δθ_i, Δθ_j since then:
+///
+/// Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j),
+///
+/// where Δφ is the angle the branch vector turned through and d = ρ_i + ρ_j
+/// the current distance. To first order d Δφ = t_mid·Δr (the relative
+/// tangential displacement of the contact points); measuring it along the arc
+/// makes the increment exactly zero for a rigid rotation of the pair and for
+/// rolling without slip, where the chord t_mid·Δr would leave an O(Δφ³)
+/// error per step.
 #[inline]
 pub fn spring_increment(
     g: &ContactGeometry,
@@ -184,14 +195,22 @@ pub fn spring_increment(
     dthi: Real,
     dthj: Real,
 ) -> Real {
-    let mid = r + r_prev;
-    let l2 = mid.length_squared();
-    let t_mid = if l2 > 0.0 {
-        perp(mid / l2.sqrt())
+    g.distance * turn_angle(r_prev, r) - (g.lever_i * dthi + g.lever_j * dthj)
+}
+
+/// Signed angle from `a` to `b`, atan2(a × b, a·b), with a short series for
+/// the small angles of consecutive evaluations.
+#[inline]
+fn turn_angle(a: Vector, b: Vector) -> Real {
+    let (c, d) = (a.perp_dot(b), a.dot(b));
+    if d > 0.0 && c.abs() < 1e-2 * d {
+        // atan x = x − x³/3 + x⁵/5 − x⁷/7, error below x⁹/9 < 1e-18·x.
+        let x = c / d;
+        let x2 = x * x;
+        x * (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 / 7.0)))
     } else {
-        g.tangent()
-    };
-    t_mid.dot(r - r_prev) - (g.lever_i * dthi + g.lever_j * dthj)
+        c.atan2(d)
+    }
 }
 
 /// Evaluates the force law for a touching pair with spring `xi` (updated in

@@ -30,6 +30,39 @@ pub struct LammpsData {
     pub particles: Particles,
 }
 
+/// Section keywords of LAMMPS data files (first word of the header line).
+const SECTIONS: &[&str] = &[
+    "Atoms",
+    "Velocities",
+    "Masses",
+    "Ellipsoids",
+    "Lines",
+    "Triangles",
+    "Bodies",
+    "Bonds",
+    "Angles",
+    "Dihedrals",
+    "Impropers",
+    "Pair",
+    "PairIJ",
+    "Bond",
+    "Angle",
+    "Dihedral",
+    "Improper",
+    "BondBond",
+    "BondAngle",
+    "MiddleBondTorsion",
+    "EndBondTorsion",
+    "AngleTorsion",
+    "AngleAngleTorsion",
+    "BondBond13",
+    "AngleAngle",
+];
+
+fn is_section(word: &str) -> bool {
+    SECTIONS.contains(&word)
+}
+
 fn parse_err(path: &Path, line: usize, message: impl Into<String>) -> CoreError {
     CoreError::Parse {
         path: path.to_path_buf(),
@@ -84,7 +117,8 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     lines.next(); // first line is a comment
     let mut natoms: Option<usize> = None;
-    let (mut x, mut y): (Option<(Real, Real)>, Option<(Real, Real)>) = (None, None);
+    let mut x: Option<(Real, Real)> = None;
+    let mut y: Option<(Real, Real)> = None;
     let mut tilt = 0.0;
     let mut section: Option<(usize, String)> = None;
     for (ln, raw) in lines.by_ref() {
@@ -110,7 +144,7 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
         } else if l.ends_with("zlo zhi") {
         } else if l.ends_with("xy xz yz") {
             tilt = field(&t, 0, "xy", path, ln)?;
-        } else if t[0].chars().next().is_some_and(|c| c.is_ascii_alphabetic()) {
+        } else if is_section(t[0]) {
             section = Some((ln, t[0].to_string()));
             break;
         } else {
@@ -142,8 +176,9 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
             if l.is_empty() {
                 continue;
             }
-            if l.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) {
-                next = Some((ln, l.split_whitespace().next().unwrap_or("").to_string()));
+            let first = l.split_whitespace().next().unwrap_or("");
+            if is_section(first) {
+                next = Some((ln, first.to_string()));
                 break;
             }
             let t: Vec<&str> = l.split_whitespace().collect();
@@ -191,6 +226,7 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
                     }
                     vel[k] = Some((Vector::new(vx, vy), wz));
                 }
+                "Masses" => {} // softshear's masses are π R²
                 other => {
                     return Err(parse_err(
                         path,

@@ -13,8 +13,10 @@
 //!   tangential spring; f_n, f_t and ξ are unchanged by swapping i and j.
 //! - Torques T_i = −ρ_i f_t, T_j = −ρ_j f_t, lever arms ρ = R − δ/2.
 //! - Spring increment from displacements between evaluations,
-//!   Δξ = t_mid·Δr_ij − (ρ_i Δθ_i + ρ_j Δθ_j): affine cell steps load the
-//!   springs; nothing depends on the integrator's velocities.
+//!   Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j) with Δφ the turn of the branch
+//!   vector (= t_mid·Δr_ij to first order): affine cell steps load the
+//!   springs, rigid rotations and rolling leave them unchanged, and nothing
+//!   depends on the integrator's velocities.
 //! - Units r̄ = 1, k_n = 1, areal density 1: m = π R², I = m R²/2.
 //! - Stress σ_ab = (1/A) Σ_c F_a l_b with l = r_ij, compression positive.
 //!

@@ -1,0 +1,44 @@
+//! Shared helpers of the dem-core integration tests.
+#![allow(dead_code)]
+
+use dem_box::Cell;
+use dem_core::{ContactParams, Particles, System, Vector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `n` disks with radii uniform in [0.8, 1.2] at uniformly random positions
+/// (overlaps allowed) in `cell`, at rest, with random angles.
+pub fn random_particles(cell: &Cell, n: usize, seed: u64) -> Particles {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let pos = (0..n)
+        .map(|_| cell.to_cartesian(Vector::new(rng.random(), rng.random())))
+        .collect();
+    let radii = (0..n).map(|_| rng.random_range(0.8..1.2)).collect();
+    let mut p = Particles::new(pos, radii).unwrap();
+    for t in p.angles_mut() {
+        *t = rng.random_range(-3.0..3.0);
+    }
+    p
+}
+
+/// A system of `n` random disks at packing fraction about `phi`.
+pub fn random_system(cell: Cell, n: usize, seed: u64, params: ContactParams) -> System {
+    let p = random_particles(&cell, n, seed);
+    System::new(cell, p, params, 0.3).unwrap()
+}
+
+/// A square cell holding `n` disks of mean radius 1 at packing fraction `phi`.
+pub fn square_for(n: usize, phi: f64) -> Cell {
+    let area = n as f64 * std::f64::consts::PI * (1.0 + 0.04 / 3.0) / phi;
+    Cell::square(area.sqrt()).unwrap()
+}
+
+/// Random small displacements and rotations of every disk.
+pub fn jiggle(sys: &mut System, amplitude: f64, rng: &mut ChaCha8Rng) {
+    let p = sys.particles_mut().view_mut();
+    for i in 0..p.pos.len() {
+        p.pos[i] +=
+            Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * amplitude;
+        p.theta[i] += rng.random_range(-1.0..1.0) * amplitude;
+    }
+}
