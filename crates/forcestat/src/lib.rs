@@ -3,9 +3,15 @@
 pub mod anisotropy;
 pub mod csv;
 pub mod error;
+pub mod fit_bin;
+pub mod goodness;
 pub mod histogram;
 mod linalg;
+mod optimize;
+pub mod quadrature;
 pub mod sample;
+pub mod stretched_exp;
+pub mod synthetic;
 
 pub use anisotropy::{
     FourierAnisotropies, Harmonic, StressInvariants, StressRatioCheck, TensorAnisotropies,
@@ -14,8 +20,14 @@ pub use anisotropy::{
 };
 pub use csv::{read_csv, read_csv_file, write_csv, write_csv_file};
 pub use error::{ForcestatError, Result};
+pub use fit_bin::{
+    AngularBinFit, AngularFitOptions, BinFitOptions, StretchedExpErrors, StretchedExpFit,
+    fit_angular_bins, fit_angular_bins_slices, fit_stretched_exp,
+};
+pub use goodness::GoodnessOfFit;
 pub use histogram::{
     AngleHistogram, AngularBinning, Binning, Histogram, JointHistogram, angle_histogram, histogram,
     joint_histogram, multinomial_sigma,
 };
 pub use sample::{Contact, ContactSet, fold_angle};
+pub use stretched_exp::{CdfTable, StretchedExp};
