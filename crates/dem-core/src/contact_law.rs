@@ -134,7 +134,30 @@ impl ContactGeometry {
         let distance = d2.sqrt();
         let overlap = sum - distance;
         Some(ContactGeometry {
-            normal: r / distance,
+            normal: r * (1.0 / distance),
+            distance,
+            overlap,
+            lever_i: ri - 0.5 * overlap,
+            lever_j: rj - 0.5 * overlap,
+        })
+    }
+
+    /// Geometry from a separation whose length and inverse length are known.
+    #[inline]
+    pub fn from_distance(
+        r: Vector,
+        distance: Real,
+        inv_distance: Real,
+        ri: Real,
+        rj: Real,
+    ) -> Option<ContactGeometry> {
+        let sum = ri + rj;
+        if distance >= sum {
+            return None;
+        }
+        let overlap = sum - distance;
+        Some(ContactGeometry {
+            normal: r * inv_distance,
             distance,
             overlap,
             lever_i: ri - 0.5 * overlap,
@@ -176,40 +199,42 @@ pub fn contact_velocities(g: &ContactGeometry, vij: Vector, wi: Real, wj: Real) 
     (vn, vt)
 }
 
-/// The tangential spring increment between separations `r_prev` and `r`
-/// (both r_i − r_j), with rotations Δθ_i, Δθ_j since then:
+/// The tangential spring increment since the last evaluation, at which the
+/// unit normal was `n_prev`, with rotations Δθ_i, Δθ_j since then:
 ///
 /// Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j),
 ///
-/// where Δφ is the angle the branch vector turned through and d = ρ_i + ρ_j
-/// the current distance. To first order d Δφ = t_mid·Δr (the relative
+/// where Δφ is the angle the normal turned through and d = ρ_i + ρ_j the
+/// current distance. To first order d Δφ = t_mid·Δr_ij (the relative
 /// tangential displacement of the contact points); measuring it along the arc
 /// makes the increment exactly zero for a rigid rotation of the pair and for
-/// rolling without slip, where the chord t_mid·Δr would leave an O(Δφ³)
+/// rolling without slip, where the chord t_mid·Δr_ij would leave an O(Δφ³)
 /// error per step.
+///
+/// ```
+/// use dem_core::{ContactGeometry, Vector, spring_increment};
+/// // The normal turned by 0.01 rad; disk i rolled by the matching angle.
+/// let g = ContactGeometry::new(1.9 * Vector::from_angle(0.01), 1.0, 1.0).unwrap();
+/// let xi = spring_increment(&g, Vector::X, 0.0, 0.0);
+/// assert!((xi - 1.9 * 0.01).abs() < 1e-15);
+/// assert!(spring_increment(&g, Vector::X, 1.9 * 0.01 / g.lever_i, 0.0).abs() < 1e-15);
+/// ```
 #[inline]
-pub fn spring_increment(
-    g: &ContactGeometry,
-    r_prev: Vector,
-    r: Vector,
-    dthi: Real,
-    dthj: Real,
-) -> Real {
-    g.distance * turn_angle(r_prev, r) - (g.lever_i * dthi + g.lever_j * dthj)
+pub fn spring_increment(g: &ContactGeometry, n_prev: Vector, dthi: Real, dthj: Real) -> Real {
+    g.distance * turn_angle(n_prev, g.normal) - (g.lever_i * dthi + g.lever_j * dthj)
 }
 
-/// Signed angle from `a` to `b`, atan2(a × b, a·b), with a short series for
-/// the small angles of consecutive evaluations.
+/// Signed angle between unit vectors `a` and `b`, with a short arcsine
+/// series for the small turns of consecutive evaluations (no division).
 #[inline]
 fn turn_angle(a: Vector, b: Vector) -> Real {
-    let (c, d) = (a.perp_dot(b), a.dot(b));
-    if d > 0.0 && c.abs() < 1e-2 * d {
-        // atan x = x − x³/3 + x⁵/5 − x⁷/7, error below x⁹/9 < 1e-18·x.
-        let x = c / d;
-        let x2 = x * x;
-        x * (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 / 7.0)))
+    let (s, c) = (a.perp_dot(b), a.dot(b));
+    if c > 0.0 && s.abs() < 1e-2 {
+        // asin s = s + s³/6 + 3s⁵/40 + 5s⁷/112; the next term is below 1e-17·s.
+        let s2 = s * s;
+        s * (1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0))))
     } else {
-        c.atan2(d)
+        s.atan2(c)
     }
 }
 

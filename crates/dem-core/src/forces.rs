@@ -35,25 +35,55 @@ struct Inputs<'a> {
     mass: &'a [Real],
 }
 
+/// Pair separation, distance and inverse distance, computed in a branch-free
+/// first pass so that the square roots and divisions of many pairs overlap
+/// instead of forming one long dependency chain per pair.
+#[derive(Clone, Copy, Default)]
+struct Separation {
+    r: Vector,
+    distance: Real,
+    inv_distance: Real,
+}
+
+fn separations(pairs: &[PairSlot], pos: &[Vector], out: &mut [Separation]) {
+    for (slot, sep) in pairs.iter().zip(out.iter_mut()) {
+        let r = pos[slot.i as usize] - pos[slot.j as usize] - slot.offset;
+        let distance = r.length_squared().sqrt();
+        *sep = Separation {
+            r,
+            distance,
+            inv_distance: 1.0 / distance,
+        };
+    }
+}
+
 #[inline(always)]
 fn pair_kernel(
     slot: &mut PairSlot,
+    sep: &Separation,
     d: &Inputs,
     p: &ContactParams,
     damped: bool,
 ) -> Option<PairResult> {
     let (i, j) = (slot.i as usize, slot.j as usize);
-    let r = d.pos[i] - d.pos[j] - slot.offset;
-    let Some(g) = ContactGeometry::new(r, d.radius[i], d.radius[j]) else {
-        slot.touching = false;
-        slot.xi = 0.0;
+    let geometry = ContactGeometry::from_distance(
+        sep.r,
+        sep.distance,
+        sep.inv_distance,
+        d.radius[i],
+        d.radius[j],
+    );
+    let Some(g) = geometry else {
+        if slot.touching {
+            slot.touching = false;
+            slot.xi = 0.0;
+        }
         return None;
     };
     if slot.touching {
         slot.xi += spring_increment(
             &g,
-            slot.r_prev,
-            r,
+            slot.n_prev,
             d.theta[i] - d.theta_ref[i],
             d.theta[j] - d.theta_ref[j],
         );
@@ -61,12 +91,12 @@ fn pair_kernel(
         slot.touching = true;
         slot.xi = 0.0;
     }
-    slot.r_prev = r;
-    let meff = effective_mass(d.mass[i], d.mass[j]);
-    let (vn, vt) = if damped {
-        contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j])
+    slot.n_prev = g.normal;
+    let (vn, vt, meff) = if damped {
+        let (vn, vt) = contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j]);
+        (vn, vt, effective_mass(d.mass[i], d.mass[j]))
     } else {
-        (0.0, 0.0)
+        (0.0, 0.0, 0.0)
     };
     let f = contact_force(p, &g, vn, vt, meff, &mut slot.xi);
     Some(PairResult {
@@ -92,11 +122,13 @@ pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, param
             radius,
             mass,
         };
+        let mut seps = vec![Separation::default(); list.pairs().len()];
         if rayon::current_num_threads() == 1 {
+            separations(list.pairs(), pos, &mut seps);
             force.fill(Vector::ZERO);
             torque.fill(0.0);
-            for slot in list.pairs_mut() {
-                if let Some(res) = pair_kernel(slot, &inputs, params, damped) {
+            for (slot, sep) in list.pairs_mut().iter_mut().zip(&seps) {
+                if let Some(res) = pair_kernel(slot, sep, &inputs, params, damped) {
                     let (i, j) = (slot.i as usize, slot.j as usize);
                     force[i] += res.force;
                     force[j] -= res.force;
@@ -107,10 +139,15 @@ pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, param
         } else {
             let mut buffer = vec![None; list.pairs().len()];
             list.pairs_mut()
-                .par_iter_mut()
-                .with_min_len(2048)
-                .zip(buffer.par_iter_mut())
-                .for_each(|(slot, out)| *out = pair_kernel(slot, &inputs, params, damped));
+                .par_chunks_mut(2048)
+                .zip(buffer.par_chunks_mut(2048))
+                .zip(seps.par_chunks_mut(2048))
+                .for_each(|((slots, out), seps)| {
+                    separations(slots, pos, seps);
+                    for ((slot, o), sep) in slots.iter_mut().zip(out.iter_mut()).zip(seps.iter()) {
+                        *o = pair_kernel(slot, sep, &inputs, params, damped);
+                    }
+                });
             let (start, gather) = list.gather_lists();
             force
                 .par_iter_mut()

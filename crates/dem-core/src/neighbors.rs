@@ -46,8 +46,8 @@ pub struct PairSlot {
     pub image: Image,
     /// Cached lattice vector h k.
     pub offset: Vector,
-    /// Separation r_ij at the last force evaluation (touching pairs only).
-    pub r_prev: Vector,
+    /// Unit normal at the last force evaluation (touching pairs only).
+    pub n_prev: Vector,
     /// Signed tangential spring ξ (zero unless touching).
     pub xi: Real,
     /// Whether the disks overlapped at the last evaluation.
@@ -65,8 +65,8 @@ pub struct ContactHistory {
     pub key_image: Image,
     /// Signed tangential spring ξ.
     pub xi: Real,
-    /// Separation r_ij at the last evaluation.
-    pub r_prev: Vector,
+    /// Unit normal at the last evaluation.
+    pub n_prev: Vector,
 }
 
 /// Verlet list with skin and the contact history it carries.
@@ -150,7 +150,7 @@ impl NeighborList {
                 j: p.j,
                 key_image: p.image + images[p.i as usize] - images[p.j as usize],
                 xi: p.xi,
-                r_prev: p.r_prev,
+                n_prev: p.n_prev,
             })
             .collect()
     }
@@ -168,7 +168,7 @@ impl NeighborList {
                     j: h.j,
                     image,
                     offset: Vector::ZERO,
-                    r_prev: h.r_prev,
+                    n_prev: h.n_prev,
                     xi: h.xi,
                     touching: true,
                 }
@@ -244,7 +244,7 @@ impl NeighborList {
                 .filter(|p| p.touching)
                 .map(|p| {
                     let key = p.image + images[p.i as usize] - images[p.j as usize];
-                    ((p.i, p.j, key), (p.xi, p.r_prev))
+                    ((p.i, p.j, key), (p.xi, p.n_prev))
                 })
                 .collect()
         };
@@ -254,9 +254,9 @@ impl NeighborList {
         let images = particles.images();
         for p in &mut pairs {
             let key = p.image + images[p.i as usize] - images[p.j as usize];
-            if let Some(&(xi, r_prev)) = old.get(&(p.i, p.j, key)) {
+            if let Some(&(xi, n_prev)) = old.get(&(p.i, p.j, key)) {
                 p.xi = xi;
-                p.r_prev = r_prev;
+                p.n_prev = n_prev;
                 p.touching = true;
             }
         }
@@ -326,7 +326,7 @@ fn new_slot(i: usize, j: usize, image: Image, cell: &Cell) -> PairSlot {
         j: j as u32,
         image,
         offset: cell.lattice_vector(image),
-        r_prev: Vector::ZERO,
+        n_prev: Vector::ZERO,
         xi: 0.0,
         touching: false,
     }

@@ -1,0 +1,49 @@
+//! dem-core speed on the LAMMPS packing `pack20k.data` (20 000 disks,
+//! φ = 0.85): one force evaluation, one neighbour rebuild, one full damped
+//! dynamics step, on one and on two threads.
+//!
+//! Run: `cargo bench --bench dem_core`. Throughput is in disks per second,
+//! i.e. particle-steps/s for the `step` benchmark.
+
+use std::path::Path;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use dem_core::lammps::read_data_file;
+use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
+
+fn packing() -> System {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/lammps/pack20k.data");
+    let d = read_data_file(path).expect("pack20k.data");
+    // The contact law of the LAMMPS reference runs.
+    let params = ContactParams { kn: 1.0, kt_ratio: 0.5, mu: 0.5, gamma_n: 0.5, gamma_t: 0.25 };
+    let mut s = System::new(d.cell, d.particles, params, 0.3).expect("system");
+    s.compute_forces(Dashpots::On).expect("forces");
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let base = packing();
+    let n = base.particles().len() as u64;
+    let pairs = base.neighbors().pairs().len();
+    let contacts = base.neighbors().touching();
+    eprintln!("pack20k: {n} disks, {pairs} list pairs, {contacts} contacts");
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut g = c.benchmark_group(format!("pack20k/{threads}-thread"));
+        g.throughput(Throughput::Elements(n));
+        // Installing the pool costs microseconds against milliseconds of work.
+        let mut s = base.clone();
+        g.bench_function("forces", |b| {
+            b.iter(|| pool.install(|| s.compute_forces(Dashpots::On).unwrap()))
+        });
+        let mut s = base.clone();
+        g.bench_function("rebuild", |b| b.iter(|| pool.install(|| s.rebuild_neighbors().unwrap())));
+        let mut s = base.clone();
+        let dp = DynamicsParams { dt: 0.05, drag: 0.2, dashpots: Dashpots::On };
+        g.bench_function("step", |b| b.iter(|| pool.install(|| s.run_dynamics(&dp, 1).unwrap())));
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
