@@ -4,8 +4,10 @@ pub mod anisotropy;
 pub mod csv;
 pub mod error;
 pub mod fit_bin;
+pub mod fit_joint;
 pub mod goodness;
 pub mod histogram;
+pub mod joint;
 mod linalg;
 mod optimize;
 pub mod quadrature;
@@ -24,10 +26,12 @@ pub use fit_bin::{
     AngularBinFit, AngularFitOptions, BinFitOptions, StretchedExpErrors, StretchedExpFit,
     fit_angular_bins, fit_angular_bins_slices, fit_stretched_exp,
 };
+pub use fit_joint::{JointErrors, JointFit, JointFitOptions, fit_joint, fit_joint_slices};
 pub use goodness::GoodnessOfFit;
 pub use histogram::{
     AngleHistogram, AngularBinning, Binning, Histogram, JointHistogram, angle_histogram, histogram,
     joint_histogram, multinomial_sigma,
 };
+pub use joint::{ImpliedAnisotropies, JointParams};
 pub use sample::{Contact, ContactSet, fold_angle};
 pub use stretched_exp::{CdfTable, StretchedExp};

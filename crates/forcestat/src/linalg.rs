@@ -45,6 +45,25 @@ pub(crate) fn invert(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     Some(m.into_iter().map(|r| r[n..].to_vec()).collect())
 }
 
+/// `J C Jᵀ` for a covariance `C` and Jacobian `J`.
+pub(crate) fn propagate(j: &[Vec<f64>], c: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let m = j.len();
+    let n = c.len();
+    let mut out = vec![vec![0.0; m]; m];
+    for a in 0..m {
+        for b in 0..m {
+            let mut s = 0.0;
+            for k in 0..n {
+                for l in 0..n {
+                    s += j[a][k] * c[k][l] * j[b][l];
+                }
+            }
+            out[a][b] = s;
+        }
+    }
+    out
+}
+
 /// Weighted linear least squares: minimises `Σ w_i (y_i − Σ_k X_ik β_k)²`.
 /// Returns `(β, (Xᵀ W X)⁻¹)`.
 pub(crate) fn weighted_lsq(

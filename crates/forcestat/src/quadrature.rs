@@ -98,6 +98,12 @@ pub(crate) fn gl64() -> &'static GaussLegendre {
     R.get_or_init(|| GaussLegendre::new(64).expect("64 is a valid order"))
 }
 
+/// Shared 32-point rule (joint fit, α integrals).
+pub(crate) fn gl32() -> &'static GaussLegendre {
+    static R: OnceLock<GaussLegendre> = OnceLock::new();
+    R.get_or_init(|| GaussLegendre::new(32).expect("32 is a valid order"))
+}
+
 /// Shared 8-point rule (table cells).
 pub(crate) fn gl8() -> &'static GaussLegendre {
     static R: OnceLock<GaussLegendre> = OnceLock::new();

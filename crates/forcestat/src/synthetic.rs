@@ -30,3 +30,39 @@ pub fn sample_stretched_exp<R: Rng + ?Sized>(
         .map(|_| table.quantile(rng.random::<f64>()))
         .collect()
 }
+
+/// Angular sub-bins of the joint sampler on `[0, π)` (0.5° each).
+const JOINT_SUB_BINS: usize = 360;
+
+/// `n` independent draws `(f, α)` from the joint model, `α ∈ [0, π)`.
+///
+/// `α` is drawn from the model's `P(α)` (piecewise constant on 0.5°
+/// sub-bins, exact masses), then `f` from `P(f|α)` with `b` at the
+/// sub-bin centre; the resulting smoothing of `b(α)` changes `a_b` by a
+/// relative `~10⁻⁵`.
+pub fn sample_joint<R: Rng + ?Sized>(
+    params: &crate::joint::JointParams,
+    n: usize,
+    rng: &mut R,
+) -> crate::Result<(Vec<f64>, Vec<f64>)> {
+    params.validate()?;
+    let width = std::f64::consts::PI / JOINT_SUB_BINS as f64;
+    let mut tables = Vec::with_capacity(JOINT_SUB_BINS);
+    let mut cum = Vec::with_capacity(JOINT_SUB_BINS);
+    let mut total = 0.0;
+    for k in 0..JOINT_SUB_BINS {
+        let c = params.conditional((k as f64 + 0.5) * width);
+        total += c.norm();
+        cum.push(total);
+        tables.push(CdfTable::new(c, 256));
+    }
+    let mut f = Vec::with_capacity(n);
+    let mut alpha = Vec::with_capacity(n);
+    for _ in 0..n {
+        let u = rng.random::<f64>() * total;
+        let k = cum.partition_point(|&c| c <= u).min(JOINT_SUB_BINS - 1);
+        alpha.push((k as f64 + rng.random::<f64>()) * width);
+        f.push(tables[k].quantile(rng.random::<f64>()));
+    }
+    Ok((f, alpha))
+}
