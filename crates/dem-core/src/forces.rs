@@ -26,7 +26,6 @@ struct PairResult {
 
 /// Read-only per-disk data the kernel needs.
 struct Inputs<'a> {
-    pos: &'a [Vector],
     vel: &'a [Vector],
     omega: &'a [Real],
     theta: &'a [Real],
@@ -114,7 +113,6 @@ pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, param
     {
         let ((pos, vel, omega, theta, radius, mass), (force, torque)) = particles.kernel_views();
         let inputs = Inputs {
-            pos,
             vel,
             omega,
             theta,
