@@ -1,0 +1,286 @@
+//! Fits across states: `y = m tanh(γ/γ₀)` for `τ/p(γ)` (paper: `m ≈ 0.167`,
+//! `γ₀ ≈ 0.005`) and `a_b(γ)` (paper: `a_b = m tanh(nγ)`, `m ≈ 0.51`,
+//! `n ≈ 124.5`, i.e. `γ₀ = 1/n`), by Levenberg–Marquardt least squares in
+//! `(m, ln γ₀)`. Without per-point errors, the covariance is scaled by the
+//! residual variance `χ²/dof`.
+
+use crate::error::{ForcestatError, Result};
+use crate::linalg::invert;
+use serde::{Deserialize, Serialize};
+
+/// Result of a tanh fit.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TanhFit {
+    /// Saturation value `m`.
+    pub m: f64,
+    /// Strain scale `γ₀`.
+    pub gamma0: f64,
+    /// Rate `n = 1/γ₀` (the paper's form for `a_b`).
+    pub rate: f64,
+    /// σ(m).
+    pub m_err: f64,
+    /// σ(γ₀).
+    pub gamma0_err: f64,
+    /// σ(n).
+    pub rate_err: f64,
+    /// Weighted `χ²` (residual sum of squares when no σ is given).
+    pub chi2: f64,
+    /// Degrees of freedom `points − 2`.
+    pub dof: usize,
+    /// `χ²/dof`.
+    pub chi2_per_dof: f64,
+    /// Root mean square residual (unweighted).
+    pub residual_rms: f64,
+    /// LM iterations.
+    pub iterations: usize,
+    /// True if the relative step fell below 1e-12.
+    pub converged: bool,
+}
+
+/// Fits `y = m tanh(x/γ₀)` to points `(x, y)` with optional standard errors.
+///
+/// ```
+/// let x: Vec<f64> = (0..40).map(|i| i as f64 * 5e-4).collect();
+/// let y: Vec<f64> = x.iter().map(|g| 0.167 * (g / 0.005).tanh()).collect();
+/// let fit = forcestat::fit_tanh(&x, &y, None).unwrap();
+/// assert!((fit.m - 0.167).abs() < 1e-10);
+/// assert!((fit.gamma0 - 0.005).abs() < 1e-12);
+/// ```
+pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> {
+    if x.len() != y.len() {
+        return Err(ForcestatError::LengthMismatch {
+            field: "y",
+            expected: x.len(),
+            got: y.len(),
+        });
+    }
+    if let Some(s) = sigma {
+        if s.len() != x.len() {
+            return Err(ForcestatError::LengthMismatch {
+                field: "sigma",
+                expected: x.len(),
+                got: s.len(),
+            });
+        }
+        if let Some(i) = s.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(ForcestatError::InvalidContact {
+                index: i,
+                field: "sigma",
+                value: s[i],
+                reason: "standard errors must be finite and > 0",
+            });
+        }
+    }
+    for (i, (&a, &b)) in x.iter().zip(y).enumerate() {
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(ForcestatError::InvalidContact {
+                index: i,
+                field: if a.is_finite() { "y" } else { "x" },
+                value: if a.is_finite() { b } else { a },
+                reason: "not finite",
+            });
+        }
+    }
+    if x.len() < 3 {
+        return Err(ForcestatError::TooFewSamples {
+            what: "tanh fit",
+            needed: 3,
+            got: x.len(),
+        });
+    }
+    let wts: Vec<f64> = match sigma {
+        Some(s) => s.iter().map(|v| 1.0 / v).collect(),
+        None => vec![1.0; x.len()],
+    };
+    let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if xmax == 0.0 {
+        return Err(ForcestatError::InvalidParameter {
+            name: "x",
+            value: 0.0,
+            reason: "need some x ≠ 0 to fit a strain scale",
+        });
+    }
+    // Start: m from the largest |y|, γ₀ where |y| first reaches tanh(1) m.
+    let (imax, _) = y.iter().enumerate().fold((0, 0.0f64), |(bi, bv), (i, v)| {
+        if v.abs() > bv { (i, v.abs()) } else { (bi, bv) }
+    });
+    let m0 = y[imax];
+    let g0 = x
+        .iter()
+        .zip(y)
+        .filter(|(_, v)| v.abs() >= 0.76 * m0.abs())
+        .map(|(a, _)| a.abs())
+        .fold(f64::INFINITY, f64::min);
+    let mut p = [
+        m0,
+        if g0.is_finite() && g0 > 0.0 {
+            g0
+        } else {
+            0.3 * xmax
+        }
+        .ln(),
+    ];
+    let resid = |p: &[f64; 2]| -> (Vec<f64>, Vec<[f64; 2]>) {
+        let g0 = p[1].exp();
+        let mut r = Vec::with_capacity(x.len());
+        let mut j = Vec::with_capacity(x.len());
+        for i in 0..x.len() {
+            let t = x[i] / g0;
+            let th = t.tanh();
+            r.push(wts[i] * (y[i] - p[0] * th));
+            let sech2 = 1.0 - th * th;
+            j.push([-wts[i] * th, wts[i] * p[0] * sech2 * t]);
+        }
+        (r, j)
+    };
+    let ssq = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let mut lambda = 1e-3;
+    let (mut r, mut j) = resid(&p);
+    let mut cost = ssq(&r);
+    let mut iterations = 0;
+    let mut converged = false;
+    for it in 0..500 {
+        iterations = it + 1;
+        let mut a = [[0.0; 2]; 2];
+        let mut g = [0.0; 2];
+        for (ri, ji) in r.iter().zip(&j) {
+            for k in 0..2 {
+                g[k] += ji[k] * ri;
+                for l in 0..2 {
+                    a[k][l] += ji[k] * ji[l];
+                }
+            }
+        }
+        let mut improved = false;
+        for _ in 0..30 {
+            let m = [
+                [a[0][0] * (1.0 + lambda), a[0][1]],
+                [a[1][0], a[1][1] * (1.0 + lambda)],
+            ];
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            if det == 0.0 || !det.is_finite() {
+                lambda *= 10.0;
+                continue;
+            }
+            let step = [
+                -(m[1][1] * g[0] - m[0][1] * g[1]) / det,
+                -(-m[1][0] * g[0] + m[0][0] * g[1]) / det,
+            ];
+            let trial = [p[0] + step[0], p[1] + step[1]];
+            let (rt, jt) = resid(&trial);
+            let ct = ssq(&rt);
+            if ct.is_finite() && ct <= cost {
+                let rel = (step[0] / (p[0].abs() + 1e-300)).abs().max(step[1].abs());
+                p = trial;
+                r = rt;
+                j = jt;
+                cost = ct;
+                lambda = (lambda * 0.3).max(1e-12);
+                improved = true;
+                if rel < 1e-12 {
+                    converged = true;
+                }
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if converged || !improved {
+            converged = converged || !improved;
+            break;
+        }
+    }
+    let dof = x.len() - 2;
+    let mut jtj = vec![vec![0.0; 2]; 2];
+    for ji in &j {
+        for k in 0..2 {
+            for l in 0..2 {
+                jtj[k][l] += ji[k] * ji[l];
+            }
+        }
+    }
+    let scale = if sigma.is_some() {
+        1.0
+    } else {
+        cost / dof as f64
+    };
+    let cov = invert(&jtj).unwrap_or_else(|| vec![vec![f64::NAN; 2]; 2]);
+    let g0 = p[1].exp();
+    let m_err = (cov[0][0] * scale).sqrt();
+    let lg_err = (cov[1][1] * scale).sqrt();
+    let rms = (x
+        .iter()
+        .zip(y)
+        .map(|(a, b)| (b - p[0] * (a / g0).tanh()).powi(2))
+        .sum::<f64>()
+        / x.len() as f64)
+        .sqrt();
+    Ok(TanhFit {
+        m: p[0],
+        gamma0: g0,
+        rate: 1.0 / g0,
+        m_err,
+        gamma0_err: g0 * lg_err,
+        rate_err: lg_err / g0,
+        chi2: cost,
+        dof,
+        chi2_per_dof: cost / dof as f64,
+        residual_rms: rms,
+        iterations,
+        converged,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr_free_normal as normal;
+
+    /// Box–Muller normal deviates (rand 0.9 without rand_distr).
+    mod rand_distr_free_normal {
+        use rand::Rng;
+        pub fn draw<R: Rng>(rng: &mut R) -> f64 {
+            let u1: f64 = 1.0 - rng.random::<f64>();
+            let u2: f64 = rng.random();
+            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        }
+    }
+
+    /// Noisy series with the paper's values; tolerance 4 reported σ, and the
+    /// reported σ must match the scatter over 40 seeded repetitions (±35%).
+    #[test]
+    fn recovers_m_and_gamma0_from_noisy_series() {
+        for &(m, g0, noise) in &[(0.167, 0.005, 0.004), (0.51, 1.0 / 124.5, 0.01)] {
+            let x: Vec<f64> = (0..60).map(|i| i as f64 * 3e-4).collect();
+            let mut ms = vec![];
+            let mut errs = vec![];
+            for seed in 0..40 {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                let y: Vec<f64> = x
+                    .iter()
+                    .map(|g| m * (g / g0).tanh() + noise * normal::draw(&mut rng))
+                    .collect();
+                let fit = fit_tanh(&x, &y, Some(&vec![noise; x.len()])).unwrap();
+                assert!(fit.converged);
+                assert!((fit.m - m).abs() < 4.0 * fit.m_err, "{fit:?}");
+                assert!((fit.gamma0 - g0).abs() < 4.0 * fit.gamma0_err, "{fit:?}");
+                ms.push(fit.m);
+                errs.push(fit.m_err);
+            }
+            let mean = ms.iter().sum::<f64>() / 40.0;
+            let sd = (ms.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 39.0).sqrt();
+            let rep = errs.iter().sum::<f64>() / 40.0;
+            assert!(
+                (sd / rep - 1.0).abs() < 0.35,
+                "scatter {sd} vs reported {rep}"
+            );
+        }
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        assert!(fit_tanh(&[0.0, 1.0], &[0.0, 1.0], None).is_err());
+        assert!(fit_tanh(&[0.0, 1.0, 2.0], &[0.0, 1.0], None).is_err());
+        assert!(fit_tanh(&[0.0, 1.0, 2.0], &[0.0, f64::NAN, 1.0], None).is_err());
+    }
+}
