@@ -19,6 +19,7 @@ use crate::neighbors::{NeighborList, PairSlot, decode_gather};
 /// Per-pair result: force on i and the torques on i and j.
 #[derive(Clone, Copy, Default)]
 struct PairResult {
+    normal_force: Real,
     force: Vector,
     torque_i: Real,
     torque_j: Real,
@@ -99,17 +100,78 @@ fn pair_kernel(
     };
     let f = contact_force(p, &g, vn, vt, meff, &mut slot.xi);
     Some(PairResult {
+        normal_force: f.fn_,
         force: f.vector(&g),
         torque_i: -g.lever_i * f.ft,
         torque_j: -g.lever_j * f.ft,
     })
 }
 
+/// Pairs per chunk. Chunking is fixed, independent of the thread count, so
+/// that chunk-wise sums are reduced in the same order on any pool.
+const PAIR_CHUNK: usize = 2048;
+
+/// Totals of one force evaluation, reduced in a fixed order.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ForceTotals {
+    /// Number of touching contacts.
+    pub contacts: usize,
+    /// Sum of the normal forces Σ f_n over contacts.
+    pub normal_force_sum: Real,
+}
+
+impl ForceTotals {
+    /// Mean normal force ⟨f_n⟩ (0 without contacts).
+    pub fn mean_normal_force(&self) -> Real {
+        if self.contacts == 0 {
+            0.0
+        } else {
+            self.normal_force_sum / self.contacts as Real
+        }
+    }
+
+    fn add(self, other: ForceTotals) -> ForceTotals {
+        ForceTotals {
+            contacts: self.contacts + other.contacts,
+            normal_force_sum: self.normal_force_sum + other.normal_force_sum,
+        }
+    }
+}
+
+/// Evaluates one chunk of pairs, handing each result to `sink`.
+fn evaluate_chunk(
+    slots: &mut [PairSlot],
+    pos: &[Vector],
+    inputs: &Inputs,
+    params: &ContactParams,
+    damped: bool,
+    seps: &mut [Separation],
+    mut sink: impl FnMut(usize, &PairSlot, Option<PairResult>),
+) -> ForceTotals {
+    let seps = &mut seps[..slots.len()];
+    separations(slots, pos, seps);
+    let mut totals = ForceTotals::default();
+    for (k, (slot, sep)) in slots.iter_mut().zip(seps.iter()).enumerate() {
+        let res = pair_kernel(slot, sep, inputs, params, damped);
+        if let Some(r) = &res {
+            totals.contacts += 1;
+            totals.normal_force_sum += r.normal_force;
+        }
+        sink(k, slot, res);
+    }
+    totals
+}
+
 /// Evaluates all contact forces and torques into `particles`, updating the
 /// contact history. The list must be up to date.
-pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, params: &ContactParams) {
+pub(crate) fn evaluate(
+    list: &mut NeighborList,
+    particles: &mut Particles,
+    params: &ContactParams,
+) -> ForceTotals {
     let damped = params.gamma_n != 0.0 || params.gamma_t != 0.0;
     let theta_ref = std::mem::take(&mut list.theta_ref);
+    let totals;
     {
         let ((pos, vel, omega, theta, radius, mass), (force, torque)) = particles.kernel_views();
         let inputs = Inputs {
@@ -120,32 +182,56 @@ pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, param
             radius,
             mass,
         };
-        let mut seps = vec![Separation::default(); list.pairs().len()];
         if rayon::current_num_threads() == 1 {
-            separations(list.pairs(), pos, &mut seps);
             force.fill(Vector::ZERO);
             torque.fill(0.0);
-            for (slot, sep) in list.pairs_mut().iter_mut().zip(&seps) {
-                if let Some(res) = pair_kernel(slot, sep, &inputs, params, damped) {
-                    let (i, j) = (slot.i as usize, slot.j as usize);
-                    force[i] += res.force;
-                    force[j] -= res.force;
-                    torque[i] += res.torque_i;
-                    torque[j] += res.torque_j;
-                }
+            let mut seps = vec![Separation::default(); PAIR_CHUNK];
+            let mut sum = ForceTotals::default();
+            for slots in list.pairs_mut().chunks_mut(PAIR_CHUNK) {
+                let t = evaluate_chunk(
+                    slots,
+                    pos,
+                    &inputs,
+                    params,
+                    damped,
+                    &mut seps,
+                    |_, slot, res| {
+                        if let Some(res) = res {
+                            let (i, j) = (slot.i as usize, slot.j as usize);
+                            force[i] += res.force;
+                            force[j] -= res.force;
+                            torque[i] += res.torque_i;
+                            torque[j] += res.torque_j;
+                        }
+                    },
+                );
+                sum = sum.add(t);
             }
+            totals = sum;
         } else {
             let mut buffer = vec![None; list.pairs().len()];
-            list.pairs_mut()
-                .par_chunks_mut(2048)
-                .zip(buffer.par_chunks_mut(2048))
-                .zip(seps.par_chunks_mut(2048))
-                .for_each(|((slots, out), seps)| {
-                    separations(slots, pos, seps);
-                    for ((slot, o), sep) in slots.iter_mut().zip(out.iter_mut()).zip(seps.iter()) {
-                        *o = pair_kernel(slot, sep, &inputs, params, damped);
-                    }
-                });
+            let partials: Vec<ForceTotals> = list
+                .pairs_mut()
+                .par_chunks_mut(PAIR_CHUNK)
+                .zip(buffer.par_chunks_mut(PAIR_CHUNK))
+                .map(|(slots, out)| {
+                    let mut seps = vec![Separation::default(); PAIR_CHUNK];
+                    evaluate_chunk(
+                        slots,
+                        pos,
+                        &inputs,
+                        params,
+                        damped,
+                        &mut seps,
+                        |k, _, res| {
+                            out[k] = res;
+                        },
+                    )
+                })
+                .collect();
+            totals = partials
+                .into_iter()
+                .fold(ForceTotals::default(), ForceTotals::add);
             let (start, gather) = list.gather_lists();
             force
                 .par_iter_mut()
@@ -175,4 +261,5 @@ pub(crate) fn evaluate(list: &mut NeighborList, particles: &mut Particles, param
     let mut theta_ref = theta_ref;
     theta_ref.copy_from_slice(particles.angles());
     list.theta_ref = theta_ref;
+    totals
 }

@@ -37,6 +37,7 @@ pub mod math;
 mod neighbors;
 pub mod observables;
 mod particles;
+pub mod reduce;
 mod system;
 
 pub use contact_law::{
@@ -45,6 +46,7 @@ pub use contact_law::{
 };
 pub use dynamics::DynamicsParams;
 pub use error::CoreError;
+pub use forces::ForceTotals;
 pub use math::{Image, Real, Vector};
 pub use neighbors::{ContactHistory, NeighborList, PairSlot};
 pub use particles::{Particles, ParticlesMut};

@@ -4,9 +4,10 @@ use dem_box::{AffineMap, Cell, CellError};
 use serde::{Deserialize, Serialize};
 
 use crate::contact_law::ContactParams;
+use crate::forces::{self, ForceTotals};
 use crate::math::Real;
 use crate::neighbors::{ContactHistory, NeighborList};
-use crate::{CoreError, Particles, forces};
+use crate::{CoreError, Particles};
 
 /// Whether the contact dashpots act in a force evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -112,14 +113,20 @@ impl System {
     ///
     /// Evaluating twice at the same configuration gives the same forces:
     /// the second spring increment is zero.
-    pub fn compute_forces(&mut self, dashpots: Dashpots) -> Result<(), CoreError> {
+    ///
+    /// Returns the number of contacts and the sum of their normal forces,
+    /// reduced in a fixed order (bit-identical for any thread count).
+    pub fn compute_forces(&mut self, dashpots: Dashpots) -> Result<ForceTotals, CoreError> {
         self.update_neighbors()?;
         let params = match dashpots {
             Dashpots::On => self.params,
             Dashpots::Off => self.params.without_damping(),
         };
-        forces::evaluate(&mut self.neighbors, &mut self.particles, &params);
-        Ok(())
+        Ok(forces::evaluate(
+            &mut self.neighbors,
+            &mut self.particles,
+            &params,
+        ))
     }
 
     /// Deforms the cell with `step` (any dem-box deformation), maps every

@@ -1,1 +1,54 @@
-//! placeholder
+//! # dem-relax: quasi-static relaxation of frictional disk packings
+//!
+//! [`Fire`] is FIRE 2.0 (semi-implicit Euler, Guénolé et al. 2020) over
+//! translations **and rotations**: power P = Σ F·v + T ω, velocity mixing over
+//! the combined (x, y, θ) vector, tangential springs evolving during the
+//! relaxation, no contact dashpots, and Δt_max derived from the stiffest
+//! mode. [`DampedDynamics`] relaxes with viscous damped dynamics behind the
+//! same [`Relaxer`] interface, for cross-checks.
+//!
+//! ## Criterion
+//! A state is relaxed when
+//!
+//! max_i |F_i| ≤ tol ⟨|f_n|⟩  and  max_i |T_i|/R_i ≤ tol ⟨|f_n|⟩,
+//!
+//! tol = 1e-8 by default, on the elastic forces at rest (no dashpots); a
+//! state with no contacts is relaxed by definition. Success is a
+//! [`RelaxReport`] in `Ok`; running out of iterations is
+//! [`RelaxError::NotConverged`] carrying the report.
+//!
+//! ## Reference
+//! E. Bitzek et al., PRL 97, 170201 (2006); J. Guénolé et al., Comput.
+//! Mater. Sci. 175, 109584 (2020).
+
+mod criterion;
+mod damped;
+mod error;
+mod fire;
+mod report;
+
+pub use criterion::Residuals;
+pub use damped::{DampedDynamics, DampedParams};
+pub use error::RelaxError;
+pub use fire::{Fire, FireParams, FireState, Mixing};
+pub use report::{RelaxReport, StopReason};
+
+use dem_core::System;
+
+/// Anything that brings a system to force balance.
+pub trait Relaxer {
+    /// Relaxes `sys` in place, leaving it at rest.
+    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError>;
+}
+
+impl Relaxer for Fire {
+    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError> {
+        Fire::relax(self, sys)
+    }
+}
+
+impl Relaxer for DampedDynamics {
+    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError> {
+        DampedDynamics::relax(self, sys)
+    }
+}

@@ -1,0 +1,51 @@
+//! The force-balance criterion and the residuals it measures.
+
+use dem_core::reduce::max_of;
+use dem_core::{ForceTotals, Real, System};
+use serde::{Deserialize, Serialize};
+
+/// Residuals of a state relative to its mean normal force:
+/// r_F = max_i |F_i| / ⟨f_n⟩ and r_T = max_i (|T_i|/R_i) / ⟨f_n⟩.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Residuals {
+    /// max_i |F_i| / ⟨f_n⟩.
+    pub force: Real,
+    /// max_i |T_i|/R_i / ⟨f_n⟩.
+    pub torque: Real,
+    /// ⟨f_n⟩ over contacts.
+    pub mean_normal_force: Real,
+    /// Number of contacts.
+    pub contacts: usize,
+}
+
+impl Residuals {
+    /// Residuals of the forces last evaluated on `sys`, with the totals that
+    /// evaluation returned. Without contacts both residuals are 0: a state
+    /// with no contacts is relaxed by definition.
+    pub fn of(sys: &System, totals: &ForceTotals) -> Residuals {
+        let p = sys.particles();
+        let mean = totals.mean_normal_force();
+        if totals.contacts == 0 || mean <= 0.0 {
+            return Residuals {
+                force: 0.0,
+                torque: 0.0,
+                mean_normal_force: 0.0,
+                contacts: totals.contacts,
+            };
+        }
+        let (f, t, r) = (p.forces(), p.torques(), p.radii());
+        let max_f = max_of(p.len(), |i| f[i].length());
+        let max_t = max_of(p.len(), |i| t[i].abs() / r[i]);
+        Residuals {
+            force: max_f / mean,
+            torque: max_t / mean,
+            mean_normal_force: mean,
+            contacts: totals.contacts,
+        }
+    }
+
+    /// Whether both residuals are at most `tol`.
+    pub fn converged(&self, tol: Real) -> bool {
+        self.force <= tol && self.torque <= tol
+    }
+}

@@ -1,0 +1,40 @@
+//! Errors of the relaxers.
+
+use crate::RelaxReport;
+
+/// Why a relaxation failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RelaxError {
+    /// The iteration budget ran out before the criterion was met.
+    #[error(
+        "not converged after {} iterations: force residual {:.3e}, torque residual {:.3e} (tolerance {:.1e})",
+        .report.iterations, .report.residuals.force, .report.residuals.torque, .report.tolerance
+    )]
+    NotConverged {
+        /// The state of the relaxation when it stopped.
+        report: RelaxReport,
+    },
+    /// FIRE kept going uphill (P ≤ 0) for more consecutive iterations than
+    /// allowed.
+    #[error("FIRE stuck: {} consecutive uphill steps after {} iterations", .uphill, .report.iterations)]
+    Stuck {
+        /// Consecutive uphill steps.
+        uphill: usize,
+        /// The state of the relaxation when it stopped.
+        report: RelaxReport,
+    },
+    /// A parameter is invalid.
+    #[error("relaxation parameter `{name}` = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// Which parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// Why.
+        reason: &'static str,
+    },
+    /// An error of the underlying system (e.g. the cell became too small).
+    #[error(transparent)]
+    Core(#[from] dem_core::CoreError),
+}

@@ -1,0 +1,405 @@
+//! FIRE 2.0 over translations and rotations of frictional disks.
+//!
+//! Generalised coordinates per disk are (x, y, θ) with forces (F, T) and
+//! inertia (m, m, I). One iteration, following Guénolé et al., Comput.
+//! Mater. Sci. 175, 109584 (2020) and LAMMPS `min_style fire`:
+//!
+//! 1. power P = Σ_i (F_i·v_i + T_i ω_i);
+//! 2. if P > 0 for more than N_delay steps: Δt ← min(f_inc Δt, Δt_max),
+//!    α ← f_α α; if P ≤ 0: α ← α_start, Δt ← max(f_dec Δt, Δt_min)
+//!    (not during the initial delay), optionally x ← x − ½Δt v, and
+//!    v = ω = 0;
+//! 3. semi-implicit Euler with mixing: v ← v + Δt F/m, ω ← ω + Δt T/I; if
+//!    P > 0, v ← (1 − α) v + α (|v|/|F|) F (and likewise ω with T) over the
+//!    combined vector; then x ← x + Δt′ v, θ ← θ + Δt′ ω, with Δt′ ≤ Δt
+//!    limiting every contact point's move |v| Δt′ + R |ω| Δt′ to `max_step`;
+//! 4. new forces, without dashpots (FIRE is its own dissipation); the
+//!    tangential springs evolve from the displacements of every step.
+//!
+//! Δt_max is derived from the stiffest mode, Δt_max = c √(m_min/k_max) with
+//! k_max = max(k_n, 2 k_t) (the rotational mode of a disk on a tangential
+//! spring has ω² = 2 k_t/m): see [`FireParams::dt_max_factor`].
+//!
+//! The relaxed state depends on the path because sliding is irreversible;
+//! the relaxer and its parameters are part of the protocol and are recorded
+//! with every run.
+
+use dem_core::reduce::{fixed_order_sum, max_of};
+use dem_core::{Dashpots, ForceTotals, Real, System};
+use serde::{Deserialize, Serialize};
+
+use crate::{RelaxError, RelaxReport, Residuals, StopReason};
+
+/// How FIRE mixes the velocity towards the force direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mixing {
+    /// Over the plain vector (v_x, v_y, ω) against (F_x, F_y, T), in units
+    /// r̄ = 1 (measured fastest).
+    Plain,
+    /// In the mass metric q = (√m x, √I θ): frame- and unit-consistent.
+    MassWeighted,
+}
+
+/// Parameters of FIRE 2.0. Defaults were measured on 2 000- and
+/// 20 000-disk packings with the paper's contact law (see docs/).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FireParams {
+    /// Convergence tolerance on both residuals (max |F|/⟨f_n⟩ and
+    /// max |T|/R/⟨f_n⟩). Default 1e-8.
+    pub tolerance: Real,
+    /// Iteration budget. Default 1 000 000.
+    pub max_iterations: usize,
+    /// c in Δt_max = c √(m_min/k_max). Default 0.35 (Δt_max ≈ 0.5 for the
+    /// paper's disks); above ≈ 0.5 FIRE restarts hundreds of times.
+    pub dt_max_factor: Real,
+    /// Δt_start = ratio · Δt_max. Default 0.2.
+    pub dt_start_ratio: Real,
+    /// Δt_min = ratio · Δt_max. Default 0.02.
+    pub dt_min_ratio: Real,
+    /// N_delay: steps with P > 0 before Δt may grow. Default 20.
+    pub n_delay: usize,
+    /// Δt growth factor f_inc. Default 1.1.
+    pub f_inc: Real,
+    /// Δt shrink factor f_dec. Default 0.5.
+    pub f_dec: Real,
+    /// α_start. Default 0.25.
+    pub alpha_start: Real,
+    /// α shrink factor f_α. Default 0.99.
+    pub f_alpha: Real,
+    /// Consecutive uphill steps before giving up. Default 2000.
+    pub max_uphill: usize,
+    /// Half step back on P ≤ 0. Default off (no measurable gain, and
+    /// sliding cannot be undone anyway).
+    pub half_step_back: bool,
+    /// No Δt/α reset during the first N_delay steps. Default on.
+    pub initial_delay: bool,
+    /// Mixing metric. Default [`Mixing::Plain`].
+    pub mixing: Mixing,
+    /// Largest move of any contact point per step, in r̄. Default 0.1.
+    pub max_step: Real,
+}
+
+impl Default for FireParams {
+    fn default() -> Self {
+        FireParams {
+            tolerance: 1e-8,
+            max_iterations: 1_000_000,
+            dt_max_factor: 0.35,
+            dt_start_ratio: 0.2,
+            dt_min_ratio: 0.02,
+            n_delay: 20,
+            f_inc: 1.1,
+            f_dec: 0.5,
+            alpha_start: 0.25,
+            f_alpha: 0.99,
+            max_uphill: 2000,
+            half_step_back: false,
+            initial_delay: true,
+            mixing: Mixing::Plain,
+            max_step: 0.1,
+        }
+    }
+}
+
+fn check(
+    name: &'static str,
+    value: Real,
+    ok: bool,
+    reason: &'static str,
+) -> Result<(), RelaxError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(RelaxError::InvalidParameter {
+            name,
+            value,
+            reason,
+        })
+    }
+}
+
+impl FireParams {
+    /// Checks every parameter's domain.
+    pub fn validate(&self) -> Result<(), RelaxError> {
+        check(
+            "tolerance",
+            self.tolerance,
+            self.tolerance > 0.0,
+            "must be positive",
+        )?;
+        check(
+            "dt_max_factor",
+            self.dt_max_factor,
+            self.dt_max_factor > 0.0,
+            "must be positive",
+        )?;
+        check(
+            "dt_start_ratio",
+            self.dt_start_ratio,
+            self.dt_start_ratio > 0.0 && self.dt_start_ratio <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check(
+            "dt_min_ratio",
+            self.dt_min_ratio,
+            self.dt_min_ratio > 0.0 && self.dt_min_ratio <= self.dt_start_ratio,
+            "must be in (0, dt_start_ratio]",
+        )?;
+        check("f_inc", self.f_inc, self.f_inc >= 1.0, "must be at least 1")?;
+        check(
+            "f_dec",
+            self.f_dec,
+            self.f_dec > 0.0 && self.f_dec < 1.0,
+            "must be in (0, 1)",
+        )?;
+        check(
+            "alpha_start",
+            self.alpha_start,
+            self.alpha_start > 0.0 && self.alpha_start < 1.0,
+            "must be in (0, 1)",
+        )?;
+        check(
+            "f_alpha",
+            self.f_alpha,
+            self.f_alpha > 0.0 && self.f_alpha <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check(
+            "max_step",
+            self.max_step,
+            self.max_step > 0.0,
+            "must be positive",
+        )
+    }
+
+    /// Δt_max = c √(m_min/k_max) for the disks and contact law of `sys`.
+    pub fn dt_max(&self, sys: &System) -> Real {
+        let m_min = sys
+            .particles()
+            .mass()
+            .iter()
+            .copied()
+            .fold(Real::INFINITY, Real::min);
+        let p = sys.params();
+        let k_max = p.kn.max(2.0 * p.kt());
+        if m_min.is_finite() {
+            self.dt_max_factor * (m_min / k_max).sqrt()
+        } else {
+            self.dt_max_factor
+        }
+    }
+}
+
+/// The state FIRE carries between iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FireState {
+    /// Current time step Δt.
+    pub dt: Real,
+    /// Largest allowed Δt.
+    pub dt_max: Real,
+    /// Smallest Δt the shrink may reach.
+    pub dt_min: Real,
+    /// Mixing parameter α.
+    pub alpha: Real,
+    /// Consecutive steps with P > 0.
+    pub n_positive: usize,
+    /// Consecutive steps with P ≤ 0.
+    pub n_negative: usize,
+    /// Iterations done.
+    pub iteration: usize,
+    /// Total restarts (steps with P ≤ 0).
+    pub restarts: usize,
+    /// Residuals after the last force evaluation.
+    pub residuals: Residuals,
+    /// Rebuild count of the neighbour list at the start.
+    pub builds_at_start: u64,
+}
+
+/// The FIRE 2.0 relaxer, shaped like an argmin solver:
+/// [`Fire::init`], [`Fire::next_iter`], [`Fire::terminate`], driven by
+/// [`Fire::relax`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Fire {
+    /// Its parameters.
+    pub params: FireParams,
+}
+
+fn evaluate(sys: &mut System) -> Result<(ForceTotals, Residuals), RelaxError> {
+    let totals = sys.compute_forces(Dashpots::Off)?;
+    let res = Residuals::of(sys, &totals);
+    Ok((totals, res))
+}
+
+impl Fire {
+    /// FIRE with the given parameters.
+    pub fn new(params: FireParams) -> Result<Fire, RelaxError> {
+        params.validate()?;
+        Ok(Fire { params })
+    }
+
+    /// Starts a relaxation: disks at rest, forces evaluated.
+    pub fn init(&self, sys: &mut System) -> Result<FireState, RelaxError> {
+        self.params.validate()?;
+        sys.particles_mut().stop();
+        let (_, residuals) = evaluate(sys)?;
+        let dt_max = self.params.dt_max(sys);
+        Ok(FireState {
+            dt: self.params.dt_start_ratio * dt_max,
+            dt_max,
+            dt_min: self.params.dt_min_ratio * dt_max,
+            alpha: self.params.alpha_start,
+            n_positive: 0,
+            n_negative: 0,
+            iteration: 0,
+            restarts: 0,
+            residuals,
+            builds_at_start: sys.neighbors().builds(),
+        })
+    }
+
+    /// Why to stop now, if the criterion is met.
+    pub fn terminate(&self, state: &FireState) -> Option<StopReason> {
+        if state.residuals.contacts == 0 {
+            Some(StopReason::NoContacts)
+        } else if state.residuals.converged(self.params.tolerance) {
+            Some(StopReason::Converged)
+        } else {
+            None
+        }
+    }
+
+    /// One FIRE 2.0 iteration.
+    pub fn next_iter(&self, sys: &mut System, state: &mut FireState) -> Result<(), RelaxError> {
+        let p = &self.params;
+        let mass_weighted = p.mixing == Mixing::MassWeighted;
+        let [power, v2, f2] = {
+            let q = sys.particles();
+            let (f, t, v, w, m, inr) = (
+                q.forces(),
+                q.torques(),
+                q.velocities(),
+                q.angular_velocities(),
+                q.mass(),
+                q.inertia(),
+            );
+            fixed_order_sum(q.len(), |i| {
+                let pw = f[i].dot(v[i]) + t[i] * w[i];
+                if mass_weighted {
+                    [
+                        pw,
+                        m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
+                        f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
+                    ]
+                } else {
+                    [
+                        pw,
+                        v[i].length_squared() + w[i] * w[i],
+                        f[i].length_squared() + t[i] * t[i],
+                    ]
+                }
+            })
+        };
+        let mix = power > 0.0;
+        if mix {
+            state.n_positive += 1;
+            state.n_negative = 0;
+            if state.n_positive > p.n_delay {
+                state.dt = (state.dt * p.f_inc).min(state.dt_max);
+                state.alpha *= p.f_alpha;
+            }
+        } else {
+            state.n_positive = 0;
+            state.n_negative += 1;
+            state.restarts += 1;
+            if state.n_negative > p.max_uphill {
+                return Err(RelaxError::Stuck {
+                    uphill: state.n_negative,
+                    report: self.report(sys, state, StopReason::Stuck),
+                });
+            }
+            if !(p.initial_delay && state.iteration < p.n_delay) {
+                state.alpha = p.alpha_start;
+                if state.dt * p.f_dec >= state.dt_min {
+                    state.dt *= p.f_dec;
+                }
+            }
+            let back = 0.5 * state.dt;
+            let q = sys.particles_mut().view_mut();
+            for i in 0..q.pos.len() {
+                if p.half_step_back {
+                    q.pos[i] -= back * q.vel[i];
+                    q.theta[i] -= back * q.omega[i];
+                }
+                q.vel[i] = dem_core::Vector::ZERO;
+                q.omega[i] = 0.0;
+            }
+        }
+        let dt = state.dt;
+        let (c1, c2) = if mix && f2 > 1e-300 {
+            (1.0 - state.alpha, state.alpha * (v2 / f2).sqrt())
+        } else {
+            (1.0, 0.0)
+        };
+        let q = sys.particles_mut().view_mut();
+        let n = q.pos.len();
+        for i in 0..n {
+            let (f, t, m, inr) = (q.force[i], q.torque[i], q.mass[i], q.inertia[i]);
+            let mut v = q.vel[i] + dt * f / m;
+            let mut w = q.omega[i] + dt * t / inr;
+            if mass_weighted {
+                v = c1 * v + c2 * f / m;
+                w = c1 * w + c2 * t / inr;
+            } else {
+                v = c1 * v + c2 * f;
+                w = c1 * w + c2 * t;
+            }
+            q.vel[i] = v;
+            q.omega[i] = w;
+        }
+        let (vel, omega, radius) = (&*q.vel, &*q.omega, q.radius);
+        let vmax = max_of(n, |i| vel[i].length() + radius[i] * omega[i].abs());
+        let dtx = if vmax * dt > p.max_step {
+            p.max_step / vmax
+        } else {
+            dt
+        };
+        for i in 0..n {
+            q.pos[i] += dtx * q.vel[i];
+            q.theta[i] += dtx * q.omega[i];
+        }
+        let (_, residuals) = evaluate(sys)?;
+        state.residuals = residuals;
+        state.iteration += 1;
+        Ok(())
+    }
+
+    fn report(&self, sys: &System, state: &FireState, reason: StopReason) -> RelaxReport {
+        RelaxReport {
+            iterations: state.iteration,
+            residuals: state.residuals,
+            tolerance: self.params.tolerance,
+            reason,
+            restarts: state.restarts,
+            rebuilds: sys.neighbors().builds() - state.builds_at_start,
+        }
+    }
+
+    /// Relaxes `sys` to the criterion, leaving it at rest. Non-convergence
+    /// within the budget is [`RelaxError::NotConverged`] with the report.
+    pub fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError> {
+        let mut state = self.init(sys)?;
+        loop {
+            if let Some(reason) = self.terminate(&state) {
+                sys.particles_mut().stop();
+                return Ok(self.report(sys, &state, reason));
+            }
+            if state.iteration >= self.params.max_iterations {
+                sys.particles_mut().stop();
+                return Err(RelaxError::NotConverged {
+                    report: self.report(sys, &state, StopReason::IterationBudget),
+                });
+            }
+            self.next_iter(sys, &mut state)?;
+        }
+    }
+}
