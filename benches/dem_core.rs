@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_main};
 use dem_core::lammps::read_data_file;
 use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
 
@@ -15,7 +15,13 @@ fn packing() -> System {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/lammps/pack20k.data");
     let d = read_data_file(path).expect("pack20k.data");
     // The contact law of the LAMMPS reference runs.
-    let params = ContactParams { kn: 1.0, kt_ratio: 0.5, mu: 0.5, gamma_n: 0.5, gamma_t: 0.25 };
+    let params = ContactParams {
+        kn: 1.0,
+        kt_ratio: 0.5,
+        mu: 0.5,
+        gamma_n: 0.5,
+        gamma_t: 0.25,
+    };
     let mut s = System::new(d.cell, d.particles, params, 0.3).expect("system");
     s.compute_forces(Dashpots::On).expect("forces");
     s
@@ -28,7 +34,10 @@ fn bench(c: &mut Criterion) {
     let contacts = base.neighbors().touching();
     eprintln!("pack20k: {n} disks, {pairs} list pairs, {contacts} contacts");
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let mut g = c.benchmark_group(format!("pack20k/{threads}-thread"));
         g.throughput(Throughput::Elements(n));
         // Installing the pool costs microseconds against milliseconds of work.
@@ -37,13 +46,25 @@ fn bench(c: &mut Criterion) {
             b.iter(|| pool.install(|| s.compute_forces(Dashpots::On).unwrap()))
         });
         let mut s = base.clone();
-        g.bench_function("rebuild", |b| b.iter(|| pool.install(|| s.rebuild_neighbors().unwrap())));
+        g.bench_function("rebuild", |b| {
+            b.iter(|| pool.install(|| s.rebuild_neighbors().unwrap()))
+        });
         let mut s = base.clone();
-        let dp = DynamicsParams { dt: 0.05, drag: 0.2, dashpots: Dashpots::On };
-        g.bench_function("step", |b| b.iter(|| pool.install(|| s.run_dynamics(&dp, 1).unwrap())));
+        let dp = DynamicsParams {
+            dt: 0.05,
+            drag: 0.2,
+            dashpots: Dashpots::On,
+        };
+        g.bench_function("step", |b| {
+            b.iter(|| pool.install(|| s.run_dynamics(&dp, 1).unwrap()))
+        });
         g.finish();
     }
 }
 
-criterion_group!(benches, bench);
+#[allow(missing_docs)]
+mod group {
+    criterion::criterion_group!(benches, super::bench);
+}
+use group::benches;
 criterion_main!(benches);
