@@ -1,5 +1,37 @@
-//! softshear: quasi-static DEM of sheared soft frictional disks (composition crate).
+//! # softshear
+//!
+//! Quasi-static discrete-element simulation of sheared, soft, frictional
+//! disks in 2D and the statistics of their contact forces. This crate
+//! composes the four libraries it re-exports:
+//!
+//! - [`dem_box`]: the deformable periodic cell;
+//! - [`dem_core`]: disks, the frictional contact law with tangential
+//!   history, neighbour lists, deterministic forces, observables;
+//! - [`dem_relax`]: FIRE 2.0 over translations and rotations;
+//! - [`forcestat`]: force statistics on plain contact samples;
+//!
+//! and adds the protocol of Boberski, Shaebani & Wolf (arXiv:1409.7804):
+//! a random non-overlapping packing ([`random_packing`]) is compressed
+//! isotropically by rescaling positions, relaxing after every step, until
+//! the mean overlap reaches a target; it is then sheared quasi-statically at
+//! constant area, a = L_y/L_x decreasing from 1 with γ = (1 − a²)/(2a),
+//! relaxing and storing the state after every step ([`run`], [`store`]).
+
 pub use dem_box;
 pub use dem_core;
 pub use dem_relax;
 pub use forcestat;
+
+mod config;
+mod error;
+mod packing;
+pub mod protocol;
+pub mod store;
+
+pub use config::{CompressionParams, RelaxerChoice, RunConfig, ShearParams};
+pub use error::{Error, Result};
+pub use packing::{PackingParams, random_packing};
+pub use protocol::{
+    CompressionRecord, CompressionState, Control, Observer, ShearRecord, Silent, run,
+};
+pub use store::{RunDir, Snapshot, Stage};

@@ -37,7 +37,8 @@ pub fn fixed_order_sum<const K: usize>(
         acc
     };
     let chunks = len.div_ceil(REDUCTION_CHUNK);
-    let partials: Vec<[Real; K]> = if rayon::current_num_threads() == 1 {
+    // Small ranges stay on this thread: waking workers costs more than the sum.
+    let partials: Vec<[Real; K]> = if rayon::current_num_threads() == 1 || chunks < 4 {
         (0..chunks).map(chunk_sum).collect()
     } else {
         (0..chunks).into_par_iter().map(chunk_sum).collect()
@@ -54,7 +55,7 @@ pub fn fixed_order_sum<const K: usize>(
 /// max_{i < len} term(i) (0 for an empty range); order does not matter for
 /// a maximum, so this is deterministic on any pool.
 pub fn max_of(len: usize, term: impl Fn(usize) -> Real + Sync + Send) -> Real {
-    if rayon::current_num_threads() == 1 {
+    if rayon::current_num_threads() == 1 || len < 4 * REDUCTION_CHUNK {
         (0..len).map(term).fold(0.0, Real::max)
     } else {
         (0..len)

@@ -16,6 +16,10 @@ pub struct Residuals {
     pub mean_normal_force: Real,
     /// Number of contacts.
     pub contacts: usize,
+    /// max_i |F_i| in force units k_n r̄.
+    pub max_force: Real,
+    /// max_i |T_i|/R_i in force units.
+    pub max_torque: Real,
 }
 
 impl Residuals {
@@ -31,6 +35,8 @@ impl Residuals {
                 torque: 0.0,
                 mean_normal_force: 0.0,
                 contacts: totals.contacts,
+                max_force: 0.0,
+                max_torque: 0.0,
             };
         }
         let (f, t, r) = (p.forces(), p.torques(), p.radii());
@@ -41,11 +47,16 @@ impl Residuals {
             torque: max_t / mean,
             mean_normal_force: mean,
             contacts: totals.contacts,
+            max_force: max_f,
+            max_torque: max_t,
         }
     }
 
-    /// Whether both residuals are at most `tol`.
-    pub fn converged(&self, tol: Real) -> bool {
-        self.force <= tol && self.torque <= tol
+    /// Whether both residuals are at most `tol`, or every force and torque
+    /// is below the absolute `floor` (a packing whose last overlaps are
+    /// vanishing, far below any force scale of interest).
+    pub fn converged(&self, tol: Real, floor: Real) -> bool {
+        (self.force <= tol && self.torque <= tol)
+            || (self.max_force <= floor && self.max_torque <= floor)
     }
 }

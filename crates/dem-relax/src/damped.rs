@@ -72,7 +72,7 @@ impl DampedDynamics {
             let residuals = Residuals::of(sys, &totals);
             let reason = if residuals.contacts == 0 {
                 Some(StopReason::NoContacts)
-            } else if residuals.converged(p.tolerance) {
+            } else if residuals.converged(p.tolerance, 1e-14) {
                 Some(StopReason::Converged)
             } else if iterations >= p.max_iterations {
                 Some(StopReason::IterationBudget)

@@ -77,6 +77,11 @@ pub struct FireParams {
     pub mixing: Mixing,
     /// Largest move of any contact point per step, in r̄. Default 0.1.
     pub max_step: Real,
+    /// Absolute force floor (units k_n r̄): a state whose every force and
+    /// torque/R is below it counts as relaxed even if its mean normal force
+    /// is vanishing too (an unjammed packing losing its last overlaps).
+    /// Default 1e-14.
+    pub force_floor: Real,
 }
 
 impl Default for FireParams {
@@ -97,6 +102,7 @@ impl Default for FireParams {
             initial_delay: true,
             mixing: Mixing::Plain,
             max_step: 0.1,
+            force_floor: 1e-14,
         }
     }
 }
@@ -261,7 +267,10 @@ impl Fire {
     pub fn terminate(&self, state: &FireState) -> Option<StopReason> {
         if state.residuals.contacts == 0 {
             Some(StopReason::NoContacts)
-        } else if state.residuals.converged(self.params.tolerance) {
+        } else if state
+            .residuals
+            .converged(self.params.tolerance, self.params.force_floor)
+        {
             Some(StopReason::Converged)
         } else {
             None

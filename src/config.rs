@@ -1,0 +1,181 @@
+//! The configuration of a run: everything that determines its result.
+
+use dem_core::ContactParams;
+use dem_relax::{DampedParams, FireParams};
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, PackingParams, Result};
+
+/// Which relaxer brings every quasi-static step to force balance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum RelaxerChoice {
+    /// FIRE 2.0 over translations and rotations (default).
+    Fire(FireParams),
+    /// Damped dynamics (for cross-checks; much slower).
+    Damped(DampedParams),
+}
+
+impl RelaxerChoice {
+    /// The convergence tolerance of the chosen relaxer.
+    pub fn tolerance(&self) -> f64 {
+        match self {
+            RelaxerChoice::Fire(p) => p.tolerance,
+            RelaxerChoice::Damped(p) => p.tolerance,
+        }
+    }
+
+    /// Sets the convergence tolerance.
+    pub fn set_tolerance(&mut self, tol: f64) {
+        match self {
+            RelaxerChoice::Fire(p) => p.tolerance = tol,
+            RelaxerChoice::Damped(p) => p.tolerance = tol,
+        }
+    }
+}
+
+/// Isotropic compression: rescale positions (radii fixed) and relax, with an
+/// adaptive step, until the mean overlap reaches its target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CompressionParams {
+    /// Target mean normal overlap ⟨δ⟩/r̄. Default 1e-2 (so ⟨f_n⟩ ≈ 1e-2 k_n r̄;
+    /// the literature uses 1e-4 to 1e-2, the paper does not say). Much
+    /// smaller overlaps leave the packing so close to jamming that pure shear
+    /// at constant area unjams it (static liquefaction) within γ ≈ 0.005,
+    /// long before the paper's saturation at γ ≈ 0.01.
+    pub target_overlap: f64,
+    /// Accepted relative deviation from the target. Default 0.02.
+    pub overlap_tolerance: f64,
+    /// First relative step dφ/φ. Default 0.01.
+    pub initial_step: f64,
+    /// Largest relative step dφ/φ. Default 0.02.
+    pub max_step: f64,
+    /// Smallest relative step before giving up. Default 1e-7.
+    pub min_step: f64,
+}
+
+impl Default for CompressionParams {
+    fn default() -> Self {
+        CompressionParams {
+            target_overlap: 1e-2,
+            overlap_tolerance: 0.02,
+            initial_step: 0.01,
+            max_step: 0.02,
+            min_step: 1e-7,
+        }
+    }
+}
+
+/// Quasi-static pure shear at constant area: γ = k Δγ for k = 0, 1, …, up to
+/// γ_max, with a = L_y/L_x = √(1 + γ²) − γ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShearParams {
+    /// Largest strain γ_max. Default 0.03 (the saturated regime γ ≳ 0.01 is
+    /// covered twice over).
+    pub gamma_max: f64,
+    /// Strain step Δγ. Default 5e-4 (10 states below γ₀ ≈ 0.005; 61 states).
+    pub dgamma: f64,
+}
+
+impl Default for ShearParams {
+    fn default() -> Self {
+        ShearParams {
+            gamma_max: 0.03,
+            dgamma: 5e-4,
+        }
+    }
+}
+
+impl ShearParams {
+    /// Number of shear steps after γ = 0.
+    pub fn steps(&self) -> usize {
+        (self.gamma_max / self.dgamma).round() as usize
+    }
+}
+
+/// Everything that determines a run: a run is a pure function of it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// The initial random packing (N, seed, radii, starting φ).
+    pub packing: PackingParams,
+    /// The contact law.
+    pub contact: ContactParams,
+    /// Verlet skin. Default 0.3.
+    pub skin: f64,
+    /// The relaxer.
+    pub relaxer: RelaxerChoice,
+    /// The compression.
+    pub compression: CompressionParams,
+    /// The shear.
+    pub shear: ShearParams,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            packing: PackingParams::default(),
+            contact: ContactParams::default(),
+            skin: 0.3,
+            relaxer: RelaxerChoice::Fire(FireParams::default()),
+            compression: CompressionParams::default(),
+            shear: ShearParams::default(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// The paper's size: 20 000 disks, otherwise the defaults.
+    pub fn paper() -> RunConfig {
+        let mut c = RunConfig::default();
+        c.packing.n = 20_000;
+        c
+    }
+
+    /// Checks the values that the lower crates do not check themselves.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &'static str, value: f64, reason: &str| {
+            Err(Error::Config {
+                field,
+                value: value.to_string(),
+                reason: reason.into(),
+            })
+        };
+        self.contact.validate()?;
+        let c = &self.compression;
+        if !(c.target_overlap > 0.0 && c.target_overlap < 0.1) {
+            return bad("target_overlap", c.target_overlap, "must be in (0, 0.1)");
+        }
+        if !(c.overlap_tolerance > 0.0 && c.overlap_tolerance < 0.5) {
+            return bad(
+                "overlap_tolerance",
+                c.overlap_tolerance,
+                "must be in (0, 0.5)",
+            );
+        }
+        if !(c.min_step > 0.0
+            && c.min_step <= c.initial_step
+            && c.initial_step <= c.max_step
+            && c.max_step < 0.2)
+        {
+            return bad(
+                "initial_step",
+                c.initial_step,
+                "need 0 < min_step ≤ initial_step ≤ max_step < 0.2",
+            );
+        }
+        let s = &self.shear;
+        if !(s.dgamma > 0.0 && s.dgamma.is_finite()) {
+            return bad("dgamma", s.dgamma, "must be positive");
+        }
+        if !(s.gamma_max >= 0.0 && s.gamma_max < 1.0) {
+            return bad("gamma_max", s.gamma_max, "must be in [0, 1)");
+        }
+        if !(self.skin > 0.0 && self.skin < 2.0) {
+            return bad("skin", self.skin, "must be in (0, 2)");
+        }
+        let tol = self.relaxer.tolerance();
+        if !(tol > 0.0 && tol < 1.0) {
+            return bad("tolerance", tol, "must be in (0, 1)");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,86 @@
+//! Errors of the protocol, the store and the pipeline.
+
+use std::path::PathBuf;
+
+/// What went wrong in a softshear run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A configuration value is invalid.
+    #[error("configuration: `{field}` = {value} is invalid: {reason}")]
+    Config {
+        /// Which field.
+        field: &'static str,
+        /// Its value, as text.
+        value: String,
+        /// Why.
+        reason: String,
+    },
+    /// Random placement could not fit the disks.
+    #[error(
+        "could not place disk {index} of {n} without overlap at packing fraction {phi} after {attempts} attempts; lower the starting packing fraction"
+    )]
+    Placement {
+        /// Index of the disk that failed.
+        index: usize,
+        /// Number of disks.
+        n: usize,
+        /// Starting packing fraction.
+        phi: f64,
+        /// Attempts made.
+        attempts: usize,
+    },
+    /// The output directory holds a run with a different configuration.
+    #[error("{dir}: holds a run with a different configuration ({what}); use another directory")]
+    ConfigMismatch {
+        /// The directory.
+        dir: PathBuf,
+        /// What differs.
+        what: String,
+    },
+    /// A stored file is corrupt or of an unknown format version.
+    #[error("{path}: {message}")]
+    Store {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// An I/O error.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A relaxation failed.
+    #[error("relaxation of {stage}: {source}")]
+    Relax {
+        /// Which state (e.g. `compression step 12`).
+        stage: String,
+        /// The error.
+        source: dem_relax::RelaxError,
+    },
+    /// An error of the periodic cell.
+    #[error(transparent)]
+    Cell(#[from] dem_box::CellError),
+    /// An error of the DEM core.
+    #[error(transparent)]
+    Core(#[from] dem_core::CoreError),
+    /// An error of the statistics.
+    #[error(transparent)]
+    Stat(#[from] forcestat::ForcestatError),
+}
+
+impl Error {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Error {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// Result alias of the softshear crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

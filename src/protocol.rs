@@ -1,0 +1,383 @@
+//! The quasi-static protocol: random packing → isotropic compression to a
+//! target mean overlap → pure shear at constant area, relaxing after every
+//! step and storing every shear state.
+//!
+//! A run is a pure function of its [`RunConfig`]: it can be interrupted at
+//! any point and resumed from its output directory, and produces exactly
+//! (bit for bit) what an uninterrupted run produces. To make that hold, the
+//! running system is rebuilt from every state it stores, so the resumed and
+//! the uninterrupted run continue from identical data.
+
+use dem_box::aspect_from_strain;
+use dem_core::System;
+use dem_relax::{DampedDynamics, Fire, RelaxReport};
+use serde::{Deserialize, Serialize};
+
+use crate::store::{RunDir, Snapshot, Stage, write_atomic};
+use crate::{Error, RelaxerChoice, Result, RunConfig, random_packing};
+
+/// Whether to go on after a stored state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Stop after this state (it is stored; a later run resumes from it).
+    Stop,
+}
+
+/// One line of the compression log.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CompressionRecord {
+    /// Step number (accepted and rejected steps count).
+    pub step: usize,
+    /// Packing fraction φ after the step.
+    pub packing_fraction: f64,
+    /// Relative step dφ/φ tried.
+    pub relative_step: f64,
+    /// Pressure after relaxation.
+    pub pressure: f64,
+    /// Coordination number Z over all disks.
+    pub z: f64,
+    /// Coordination number without rattlers.
+    pub z_without_rattlers: f64,
+    /// Mean overlap ⟨δ⟩.
+    pub mean_overlap: f64,
+    /// Relaxation iterations.
+    pub iterations: usize,
+    /// Whether the step was kept (false: overshot the target, undone).
+    pub accepted: bool,
+}
+
+/// The compression's adaptive-step state and log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct CompressionState {
+    /// Steps tried so far.
+    pub steps: usize,
+    /// Relative step to try next.
+    pub next_step: f64,
+    /// Last accepted jammed state (φ, ⟨δ⟩), for the linear extrapolation.
+    pub last_jammed: Option<(f64, f64)>,
+    /// Whether the target is reached.
+    pub done: bool,
+    /// Every step tried.
+    pub log: Vec<CompressionRecord>,
+}
+
+/// Summary of one stored shear state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShearRecord {
+    /// State number.
+    pub step: usize,
+    /// Strain γ = (1 − a²)/(2a) of the cell.
+    pub gamma: f64,
+    /// Aspect ratio a = L_y/L_x.
+    pub aspect: f64,
+    /// Pressure p.
+    pub pressure: f64,
+    /// Shear stress τ.
+    pub shear_stress: f64,
+    /// τ/p.
+    pub stress_ratio: f64,
+    /// Direction of the major principal stress, degrees from x.
+    pub major_axis_deg: f64,
+    /// Coordination number Z.
+    pub z: f64,
+    /// Coordination without rattlers.
+    pub z_without_rattlers: f64,
+    /// Mean overlap.
+    pub mean_overlap: f64,
+    /// Fraction of sliding contacts.
+    pub sliding_fraction: f64,
+    /// Relaxation iterations (0 for the compressed state's record).
+    pub iterations: usize,
+    /// Final force residual max|F|/⟨f_n⟩.
+    pub residual_force: f64,
+    /// Final torque residual max|T|/R/⟨f_n⟩.
+    pub residual_torque: f64,
+}
+
+/// Receives progress of a run (all methods have no-op defaults).
+pub trait Observer: Send {
+    /// Compression starts (or resumes) at packing fraction `phi`.
+    fn compression_start(&mut self, _phi: f64, _target_overlap: f64) {}
+    /// A compression step finished (its checkpoint is stored).
+    fn compression_step(&mut self, _record: &CompressionRecord) -> Control {
+        Control::Continue
+    }
+    /// Shear starts (or resumes) with `done` of `total` states stored.
+    fn shear_start(&mut self, _done: usize, _total: usize) {}
+    /// A shear state was stored.
+    fn shear_state(&mut self, _record: &ShearRecord) -> Control {
+        Control::Continue
+    }
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Silent;
+impl Observer for Silent {}
+
+fn relax(
+    sys: &mut System,
+    choice: &RelaxerChoice,
+    stage: impl Fn() -> String,
+) -> Result<RelaxReport> {
+    let res = match choice {
+        RelaxerChoice::Fire(p) => Fire { params: *p }.relax(sys),
+        RelaxerChoice::Damped(p) => DampedDynamics { params: *p }.relax(sys),
+    };
+    res.map_err(|source| Error::Relax {
+        stage: stage(),
+        source,
+    })
+}
+
+fn write_csv<T: Serialize>(path: &std::path::Path, rows: &[T], header: &str) -> Result<()> {
+    let mut s = String::from(header);
+    s.push('\n');
+    for r in rows {
+        let v = serde_json::to_value(r).expect("records serialise");
+        let line: Vec<String> = header
+            .split(',')
+            .map(|k| match &v[k] {
+                serde_json::Value::Bool(b) => b.to_string(),
+                serde_json::Value::Number(n) => n.to_string(),
+                other => other.to_string(),
+            })
+            .collect();
+        s.push_str(&line.join(","));
+        s.push('\n');
+    }
+    write_atomic(path, s.as_bytes())
+}
+
+const COMPRESSION_HEADER: &str = "step,packing_fraction,relative_step,pressure,z,z_without_rattlers,mean_overlap,iterations,accepted";
+const SHEAR_HEADER: &str = "step,gamma,aspect,pressure,shear_stress,stress_ratio,major_axis_deg,z,z_without_rattlers,mean_overlap,sliding_fraction,iterations,residual_force,residual_torque";
+
+fn shear_record(sys: &System, step: usize, report: Option<&RelaxReport>) -> ShearRecord {
+    let s = sys.summary();
+    ShearRecord {
+        step,
+        gamma: sys.cell().pure_shear_strain(),
+        aspect: sys.cell().aspect_ratio(),
+        pressure: s.stress.pressure,
+        shear_stress: s.stress.shear,
+        stress_ratio: if s.stress.pressure > 0.0 {
+            s.stress.ratio()
+        } else {
+            0.0
+        },
+        major_axis_deg: s.stress.major_axis.to_degrees(),
+        z: s.coordination.z,
+        z_without_rattlers: s.coordination.z_without_rattlers,
+        mean_overlap: s.mean_overlap,
+        sliding_fraction: s.sliding_fraction,
+        iterations: report.map_or(0, |r| r.iterations),
+        residual_force: report.map_or(0.0, |r| r.residuals.force),
+        residual_torque: report.map_or(0.0, |r| r.residuals.torque),
+    }
+}
+
+/// Runs (or resumes) the whole protocol into `dir`. Returns the number of
+/// stored shear states (0 if the observer stopped it during compression).
+///
+/// ```no_run
+/// let config = softshear::RunConfig::default();
+/// let n = softshear::run(&config, "out/pure_shear", &mut softshear::Silent).unwrap();
+/// assert_eq!(n, config.shear.steps() + 1);
+/// ```
+pub fn run(
+    config: &RunConfig,
+    dir: impl AsRef<std::path::Path>,
+    obs: &mut dyn Observer,
+) -> Result<usize> {
+    config.validate()?;
+    let store = RunDir::new(dir.as_ref());
+    store.claim(config)?;
+    let total = config.shear.steps() + 1;
+    let stored = store.stored_states()?;
+    let mut snap = match stored.last() {
+        Some(&k) => store.load_state(k)?,
+        None => match compress(config, &store, obs)? {
+            Some(s) => s,
+            None => return Ok(0),
+        },
+    };
+    let Stage::Shear { mut step } = snap.stage else {
+        return Err(Error::Store {
+            path: store.root().join("states"),
+            message: format!("a stored shear state is labelled {:?}", snap.stage),
+        });
+    };
+    obs.shear_start(step + 1, total);
+    while step + 1 < total {
+        step += 1;
+        let mut sys = snap.system()?;
+        let gamma = step as f64 * config.shear.dgamma;
+        sys.deform(|c| c.pure_shear_to_aspect(aspect_from_strain(gamma)))?;
+        let report = relax(&mut sys, &config.relaxer, || {
+            format!("shear state {step} (γ = {gamma})")
+        })?;
+        let mut log = snap.shear_log.clone();
+        let record = shear_record(&sys, step, Some(&report));
+        log.push(record);
+        snap = Snapshot::of(
+            &sys,
+            config,
+            Stage::Shear { step },
+            &snap.compression,
+            &log,
+            Some(report),
+        );
+        snap.save(&store.state_path(step))?;
+        write_csv(&store.root().join("shear.csv"), &log, SHEAR_HEADER)?;
+        if obs.shear_state(&record) == Control::Stop {
+            break;
+        }
+    }
+    Ok(step + 1)
+}
+
+/// Compression from the random packing (or the checkpoint) to the target
+/// overlap; stores and returns the γ = 0 shear state (`None` if stopped).
+fn compress(
+    config: &RunConfig,
+    store: &RunDir,
+    obs: &mut dyn Observer,
+) -> Result<Option<Snapshot>> {
+    let c = &config.compression;
+    let ckpt = store.compression_path();
+    let mut snap = if ckpt.exists() {
+        Snapshot::load(&ckpt)?
+    } else {
+        let (cell, particles) = random_packing(&config.packing)?;
+        let mut sys = System::new(cell, particles, config.contact, config.skin)?;
+        let report = relax(&mut sys, &config.relaxer, || "the random packing".into())?;
+        let state = CompressionState {
+            next_step: c.initial_step,
+            ..Default::default()
+        };
+        Snapshot::of(
+            &sys,
+            config,
+            Stage::Compression { step: 0 },
+            &state,
+            &[],
+            Some(report),
+        )
+    };
+    obs.compression_start(
+        snap.particles.disk_area() / snap.cell.area(),
+        c.target_overlap,
+    );
+    let target = c.target_overlap;
+    while !snap.compression.done {
+        let mut state = snap.compression.clone();
+        let mut sys = snap.system()?;
+        let phi0 = sys.packing_fraction();
+        let mut rel = state.next_step;
+        // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
+        if let Some((phi_j, delta_j)) = state.last_jammed {
+            let delta_now = sys.summary().mean_overlap;
+            if delta_now > 0.0 && phi0 > phi_j && delta_now > delta_j {
+                let slope = (delta_now - delta_j) / (phi0 - phi_j);
+                rel = rel.min((target - delta_now) / slope / phi0);
+            } else if delta_now > 0.0 && delta_now < target {
+                rel = rel.min(c.max_step);
+            }
+        }
+        let rel = rel.clamp(c.min_step, c.max_step);
+        // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
+        sys.deform(|cell| cell.scale(1.0 / (1.0 + rel).sqrt()))?;
+        state.steps += 1;
+        let step = state.steps;
+        let report = relax(&mut sys, &config.relaxer, || {
+            format!("compression step {step}")
+        })?;
+        let s = sys.summary();
+        let overshoot = s.mean_overlap > target * (1.0 + c.overlap_tolerance);
+        let record = CompressionRecord {
+            step,
+            packing_fraction: sys.packing_fraction(),
+            relative_step: rel,
+            pressure: s.stress.pressure,
+            z: s.coordination.z,
+            z_without_rattlers: s.coordination.z_without_rattlers,
+            mean_overlap: s.mean_overlap,
+            iterations: report.iterations,
+            accepted: !overshoot,
+        };
+        state.log.push(record);
+        if overshoot {
+            if rel <= c.min_step {
+                return Err(Error::Config {
+                    field: "min_step",
+                    value: c.min_step.to_string(),
+                    reason: format!(
+                        "compression cannot approach ⟨δ⟩ = {target} (reached {} at the smallest step)",
+                        s.mean_overlap
+                    ),
+                });
+            }
+            // Undo: keep the previous state, retry with half the step.
+            state.next_step = 0.5 * rel;
+            snap.compression = state;
+        } else {
+            let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
+            if jammed {
+                state.last_jammed = Some((phi0, snap_overlap(&snap)));
+            }
+            state.done = s.mean_overlap >= target * (1.0 - c.overlap_tolerance);
+            state.next_step = if jammed {
+                rel.max(c.min_step)
+            } else {
+                (1.5 * rel).min(c.max_step)
+            };
+            snap = Snapshot::of(
+                &sys,
+                config,
+                Stage::Compression { step },
+                &state,
+                &[],
+                Some(report),
+            );
+        }
+        snap.save(&ckpt)?;
+        write_csv(
+            &store.root().join("compression.csv"),
+            &snap.compression.log,
+            COMPRESSION_HEADER,
+        )?;
+        if obs.compression_step(&record) == Control::Stop {
+            return Ok(None);
+        }
+    }
+    // The compressed state is shear state 0.
+    let sys = snap.system()?;
+    let record = shear_record(&sys, 0, snap.relax.as_ref());
+    let state0 = Snapshot::of(
+        &sys,
+        config,
+        Stage::Shear { step: 0 },
+        &snap.compression,
+        &[record],
+        snap.relax,
+    );
+    state0.save(&store.state_path(0))?;
+    write_csv(
+        &store.root().join("shear.csv"),
+        &state0.shear_log,
+        SHEAR_HEADER,
+    )?;
+    obs.shear_state(&record);
+    Ok(Some(state0))
+}
+
+fn snap_overlap(snap: &Snapshot) -> f64 {
+    snap.compression
+        .log
+        .iter()
+        .rev()
+        .find(|r| r.accepted)
+        .map_or(0.0, |r| r.mean_overlap)
+}

@@ -1,0 +1,263 @@
+//! The snapshot store: every relaxed state of a run, written atomically.
+//!
+//! Layout of an output directory:
+//!
+//! | file | content |
+//! |---|---|
+//! | `config.json` | the [`RunConfig`] (a resumed run must match it) |
+//! | `compression.bin` | checkpoint of the compression (latest accepted state) |
+//! | `compression.csv` | one line per compression step |
+//! | `states/state_NNNN.bin` | the relaxed state at γ = N Δγ (N = 0 is the compressed state) |
+//! | `shear.csv` | one line per stored state |
+//!
+//! Each `.bin` is a [`Snapshot`] encoded with serde + bincode 2 (standard
+//! configuration), with a format version. Files are written to a temporary
+//! name and renamed, so a file is either complete or absent.
+
+use std::path::{Path, PathBuf};
+
+use dem_box::Cell;
+use dem_core::{ContactHistory, Particles, System};
+use dem_relax::RelaxReport;
+use serde::{Deserialize, Serialize};
+
+use crate::protocol::{CompressionState, ShearRecord};
+use crate::{Error, Result, RunConfig};
+
+/// Version of the snapshot format; bumped on incompatible changes.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Which part of the protocol a snapshot belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    /// An accepted compression step.
+    Compression {
+        /// Step number.
+        step: usize,
+    },
+    /// A stored shear state, γ = step · Δγ.
+    Shear {
+        /// State number (0 = the compressed state).
+        step: usize,
+    },
+}
+
+/// One relaxed state with everything needed to continue from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// [`FORMAT_VERSION`] at writing.
+    pub format_version: u32,
+    /// The run's configuration.
+    pub config: RunConfig,
+    /// Where in the protocol.
+    pub stage: Stage,
+    /// Pure-shear strain γ of the cell.
+    pub gamma: f64,
+    /// The cell.
+    pub cell: Cell,
+    /// The disks (positions, angles, wrap counters; at rest).
+    pub particles: Particles,
+    /// The tangential history of every contact.
+    pub history: Vec<ContactHistory>,
+    /// The compression's log and adaptive-step state.
+    pub compression: CompressionState,
+    /// Summary of every shear state up to this one.
+    pub shear_log: Vec<ShearRecord>,
+    /// The relaxation that produced this state.
+    pub relax: Option<RelaxReport>,
+}
+
+impl Snapshot {
+    /// The snapshot of `sys` at the given stage.
+    pub fn of(
+        sys: &System,
+        config: &RunConfig,
+        stage: Stage,
+        compression: &CompressionState,
+        shear_log: &[ShearRecord],
+        relax: Option<RelaxReport>,
+    ) -> Snapshot {
+        Snapshot {
+            format_version: FORMAT_VERSION,
+            config: *config,
+            stage,
+            gamma: sys.cell().pure_shear_strain(),
+            cell: sys.cell().clone(),
+            particles: sys.particles().clone(),
+            history: sys.history(),
+            compression: compression.clone(),
+            shear_log: shear_log.to_vec(),
+            relax,
+        }
+    }
+
+    /// Rebuilds the system (neighbour list and history) from the snapshot.
+    pub fn system(&self) -> Result<System> {
+        Ok(System::from_parts(
+            self.cell.clone(),
+            self.particles.clone(),
+            self.config.contact,
+            self.config.skin,
+            &self.history,
+        )?)
+    }
+
+    /// Encodes with bincode 2.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        bincode::serde::encode_to_vec(self, bincode::config::standard())
+            .expect("snapshot types serialise infallibly")
+    }
+
+    /// Decodes, checking the format version; `path` names the source in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Snapshot> {
+        let (snap, _): (Snapshot, usize) =
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard()).map_err(|e| {
+                Error::Store {
+                    path: path.to_path_buf(),
+                    message: format!("not a softshear snapshot of format {FORMAT_VERSION}: {e}"),
+                }
+            })?;
+        if snap.format_version != FORMAT_VERSION {
+            return Err(Error::Store {
+                path: path.to_path_buf(),
+                message: format!(
+                    "snapshot format {} is not the supported {FORMAT_VERSION}",
+                    snap.format_version
+                ),
+            });
+        }
+        Ok(snap)
+    }
+
+    /// Writes the snapshot atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        write_atomic(path, &self.to_bytes())
+    }
+
+    /// Reads a snapshot file.
+    pub fn load(path: &Path) -> Result<Snapshot> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Snapshot::from_bytes(&bytes, path)
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
+    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// The files of one output directory.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunDir {
+    root: PathBuf,
+}
+
+impl RunDir {
+    /// The store rooted at `root` (created on first write).
+    pub fn new(root: impl Into<PathBuf>) -> RunDir {
+        RunDir { root: root.into() }
+    }
+
+    /// The directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// `config.json`.
+    pub fn config_path(&self) -> PathBuf {
+        self.root.join("config.json")
+    }
+
+    /// `compression.bin`.
+    pub fn compression_path(&self) -> PathBuf {
+        self.root.join("compression.bin")
+    }
+
+    /// `states/state_NNNN.bin` of shear state `step`.
+    pub fn state_path(&self, step: usize) -> PathBuf {
+        self.root
+            .join("states")
+            .join(format!("state_{step:04}.bin"))
+    }
+
+    /// Numbers of the stored shear states, ascending.
+    pub fn stored_states(&self) -> Result<Vec<usize>> {
+        let dir = self.root.join("states");
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            return Ok(Vec::new());
+        };
+        let mut out = Vec::new();
+        for entry in rd {
+            let entry = entry.map_err(|e| Error::io(&dir, e))?;
+            let name = entry.file_name();
+            let name = name.to_string_lossy();
+            if let Some(num) = name
+                .strip_prefix("state_")
+                .and_then(|s| s.strip_suffix(".bin"))
+            {
+                if let Ok(k) = num.parse() {
+                    out.push(k);
+                }
+            }
+        }
+        out.sort_unstable();
+        Ok(out)
+    }
+
+    /// Loads shear state `step`.
+    pub fn load_state(&self, step: usize) -> Result<Snapshot> {
+        Snapshot::load(&self.state_path(step))
+    }
+
+    /// Writes `config.json`, or checks that an existing one equals `config`.
+    pub fn claim(&self, config: &RunConfig) -> Result<()> {
+        let path = self.config_path();
+        let text = serde_json::to_string_pretty(config).expect("config serialises");
+        match std::fs::read_to_string(&path) {
+            Ok(existing) => {
+                let old: RunConfig = serde_json::from_str(&existing).map_err(|e| Error::Store {
+                    path: path.clone(),
+                    message: format!("unreadable run configuration: {e}"),
+                })?;
+                if old != *config {
+                    let a = serde_json::to_value(old).expect("config serialises");
+                    let b = serde_json::to_value(config).expect("config serialises");
+                    return Err(Error::ConfigMismatch {
+                        dir: self.root.clone(),
+                        what: first_difference(&a, &b, ""),
+                    });
+                }
+                Ok(())
+            }
+            Err(_) => write_atomic(&path, text.as_bytes()),
+        }
+    }
+}
+
+fn first_difference(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> String {
+    match (a, b) {
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+            for (k, va) in x {
+                match y.get(k) {
+                    Some(vb) if vb == va => {}
+                    Some(vb) => return first_difference(va, vb, &format!("{at}.{k}")),
+                    None => return format!("{at}.{k} missing"),
+                }
+            }
+            format!("{at}: extra fields")
+        }
+        _ => format!("{}: stored {a}, requested {b}", at.trim_start_matches('.')),
+    }
+}
