@@ -12,7 +12,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::math::Real;
+use rayon::prelude::*;
+
+use crate::math::{Real, Vector};
 use crate::{CoreError, Dashpots, System};
 
 /// Settings of the damped velocity-Verlet integrator.
@@ -57,12 +59,70 @@ impl DynamicsParams {
     }
 }
 
-fn half_kick(sys: &mut System, dt: Real, drag: Real) {
+/// Disks per parallel chunk of the integrator loops (element-wise updates,
+/// so the chunking does not change any result).
+const CHUNK: usize = 2048;
+
+/// Which updates one pass over the disks applies, in this order.
+#[derive(Clone, Copy)]
+struct Pass {
+    /// Half kicks (0, 1 or 2: the closing kick of one step and the opening
+    /// kick of the next use the same forces).
+    kicks: u8,
+    /// Whether the drift follows.
+    drift: bool,
+}
+
+/// Chunk index with (velocities, ω) and (positions, θ) of the chunk.
+type ChunkRefs<'a> = (
+    usize,
+    (
+        (&'a mut [Vector], &'a mut [Real]),
+        (&'a mut [Vector], &'a mut [Real]),
+    ),
+);
+
+/// One fused pass of half kicks v ← v + ½Δt (F/m − c v) (and likewise ω)
+/// and an optional drift r ← r + Δt v, θ ← θ + Δt ω, in parallel chunks.
+fn integrate(sys: &mut System, dt: Real, drag: Real, pass: Pass) {
     let p = sys.particles_mut().view_mut();
     let h = 0.5 * dt;
-    for i in 0..p.vel.len() {
-        p.vel[i] += h * (p.force[i] / p.mass[i] - drag * p.vel[i]);
-        p.omega[i] += h * (p.torque[i] / p.inertia[i] - drag * p.omega[i]);
+    let (force, torque, mass, inertia) = (p.force, p.torque, p.mass, p.inertia);
+    let chunk = |(c, ((vel, omega), (pos, theta))): ChunkRefs| {
+        let base = c * CHUNK;
+        for k in 0..vel.len() {
+            let i = base + k;
+            let (mut v, mut w) = (vel[k], omega[k]);
+            for _ in 0..pass.kicks {
+                v += h * (force[i] / mass[i] - drag * v);
+                w += h * (torque[i] / inertia[i] - drag * w);
+            }
+            vel[k] = v;
+            omega[k] = w;
+            if pass.drift {
+                pos[k] += dt * v;
+                theta[k] += dt * w;
+            }
+        }
+    };
+    if rayon::current_num_threads() == 1 {
+        p.vel
+            .chunks_mut(CHUNK)
+            .zip(p.omega.chunks_mut(CHUNK))
+            .zip(p.pos.chunks_mut(CHUNK).zip(p.theta.chunks_mut(CHUNK)))
+            .enumerate()
+            .for_each(chunk);
+    } else {
+        p.vel
+            .par_chunks_mut(CHUNK)
+            .zip(p.omega.par_chunks_mut(CHUNK))
+            .zip(
+                p.pos
+                    .par_chunks_mut(CHUNK)
+                    .zip(p.theta.par_chunks_mut(CHUNK)),
+            )
+            .enumerate()
+            .for_each(chunk);
     }
 }
 
@@ -70,26 +130,37 @@ impl System {
     /// Advances the system by `steps` damped velocity-Verlet steps.
     /// Forces must have been evaluated at the current state (call
     /// [`System::compute_forces`] once before the first call).
+    ///
+    /// The closing half kick of a step and the opening half kick and drift
+    /// of the next are applied in one pass over the disks; the arithmetic is
+    /// that of separate passes.
     pub fn run_dynamics(&mut self, params: &DynamicsParams, steps: usize) -> Result<(), CoreError> {
         params.validate()?;
-        for _ in 0..steps {
-            self.dynamics_step(params)?;
-        }
-        Ok(())
-    }
-
-    fn dynamics_step(&mut self, params: &DynamicsParams) -> Result<(), CoreError> {
-        let dt = params.dt;
-        half_kick(self, dt, params.drag);
-        {
-            let p = self.particles_mut().view_mut();
-            for i in 0..p.pos.len() {
-                p.pos[i] += dt * p.vel[i];
-                p.theta[i] += dt * p.omega[i];
+        let (dt, drag) = (params.dt, params.drag);
+        for step in 0..steps {
+            if step == 0 {
+                integrate(
+                    self,
+                    dt,
+                    drag,
+                    Pass {
+                        kicks: 1,
+                        drift: true,
+                    },
+                );
             }
+            self.compute_forces(params.dashpots)?;
+            let last = step + 1 == steps;
+            integrate(
+                self,
+                dt,
+                drag,
+                Pass {
+                    kicks: if last { 1 } else { 2 },
+                    drift: !last,
+                },
+            );
         }
-        self.compute_forces(params.dashpots)?;
-        half_kick(self, dt, params.drag);
         Ok(())
     }
 }

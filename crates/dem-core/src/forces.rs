@@ -1,25 +1,48 @@
 //! Deterministic force evaluation.
 //!
-//! Every pair is evaluated by one kernel. With one thread the kernel's
-//! results are scattered straight into the per-disk sums in pair order; with
-//! more threads they go to a per-pair buffer that is then gathered per disk,
-//! again in pair order. Both paths add the same numbers in the same order,
-//! so forces are bit-identical for any number of threads.
+//! The disks are cut into fixed blocks of [`BLOCK`] consecutive indices (a
+//! constant, independent of the thread count). The neighbour list orders its
+//! pairs as [internal pairs of block 0][internal pairs of block 1]…[cross
+//! pairs], each group sorted by (i, j, k) (see `NeighborList::rebuild`).
+//!
+//! 1. Every block's internal pairs are evaluated by one task that zeroes the
+//!    block's forces and torques and scatters into them directly, in pair
+//!    order; the cross pairs are evaluated in fixed chunks into a persistent
+//!    per-pair buffer. All these tasks are independent and run in parallel.
+//! 2. Per block, the cross contributions of its disks are then added in
+//!    cross-pair order.
+//!
+//! One thread runs exactly the same tasks in the same order, so every disk
+//! receives the same numbers in the same order on any pool and the forces
+//! are bit-identical for any number of threads. The totals are reduced task
+//! by task in task order.
+//!
+//! The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
+//! branch-free gather of separations that compacts the touching pairs, a
+//! vectorisable pass of square roots and divisions (whose latencies then
+//! overlap instead of chaining per pair), and the contact law on the touching
+//! pairs only, with a branch-free Coulomb cap.
 
 use rayon::prelude::*;
 
 use crate::Particles;
-use crate::contact_law::{
-    ContactGeometry, ContactParams, contact_force, contact_velocities, effective_mass,
-    spring_increment,
-};
-use crate::math::{Real, Vector};
-use crate::neighbors::{NeighborList, PairSlot, decode_gather};
+use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
+use crate::math::{Real, Vector, perp};
+use crate::neighbors::{Layout, NeighborList, PairSlot, decode_gather};
 
-/// Per-pair result: force on i and the torques on i and j.
-#[derive(Clone, Copy, Default)]
-struct PairResult {
-    normal_force: Real,
+/// Disks per block of the force decomposition.
+pub(crate) const BLOCK: usize = 1024;
+
+/// Pairs per sub-chunk of the kernel passes (scratch stays in L1).
+const SUB: usize = 128;
+
+/// Cross pairs per parallel task.
+const CROSS_CHUNK: usize = 1024;
+
+/// Per-pair result of a cross pair: force on i and the torques on i and j
+/// (all zero unless touching).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct PairResult {
     force: Vector,
     torque_i: Real,
     torque_j: Real,
@@ -27,6 +50,7 @@ struct PairResult {
 
 /// Read-only per-disk data the kernel needs.
 struct Inputs<'a> {
+    pos: &'a [Vector],
     vel: &'a [Vector],
     omega: &'a [Real],
     theta: &'a [Real],
@@ -34,82 +58,6 @@ struct Inputs<'a> {
     radius: &'a [Real],
     mass: &'a [Real],
 }
-
-/// Pair separation, distance and inverse distance, computed in a branch-free
-/// first pass so that the square roots and divisions of many pairs overlap
-/// instead of forming one long dependency chain per pair.
-#[derive(Clone, Copy, Default)]
-struct Separation {
-    r: Vector,
-    distance: Real,
-    inv_distance: Real,
-}
-
-fn separations(pairs: &[PairSlot], pos: &[Vector], out: &mut [Separation]) {
-    for (slot, sep) in pairs.iter().zip(out.iter_mut()) {
-        let r = pos[slot.i as usize] - pos[slot.j as usize] - slot.offset;
-        let distance = r.length_squared().sqrt();
-        *sep = Separation {
-            r,
-            distance,
-            inv_distance: 1.0 / distance,
-        };
-    }
-}
-
-#[inline(always)]
-fn pair_kernel(
-    slot: &mut PairSlot,
-    sep: &Separation,
-    d: &Inputs,
-    p: &ContactParams,
-    damped: bool,
-) -> Option<PairResult> {
-    let (i, j) = (slot.i as usize, slot.j as usize);
-    let geometry = ContactGeometry::from_distance(
-        sep.r,
-        sep.distance,
-        sep.inv_distance,
-        d.radius[i],
-        d.radius[j],
-    );
-    let Some(g) = geometry else {
-        if slot.touching {
-            slot.touching = false;
-            slot.xi = 0.0;
-        }
-        return None;
-    };
-    if slot.touching {
-        slot.xi += spring_increment(
-            &g,
-            slot.n_prev,
-            d.theta[i] - d.theta_ref[i],
-            d.theta[j] - d.theta_ref[j],
-        );
-    } else {
-        slot.touching = true;
-        slot.xi = 0.0;
-    }
-    slot.n_prev = g.normal;
-    let (vn, vt, meff) = if damped {
-        let (vn, vt) = contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j]);
-        (vn, vt, effective_mass(d.mass[i], d.mass[j]))
-    } else {
-        (0.0, 0.0, 0.0)
-    };
-    let f = contact_force(p, &g, vn, vt, meff, &mut slot.xi);
-    Some(PairResult {
-        normal_force: f.fn_,
-        force: f.vector(&g),
-        torque_i: -g.lever_i * f.ft,
-        torque_j: -g.lever_j * f.ft,
-    })
-}
-
-/// Pairs per chunk. Chunking is fixed, independent of the thread count, so
-/// that chunk-wise sums are reduced in the same order on any pool.
-const PAIR_CHUNK: usize = 2048;
 
 /// Totals of one force evaluation, reduced in a fixed order.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -138,28 +86,197 @@ impl ForceTotals {
     }
 }
 
-/// Evaluates one chunk of pairs, handing each result to `sink`.
-fn evaluate_chunk(
-    slots: &mut [PairSlot],
-    pos: &[Vector],
-    inputs: &Inputs,
-    params: &ContactParams,
-    damped: bool,
-    seps: &mut [Separation],
-    mut sink: impl FnMut(usize, &PairSlot, Option<PairResult>),
-) -> ForceTotals {
-    let seps = &mut seps[..slots.len()];
-    separations(slots, pos, seps);
-    let mut totals = ForceTotals::default();
-    for (k, (slot, sep)) in slots.iter_mut().zip(seps.iter()).enumerate() {
-        let res = pair_kernel(slot, sep, inputs, params, damped);
-        if let Some(r) = &res {
-            totals.contacts += 1;
-            totals.normal_force_sum += r.normal_force;
+/// Scratch of one sub-chunk, structure of arrays over its touching pairs.
+struct Scratch {
+    idx: [u32; SUB],
+    rx: [Real; SUB],
+    ry: [Real; SUB],
+    sum: [Real; SUB],
+    /// |r|² in pass 1, |r| after pass 2.
+    dist: [Real; SUB],
+    inv: [Real; SUB],
+    /// m_i m_j in pass 1, m_eff after pass 2.
+    meff: [Real; SUB],
+    msum: [Real; SUB],
+}
+
+impl Scratch {
+    fn new() -> Scratch {
+        Scratch {
+            idx: [0; SUB],
+            rx: [0.0; SUB],
+            ry: [0.0; SUB],
+            sum: [0.0; SUB],
+            dist: [0.0; SUB],
+            inv: [0.0; SUB],
+            meff: [0.0; SUB],
+            msum: [0.0; SUB],
         }
-        sink(k, slot, res);
+    }
+}
+
+/// The force law of [`crate::contact_force`] with the same arithmetic, the
+/// Coulomb cap written as selects: returns (f_n, f_t) and updates `xi`.
+#[inline(always)]
+fn law(
+    p: &ContactParams,
+    overlap: Real,
+    vn: Real,
+    vt: Real,
+    meff: Real,
+    xi: &mut Real,
+) -> (Real, Real) {
+    let fn_ = p.kn * overlap - p.gamma_n * meff * vn;
+    if p.is_frictionless() {
+        *xi = 0.0;
+        return (fn_, 0.0);
+    }
+    let kt = p.kt();
+    let damp_t = p.gamma_t * meff * vt;
+    let trial = -kt * *xi - damp_t;
+    let cap = p.mu * fn_.max(0.0);
+    let stick = trial.abs() <= cap;
+    let ft = if stick { trial } else { cap.copysign(trial) };
+    if !stick {
+        *xi = -(ft + damp_t) / kt;
+    }
+    (fn_, ft)
+}
+
+/// Evaluates `slots`, updating their history, and hands every touching
+/// pair's (slot index, i, j, force on i, torque on i, torque on j) to `sink`
+/// in slot order.
+#[inline(always)]
+fn eval_pairs<const DAMPED: bool>(
+    slots: &mut [PairSlot],
+    d: &Inputs,
+    p: &ContactParams,
+    mut sink: impl FnMut(usize, usize, usize, Vector, Real, Real),
+) -> ForceTotals {
+    let mut totals = ForceTotals::default();
+    let mut s = Scratch::new();
+    for (c, sub) in slots.chunks_mut(SUB).enumerate() {
+        // Pass 1: separations; compact the touching pairs; reset the others.
+        let mut m = 0;
+        for (k, slot) in sub.iter_mut().enumerate() {
+            let (i, j) = (slot.i as usize, slot.j as usize);
+            let r = d.pos[i] - d.pos[j] - slot.offset;
+            let d2 = r.length_squared();
+            let sum = d.radius[i] + d.radius[j];
+            let touch = d2 < sum * sum;
+            let m_ = m.min(SUB - 1);
+            s.idx[m_] = k as u32;
+            s.rx[m_] = r.x;
+            s.ry[m_] = r.y;
+            s.dist[m_] = d2;
+            s.sum[m_] = sum;
+            if DAMPED {
+                let (mi, mj) = (d.mass[i], d.mass[j]);
+                s.meff[m_] = mi * mj;
+                s.msum[m_] = mi + mj;
+            }
+            m += touch as usize;
+            slot.touching &= touch;
+            slot.xi = if touch { slot.xi } else { 0.0 };
+        }
+        // Pass 2: square roots and divisions, vectorised.
+        for t in 0..m {
+            s.dist[t] = s.dist[t].sqrt();
+        }
+        for t in 0..m {
+            s.inv[t] = 1.0 / s.dist[t];
+        }
+        if DAMPED {
+            for t in 0..m {
+                s.meff[t] /= s.msum[t];
+            }
+        }
+        // Pass 3: the contact law on the touching pairs.
+        totals.contacts += m;
+        for t in 0..m {
+            let k = s.idx[t] as usize;
+            let slot = &mut sub[k];
+            let (i, j) = (slot.i as usize, slot.j as usize);
+            let (ri, rj) = (d.radius[i], d.radius[j]);
+            let distance = s.dist[t];
+            let overlap = s.sum[t] - distance;
+            let g = ContactGeometry {
+                normal: Vector::new(s.rx[t], s.ry[t]) * s.inv[t],
+                distance,
+                overlap,
+                lever_i: ri - 0.5 * overlap,
+                lever_j: rj - 0.5 * overlap,
+            };
+            let inc = spring_increment(
+                &g,
+                slot.n_prev,
+                d.theta[i] - d.theta_ref[i],
+                d.theta[j] - d.theta_ref[j],
+            );
+            let mut xi = if slot.touching { slot.xi + inc } else { 0.0 };
+            slot.touching = true;
+            slot.n_prev = g.normal;
+            let (fn_, ft) = if DAMPED {
+                let (vn, vt) = contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j]);
+                law(p, overlap, vn, vt, s.meff[t], &mut xi)
+            } else {
+                law(p, overlap, 0.0, 0.0, 0.0, &mut xi)
+            };
+            slot.xi = xi;
+            totals.normal_force_sum += fn_;
+            let f = fn_ * g.normal + ft * perp(g.normal);
+            sink(c * SUB + k, i, j, f, -g.lever_i * ft, -g.lever_j * ft);
+        }
     }
     totals
+}
+
+/// One independent unit of phase 1.
+enum Task<'a> {
+    /// Internal pairs of the block whose first disk is `base`, scattered
+    /// into the block's forces and torques.
+    Block {
+        base: usize,
+        slots: &'a mut [PairSlot],
+        force: &'a mut [Vector],
+        torque: &'a mut [Real],
+    },
+    /// A chunk of cross pairs, written to the per-pair buffer.
+    Cross {
+        slots: &'a mut [PairSlot],
+        out: &'a mut [PairResult],
+    },
+}
+
+fn run_task<const DAMPED: bool>(task: Task, d: &Inputs, p: &ContactParams) -> ForceTotals {
+    match task {
+        Task::Block {
+            base,
+            slots,
+            force,
+            torque,
+        } => {
+            force.fill(Vector::ZERO);
+            torque.fill(0.0);
+            eval_pairs::<DAMPED>(slots, d, p, |_, i, j, f, ti, tj| {
+                let (i, j) = (i - base, j - base);
+                force[i] += f;
+                force[j] -= f;
+                torque[i] += ti;
+                torque[j] += tj;
+            })
+        }
+        Task::Cross { slots, out } => {
+            out.fill(PairResult::default());
+            eval_pairs::<DAMPED>(slots, d, p, |k, _, _, f, ti, tj| {
+                out[k] = PairResult {
+                    force: f,
+                    torque_i: ti,
+                    torque_j: tj,
+                };
+            })
+        }
+    }
 }
 
 /// Evaluates all contact forces and torques into `particles`, updating the
@@ -170,11 +287,23 @@ pub(crate) fn evaluate(
     params: &ContactParams,
 ) -> ForceTotals {
     let damped = params.gamma_n != 0.0 || params.gamma_t != 0.0;
-    let theta_ref = std::mem::take(&mut list.theta_ref);
-    let totals;
-    {
-        let ((pos, vel, omega, theta, radius, mass), (force, torque)) = particles.kernel_views();
+    let serial = rayon::current_num_threads() == 1;
+    let mut theta_ref = std::mem::take(&mut list.theta_ref);
+    let ((pos, vel, omega, theta, radius, mass), (force, torque)) = particles.kernel_views();
+    let n = pos.len();
+    let nblocks = n.div_ceil(BLOCK);
+    let mut results = std::mem::take(&mut list.cross_results);
+    let (pairs, layout) = list.split_for_eval();
+    debug_assert_eq!(layout.block_starts.len(), nblocks + 1);
+    debug_assert_eq!(theta_ref.len(), n);
+    let starts = &layout.block_starts;
+    let cross_start = starts[nblocks] as usize;
+    results.resize(pairs.len() - cross_start, PairResult::default());
+
+    // Phase 1: internal pairs per block and cross chunks, independent tasks.
+    let totals = {
         let inputs = Inputs {
+            pos,
             vel,
             omega,
             theta,
@@ -182,84 +311,95 @@ pub(crate) fn evaluate(
             radius,
             mass,
         };
-        if rayon::current_num_threads() == 1 {
-            force.fill(Vector::ZERO);
-            torque.fill(0.0);
-            let mut seps = vec![Separation::default(); PAIR_CHUNK];
-            let mut sum = ForceTotals::default();
-            for slots in list.pairs_mut().chunks_mut(PAIR_CHUNK) {
-                let t = evaluate_chunk(
-                    slots,
-                    pos,
-                    &inputs,
-                    params,
-                    damped,
-                    &mut seps,
-                    |_, slot, res| {
-                        if let Some(res) = res {
-                            let (i, j) = (slot.i as usize, slot.j as usize);
-                            force[i] += res.force;
-                            force[j] -= res.force;
-                            torque[i] += res.torque_i;
-                            torque[j] += res.torque_j;
-                        }
-                    },
-                );
-                sum = sum.add(t);
-            }
-            totals = sum;
-        } else {
-            let mut buffer = vec![None; list.pairs().len()];
-            let partials: Vec<ForceTotals> = list
-                .pairs_mut()
-                .par_chunks_mut(PAIR_CHUNK)
-                .zip(buffer.par_chunks_mut(PAIR_CHUNK))
-                .map(|(slots, out)| {
-                    let mut seps = vec![Separation::default(); PAIR_CHUNK];
-                    evaluate_chunk(
-                        slots,
-                        pos,
-                        &inputs,
-                        params,
-                        damped,
-                        &mut seps,
-                        |k, _, res| {
-                            out[k] = res;
-                        },
-                    )
-                })
-                .collect();
-            totals = partials
-                .into_iter()
-                .fold(ForceTotals::default(), ForceTotals::add);
-            let (start, gather) = list.gather_lists();
-            force
-                .par_iter_mut()
-                .with_min_len(2048)
-                .zip(torque.par_iter_mut())
-                .enumerate()
-                .for_each(|(a, (f, t))| {
-                    let mut fa = Vector::ZERO;
-                    let mut ta = 0.0;
-                    for &entry in &gather[start[a] as usize..start[a + 1] as usize] {
-                        let (k, is_j) = decode_gather(entry);
-                        if let Some(res) = &buffer[k] {
-                            if is_j {
-                                fa -= res.force;
-                                ta += res.torque_j;
-                            } else {
-                                fa += res.force;
-                                ta += res.torque_i;
-                            }
-                        }
-                    }
-                    *f = fa;
-                    *t = ta;
-                });
+        let mut tasks = Vec::with_capacity(nblocks + results.len().div_ceil(CROSS_CHUNK));
+        let (mut rest, cross) = pairs.split_at_mut(cross_start);
+        for ((b, f), t) in force
+            .chunks_mut(BLOCK)
+            .enumerate()
+            .zip(torque.chunks_mut(BLOCK))
+        {
+            let (slots, tail) = rest.split_at_mut((starts[b + 1] - starts[b]) as usize);
+            rest = tail;
+            tasks.push(Task::Block {
+                base: b * BLOCK,
+                slots,
+                force: f,
+                torque: t,
+            });
         }
+        for (slots, out) in cross
+            .chunks_mut(CROSS_CHUNK)
+            .zip(results.chunks_mut(CROSS_CHUNK))
+        {
+            tasks.push(Task::Cross { slots, out });
+        }
+        let run = |task| {
+            if damped {
+                run_task::<true>(task, &inputs, params)
+            } else {
+                run_task::<false>(task, &inputs, params)
+            }
+        };
+        let partials: Vec<ForceTotals> = if serial {
+            tasks.into_iter().map(run).collect()
+        } else {
+            tasks.into_par_iter().with_max_len(1).map(run).collect()
+        };
+        partials
+            .into_iter()
+            .fold(ForceTotals::default(), ForceTotals::add)
+    };
+
+    // Phase 2: cross contributions per block, in cross-pair order; θ_ref.
+    let gather = |(b, ((f, t), tr))| gather_block(b, f, t, tr, layout, &results, theta);
+    if serial {
+        force
+            .chunks_mut(BLOCK)
+            .zip(torque.chunks_mut(BLOCK))
+            .zip(theta_ref.chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(gather);
+    } else {
+        force
+            .par_chunks_mut(BLOCK)
+            .zip(torque.par_chunks_mut(BLOCK))
+            .zip(theta_ref.par_chunks_mut(BLOCK))
+            .enumerate()
+            .with_max_len(1)
+            .for_each(gather);
     }
-    let mut theta_ref = theta_ref;
-    theta_ref.copy_from_slice(particles.angles());
+    list.cross_results = results;
     list.theta_ref = theta_ref;
     totals
+}
+
+/// Adds the cross contributions of block `b` to its forces `f` and torques
+/// `t`, in cross-pair order, and stores its θ as the new reference `tr`.
+fn gather_block(
+    b: usize,
+    f: &mut [Vector],
+    t: &mut [Real],
+    tr: &mut [Real],
+    layout: &Layout,
+    results: &[PairResult],
+    theta: &[Real],
+) {
+    let base = b * BLOCK;
+    let range = layout.gather_block[b] as usize..layout.gather_block[b + 1] as usize;
+    for (&a, &entry) in layout.gather_particle[range.clone()]
+        .iter()
+        .zip(&layout.gather_entry[range])
+    {
+        let a = a as usize - base;
+        let (k, is_j) = decode_gather(entry);
+        let res = &results[k];
+        if is_j {
+            f[a] -= res.force;
+            t[a] += res.torque_j;
+        } else {
+            f[a] += res.force;
+            t[a] += res.torque_i;
+        }
+    }
+    tr.copy_from_slice(&theta[base..base + tr.len()]);
 }

@@ -24,9 +24,11 @@
 //! entry point.
 //!
 //! ## Determinism
-//! Forces are bit-identical for any rayon thread count: per-pair results are
-//! summed per disk in pair order, on one thread by direct scatter and on
-//! several by a fixed-order gather.
+//! Forces are bit-identical for any rayon thread count: the disks are cut
+//! into fixed blocks of consecutive indices; pairs inside a block are
+//! scattered into its disks in pair order, pairs across blocks go through a
+//! per-pair buffer and a fixed-order gather, and one thread runs exactly the
+//! same tasks as several (see the `forces` module).
 
 pub mod contact_law;
 mod dynamics;

@@ -21,14 +21,20 @@
 //! K = k + n_i − n_j (n = the disks' wrap counters), so it survives rebuilds,
 //! wraps and Lees–Edwards flips; it is created (ξ = 0) at first overlap and
 //! deleted when the overlap ends.
-
-use std::collections::HashMap;
+//!
+//! ## Pair order
+//! For the deterministic parallel force evaluation the disks are cut into
+//! fixed blocks of `BLOCK` consecutive indices, and the list orders its pairs
+//! as [pairs inside block 0][pairs inside block 1]…[pairs across blocks],
+//! each group sorted by (i, j, k). The internal pairs, concatenated, are
+//! therefore sorted by (i, j, k) too.
 
 use dem_box::{Cell, FlipEvent};
 use glam::DMat2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::forces::{BLOCK, PairResult};
 use crate::math::{Image, Real, Vector};
 use crate::{CoreError, Particles};
 
@@ -69,15 +75,30 @@ pub struct ContactHistory {
     pub n_prev: Vector,
 }
 
+/// Block structure of the pair list (see the module docs).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub(crate) struct Layout {
+    /// Start of the internal pairs of every block; the last entry is the
+    /// start of the cross pairs.
+    pub(crate) block_starts: Vec<u32>,
+    /// Cross gather entries, sorted by (disk, cross-pair index): the disk
+    /// and the cross-pair index with [`ROLE_J`].
+    pub(crate) gather_particle: Vec<u32>,
+    pub(crate) gather_entry: Vec<u32>,
+    /// Range of the gather entries of every block's disks.
+    pub(crate) gather_block: Vec<u32>,
+}
+
 /// Verlet list with skin and the contact history it carries.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct NeighborList {
     skin: Real,
     cutoff: Real,
     pairs: Vec<PairSlot>,
-    /// Gather lists: pair indices (with [`ROLE_J`]) of every particle, CSR.
-    gather_start: Vec<u32>,
-    gather: Vec<u32>,
+    layout: Layout,
+    /// Per cross pair results of the last evaluation (scratch).
+    #[serde(skip)]
+    pub(crate) cross_results: Vec<PairResult>,
     ref_frac: Vec<Vector>,
     ref_cell: Option<Cell>,
     /// θ of every disk at the last evaluation, for the spring increments.
@@ -100,8 +121,11 @@ impl NeighborList {
             skin,
             cutoff: 0.0,
             pairs: Vec::new(),
-            gather_start: Vec::new(),
-            gather: Vec::new(),
+            layout: Layout {
+                block_starts: vec![0],
+                ..Layout::default()
+            },
+            cross_results: Vec::new(),
             ref_frac: Vec::new(),
             ref_cell: None,
             theta_ref: Vec::new(),
@@ -120,13 +144,14 @@ impl NeighborList {
         self.cutoff
     }
 
-    /// Pairs of the list, with their history.
+    /// Pairs of the list, with their history, in the block order of the
+    /// module docs.
     pub fn pairs(&self) -> &[PairSlot] {
         &self.pairs
     }
 
-    pub(crate) fn pairs_mut(&mut self) -> &mut [PairSlot] {
-        &mut self.pairs
+    pub(crate) fn split_for_eval(&mut self) -> (&mut [PairSlot], &Layout) {
+        (&mut self.pairs, &self.layout)
     }
 
     /// How many times the list was built.
@@ -175,10 +200,6 @@ impl NeighborList {
             })
             .collect();
         self.force_rebuild = true;
-    }
-
-    pub(crate) fn gather_lists(&self) -> (&[u32], &[u32]) {
-        (&self.gather_start, &self.gather)
     }
 
     /// Recomputes the cached lattice vectors h k after the cell changed.
@@ -236,32 +257,70 @@ impl NeighborList {
                 needed: 2.0 * rmax + self.skin,
             });
         }
-        // History by image-invariant key, before wrapping changes the labels.
-        let old: HashMap<(u32, u32, Image), (Real, Vector)> = {
+        // History by image-invariant key, before wrapping changes the labels,
+        // sorted by key (the list is made of sorted runs, which the stable
+        // sort merges in linear time).
+        let mut old: Vec<OldContact> = {
             let images = particles.images();
             self.pairs
                 .iter()
                 .filter(|p| p.touching)
-                .map(|p| {
-                    let key = p.image + images[p.i as usize] - images[p.j as usize];
-                    ((p.i, p.j, key), (p.xi, p.n_prev))
+                .map(|p| OldContact {
+                    key: (
+                        p.i,
+                        p.j,
+                        p.image + images[p.i as usize] - images[p.j as usize],
+                    ),
+                    xi: p.xi,
+                    n_prev: p.n_prev,
                 })
                 .collect()
         };
+        old.sort_by(|a, b| key_cmp(&a.key, &b.key));
         wrap_all(cell, particles);
         self.cutoff = 2.0 * rmax + self.skin;
         let mut pairs = find_pairs(cell, particles.positions(), self.cutoff);
         let images = particles.images();
-        for p in &mut pairs {
-            let key = p.image + images[p.i as usize] - images[p.j as usize];
-            if let Some(&(xi, n_prev)) = old.get(&(p.i, p.j, key)) {
-                p.xi = xi;
-                p.n_prev = n_prev;
+        // Attach the history by a sorted merge (new pairs are sorted by
+        // (i, j, k), hence by key) and split internal from cross pairs.
+        let nblocks = n.div_ceil(BLOCK);
+        let mut block_starts = vec![0u32; nblocks + 1];
+        let mut cross = Vec::new();
+        let mut o = 0;
+        let mut w = 0;
+        for r in 0..pairs.len() {
+            let mut p = pairs[r];
+            let key = (
+                p.i,
+                p.j,
+                p.image + images[p.i as usize] - images[p.j as usize],
+            );
+            while o < old.len() && key_cmp(&old[o].key, &key).is_lt() {
+                o += 1;
+            }
+            if o < old.len() && old[o].key == key {
+                p.xi = old[o].xi;
+                p.n_prev = old[o].n_prev;
                 p.touching = true;
+                o += 1;
+            }
+            let b = p.i as usize / BLOCK;
+            if b == p.j as usize / BLOCK {
+                block_starts[b + 1] += 1;
+                pairs[w] = p;
+                w += 1;
+            } else {
+                cross.push(p);
             }
         }
+        pairs.truncate(w);
+        pairs.extend_from_slice(&cross);
+        for b in 0..nblocks {
+            block_starts[b + 1] += block_starts[b];
+        }
         self.pairs = pairs;
-        self.build_gather(n);
+        self.layout = build_layout(n, block_starts, &cross);
+        self.cross_results.clear();
         self.ref_frac = particles
             .positions()
             .iter()
@@ -275,35 +334,47 @@ impl NeighborList {
         self.builds += 1;
         Ok(())
     }
-
-    fn build_gather(&mut self, n: usize) {
-        let mut count = vec![0u32; n + 1];
-        for p in &self.pairs {
-            count[p.i as usize + 1] += 1;
-            count[p.j as usize + 1] += 1;
-        }
-        for a in 0..n {
-            count[a + 1] += count[a];
-        }
-        let mut fill = count.clone();
-        let mut gather = vec![0u32; 2 * self.pairs.len()];
-        for (k, p) in self.pairs.iter().enumerate() {
-            let k = k as u32;
-            let (i, j) = (p.i as usize, p.j as usize);
-            gather[fill[i] as usize] = k;
-            fill[i] += 1;
-            gather[fill[j] as usize] = k | ROLE_J;
-            fill[j] += 1;
-        }
-        self.gather_start = count;
-        self.gather = gather;
-    }
 }
 
 /// Decodes a gather entry into (pair index, whether the particle is `j`).
 #[inline]
 pub(crate) fn decode_gather(entry: u32) -> (usize, bool) {
     ((entry & !ROLE_J) as usize, entry & ROLE_J != 0)
+}
+
+/// History of a touching pair, keyed by (i, j, K).
+struct OldContact {
+    key: (u32, u32, Image),
+    xi: Real,
+    n_prev: Vector,
+}
+
+fn key_cmp(a: &(u32, u32, Image), b: &(u32, u32, Image)) -> std::cmp::Ordering {
+    (a.0, a.1, a.2.x, a.2.y).cmp(&(b.0, b.1, b.2.x, b.2.y))
+}
+
+/// The gather lists of the cross pairs `cross`.
+fn build_layout(n: usize, block_starts: Vec<u32>, cross: &[PairSlot]) -> Layout {
+    let nblocks = n.div_ceil(BLOCK);
+    let mut entries: Vec<(u32, u32)> = Vec::with_capacity(2 * cross.len());
+    for (k, p) in cross.iter().enumerate() {
+        entries.push((p.i, k as u32));
+        entries.push((p.j, k as u32 | ROLE_J));
+    }
+    entries.sort_unstable_by_key(|&(a, e)| (a, e & !ROLE_J));
+    let mut gather_block = vec![0u32; nblocks + 1];
+    for &(a, _) in &entries {
+        gather_block[a as usize / BLOCK + 1] += 1;
+    }
+    for b in 0..nblocks {
+        gather_block[b + 1] += gather_block[b];
+    }
+    Layout {
+        block_starts,
+        gather_particle: entries.iter().map(|e| e.0).collect(),
+        gather_entry: entries.iter().map(|e| e.1).collect(),
+        gather_block,
+    }
 }
 
 fn wrap_all(cell: &Cell, particles: &mut Particles) {
