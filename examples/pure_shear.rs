@@ -56,6 +56,9 @@ struct Args {
     /// Output directory [default: out/pure_shear_N<n>_s<seed>].
     #[arg(short, long)]
     out: Option<PathBuf>,
+    /// Skip the simulation: analyse the states already in the output directory.
+    #[arg(long)]
+    analyse_only: bool,
 }
 
 struct Bars {
@@ -190,19 +193,32 @@ fn main_inner() -> Result<(), Box<dyn std::error::Error>> {
         out.display()
     );
     let start = std::time::Instant::now();
-    let mut bars = Bars {
-        compression: None,
-        shear: None,
-        target: config.compression.target_overlap,
-    };
-    let n = pool.install(|| softshear::run(&config, &out, &mut bars))?;
-    if let Some(bar) = bars.shear.take() {
-        bar.finish();
+    if !a.analyse_only {
+        let mut bars = Bars {
+            compression: None,
+            shear: None,
+            target: config.compression.target_overlap,
+        };
+        let n = pool.install(|| softshear::run(&config, &out, &mut bars))?;
+        if let Some(bar) = bars.shear.take() {
+            bar.finish();
+        }
+        println!(
+            "{n} states in {} ({:.1} s)",
+            out.display(),
+            start.elapsed().as_secs_f64()
+        );
     }
+    let t = std::time::Instant::now();
+    let analysis =
+        pool.install(|| softshear::analyse_run(&out, &softshear::AnalysisOptions::default()))?;
+    let dir = out.join("analysis");
+    let written = softshear::tables::write_tables(&analysis, &dir)?;
     println!(
-        "{n} states in {} ({:.1} s)",
-        out.display(),
-        start.elapsed().as_secs_f64()
+        "analysis: {} tables in {} ({:.1} s)",
+        written.len(),
+        dir.display(),
+        t.elapsed().as_secs_f64()
     );
     Ok(())
 }

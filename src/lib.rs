@@ -22,12 +22,15 @@ pub use dem_core;
 pub use dem_relax;
 pub use forcestat;
 
+pub mod analysis;
 mod config;
 mod error;
 mod packing;
 pub mod protocol;
 pub mod store;
+pub mod tables;
 
+pub use analysis::{AnalysisOptions, RunAnalysis, StateAnalysis, analyse_run, analyse_state};
 pub use config::{CompressionParams, RelaxerChoice, RunConfig, ShearParams};
 pub use error::{Error, Result};
 pub use packing::{PackingParams, random_packing};

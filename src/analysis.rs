@@ -1,0 +1,332 @@
+//! The analysis pipeline: every stored state → the paper's statistics, and
+//! the fits across states.
+//!
+//! Orientations are measured from the compression axis of the cell (y, the
+//! axis that shortens, α′ = α − π/2 folded into [0, π)) for everything that
+//! is binned or fitted, so bin 0 is centred on the compression direction and
+//! phases near 0 mean "along the compression". Fourier anisotropies keep free
+//! phases on the raw α; tensor anisotropies are signed in the principal frame
+//! of each state's stress tensor (physics.md §5.2).
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::path::Path;
+
+use forcestat::{
+    AngleHistogram, AngularBinFit, AngularBinning, AngularFitOptions, BesselCurves, BesselForm,
+    BinParameter, Binning, ContactSet, FourierAnisotropies, HarmonicFit, Histogram, JointFit,
+    JointFitOptions, JointHistogram, StressRatioCheck, TanhFit, TensorAnisotropies,
+    angle_histogram, fit_angular_bins_slices, fit_bin_parameter, fit_joint_slices, fit_tanh,
+    fourier_anisotropies, histogram, joint_histogram, stress_ratio_check, tensor_anisotropies,
+};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result, RunDir, Snapshot};
+
+/// Options of the per-state analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AnalysisOptions {
+    /// Angular bins on [0, π). Default 12 (15°, as in the paper).
+    pub angular_bins: usize,
+    /// Linear force bins of P(f_n) and P(f̃_t) on [0, `f_max`). Default 40.
+    pub force_bins: usize,
+    /// Upper edge of the force histograms (in units of the mean). Default 5.
+    pub f_max: f64,
+    /// Force bins of the conditional P(f_n|α). Default 25.
+    pub conditional_bins: usize,
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        AnalysisOptions {
+            angular_bins: 12,
+            force_bins: 40,
+            f_max: 5.0,
+            conditional_bins: 25,
+        }
+    }
+}
+
+/// Everything measured on one stored state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateAnalysis {
+    /// State number.
+    pub step: usize,
+    /// Strain γ.
+    pub gamma: f64,
+    /// Number of contacts.
+    pub contacts: usize,
+    /// Pressure p.
+    pub pressure: f64,
+    /// Shear stress τ.
+    pub shear_stress: f64,
+    /// τ/p.
+    pub stress_ratio: f64,
+    /// Angle of the major principal stress from the compression axis (y),
+    /// degrees in (−90, 90].
+    pub axis_rotation_deg: f64,
+    /// Coordination number Z.
+    pub z: f64,
+    /// Coordination without rattlers.
+    pub z_without_rattlers: f64,
+    /// Mean overlap ⟨δ⟩.
+    pub mean_overlap: f64,
+    /// Fraction of sliding contacts.
+    pub sliding_fraction: f64,
+    /// ⟨|f_t|⟩/⟨f_n⟩.
+    pub ft_over_fn: f64,
+    /// Fourier anisotropies (free phases, raw α).
+    pub fourier: FourierAnisotropies,
+    /// Signed tensor anisotropies a, a_n, a_t in the principal frame.
+    pub tensor: TensorAnisotropies,
+    /// τ/p against (a + a_n + a_t)/2.
+    pub check: StressRatioCheck,
+    /// P(f_n), f_n = F_n/⟨F_n⟩.
+    pub p_fn: Histogram,
+    /// P(f̃_t), f̃_t = |f_t|/⟨|f_t|⟩.
+    pub p_ft: Histogram,
+    /// P(α′).
+    pub p_alpha: AngleHistogram,
+    /// Joint and conditional P(f_n, α′).
+    pub conditional: JointHistogram,
+    /// Per-bin fits of P(f_n|α′).
+    pub bin_fits: Vec<AngularBinFit>,
+    /// Fourier fit b(α′) = b₀[1 + a_b cos 2(α′ − θ_b)] of the per-bin b.
+    pub b_fourier: Option<HarmonicFit>,
+    /// Joint fit of P(f_n, α′).
+    pub joint: Option<JointFit>,
+    /// P(f_n) from integrating the joint fit over α, at `p_fn`'s centres.
+    pub integrated: Vec<f64>,
+    /// The Bessel form (δ = 2) of the joint fit's parameters, at `p_fn`'s centres.
+    pub bessel: Option<BesselCurves>,
+    /// Fits that failed, with the reason.
+    pub failures: Vec<String>,
+}
+
+/// The fits across states.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunAnalysis {
+    /// Per-state results, by state number.
+    pub states: Vec<StateAnalysis>,
+    /// τ/p(γ) = m tanh(γ/γ₀).
+    pub stress_ratio_fit: Option<TanhFit>,
+    /// a_b(γ) = m tanh(nγ) from the joint fits.
+    pub ab_fit: Option<TanhFit>,
+    /// a_b(γ) = m tanh(nγ) from the Fourier fits of the per-bin b.
+    pub ab_bins_fit: Option<TanhFit>,
+    /// The options used.
+    pub options: AnalysisOptions,
+    /// Number of disks.
+    pub disks: usize,
+}
+
+/// Folds an angle into [0, π).
+fn fold(a: f64) -> f64 {
+    forcestat::fold_angle(a)
+}
+
+/// Analyses one snapshot.
+pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnalysis> {
+    let sys = snap.system()?;
+    let contacts = sys.contacts();
+    let summary = sys.summary();
+    let step = match snap.stage {
+        crate::Stage::Shear { step } | crate::Stage::Compression { step } => step,
+    };
+    let f_n: Vec<f64> = contacts.iter().map(|c| c.fn_).collect();
+    let f_t: Vec<f64> = contacts.iter().map(|c| c.ft).collect();
+    let alpha: Vec<f64> = contacts.iter().map(|c| c.alpha).collect();
+    let branch: Vec<[f64; 2]> = contacts.iter().map(|c| [c.branch.x, c.branch.y]).collect();
+    let set = ContactSet::from_slices(&f_n, &f_t, &alpha)?.with_branch_vectors(&branch)?;
+    let stress = summary.stress.tensor;
+    let fourier = fourier_anisotropies(&set)?;
+    let tensor = tensor_anisotropies(&set, stress)?;
+    let check = stress_ratio_check(&tensor, stress)?;
+    let fnorm = set.normalised_f_n()?;
+    let ftnorm = set
+        .normalised_abs_f_t()
+        .unwrap_or_else(|_| vec![0.0; set.len()]);
+    let lin = |bins| Binning::Linear {
+        min: 0.0,
+        max: opt.f_max,
+        bins,
+    };
+    let p_fn = histogram(&fnorm, &lin(opt.force_bins))?;
+    let p_ft = histogram(&ftnorm, &lin(opt.force_bins))?;
+    // Orientations from the compression axis, bins centred on it.
+    let rel: Vec<f64> = alpha.iter().map(|a| fold(a - FRAC_PI_2)).collect();
+    let angular = AngularBinning {
+        bins: opt.angular_bins,
+        offset: fold(-PI / (2.0 * opt.angular_bins as f64)),
+    };
+    let p_alpha = angle_histogram(&rel, &angular)?;
+    let conditional = joint_histogram(&fnorm, &rel, &lin(opt.conditional_bins), &angular)?;
+    let mut failures = Vec::new();
+    let bin_fits = fit_angular_bins_slices(
+        &fnorm,
+        &rel,
+        &AngularFitOptions {
+            binning: angular,
+            ..Default::default()
+        },
+    )?;
+    for b in &bin_fits {
+        if let Some(f) = &b.failure {
+            failures.push(format!("bin {}: {f}", b.bin));
+        }
+    }
+    let b_fourier = match fit_bin_parameter(&bin_fits, BinParameter::B) {
+        Ok(f) => Some(f),
+        Err(e) => {
+            failures.push(format!("b(α) Fourier fit: {e}"));
+            None
+        }
+    };
+    let joint = match fit_joint_slices(
+        &fnorm,
+        &rel,
+        &JointFitOptions {
+            alpha_binning: angular,
+            ..Default::default()
+        },
+    ) {
+        Ok(j) => Some(j),
+        Err(e) => {
+            failures.push(format!("joint fit: {e}"));
+            None
+        }
+    };
+    let (integrated, bessel) = match &joint {
+        Some(j) => {
+            let integrated = p_fn
+                .centers
+                .iter()
+                .map(|&f| j.params.marginal_f(f, j.norm))
+                .collect();
+            let bessel = BesselForm::from_joint(&j.params).curves(&p_fn.centers).ok();
+            (integrated, bessel)
+        }
+        None => (Vec::new(), None),
+    };
+    let theta = summary.stress.major_axis.to_degrees();
+    let mut rot = theta - 90.0;
+    while rot <= -90.0 {
+        rot += 180.0;
+    }
+    while rot > 90.0 {
+        rot -= 180.0;
+    }
+    Ok(StateAnalysis {
+        step,
+        gamma: snap.gamma,
+        contacts: set.len(),
+        pressure: summary.stress.pressure,
+        shear_stress: summary.stress.shear,
+        stress_ratio: if summary.stress.pressure > 0.0 {
+            summary.stress.ratio()
+        } else {
+            0.0
+        },
+        axis_rotation_deg: rot,
+        z: summary.coordination.z,
+        z_without_rattlers: summary.coordination.z_without_rattlers,
+        mean_overlap: summary.mean_overlap,
+        sliding_fraction: summary.sliding_fraction,
+        ft_over_fn: set.mean_abs_f_t() / set.mean_f_n(),
+        fourier,
+        tensor,
+        check,
+        p_fn,
+        p_ft,
+        p_alpha,
+        conditional,
+        bin_fits,
+        b_fourier,
+        joint,
+        integrated,
+        bessel,
+        failures,
+    })
+}
+
+/// Analyses every stored state of a run directory and fits across states.
+pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAnalysis> {
+    let store = RunDir::new(dir.as_ref());
+    let steps = store.stored_states()?;
+    if steps.is_empty() {
+        return Err(Error::Store {
+            path: store.root().to_path_buf(),
+            message: "no stored states to analyse (run the protocol first)".into(),
+        });
+    }
+    let states: Vec<StateAnalysis> = steps
+        .par_iter()
+        .map(|&k| analyse_state(&store.load_state(k)?, opt))
+        .collect::<Result<_>>()?;
+    let disks = store.load_state(steps[0])?.particles.len();
+    let gamma: Vec<f64> = states.iter().map(|s| s.gamma).collect();
+    let ratio: Vec<f64> = states.iter().map(|s| s.stress_ratio).collect();
+    let stress_ratio_fit = fit_tanh(&gamma, &ratio, None).ok();
+    let (g_ab, ab): (Vec<f64>, Vec<f64>) = states
+        .iter()
+        .filter_map(|s| s.joint.as_ref().map(|j| (s.gamma, j.params.a_b)))
+        .unzip();
+    let ab_fit = fit_tanh(&g_ab, &ab, None).ok();
+    let (g_bb, bb): (Vec<f64>, Vec<f64>) = states
+        .iter()
+        .filter_map(|s| s.b_fourier.map(|b| (s.gamma, b.harmonic.amplitude)))
+        .unzip();
+    let ab_bins_fit = fit_tanh(&g_bb, &bb, None).ok();
+    Ok(RunAnalysis {
+        states,
+        stress_ratio_fit,
+        ab_fit,
+        ab_bins_fit,
+        options: *opt,
+        disks,
+    })
+}
+
+impl RunAnalysis {
+    /// Index of the state whose γ is closest to `gamma`.
+    pub fn nearest(&self, gamma: f64) -> usize {
+        let mut best = 0;
+        for (k, s) in self.states.iter().enumerate() {
+            if (s.gamma - gamma).abs() < (self.states[best].gamma - gamma).abs() {
+                best = k;
+            }
+        }
+        best
+    }
+
+    /// The states the figures single out: γ = 0, the middle of the rise
+    /// (γ₀ of the τ/p fit, or 0.005), saturation (2γ₀ … 3γ₀, at least
+    /// 0.01), and the largest γ.
+    pub fn selected(&self) -> SelectedStates {
+        let g0 = self
+            .stress_ratio_fit
+            .as_ref()
+            .map(|f| f.gamma0)
+            .filter(|g| g.is_finite() && *g > 0.0)
+            .unwrap_or(0.005);
+        SelectedStates {
+            zero: self.nearest(0.0),
+            mid: self.nearest(g0),
+            saturated: self.nearest((3.0 * g0).max(0.01)),
+            largest: self.states.len() - 1,
+        }
+    }
+}
+
+/// Indices (into [`RunAnalysis::states`]) of the states figures single out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SelectedStates {
+    /// γ = 0.
+    pub zero: usize,
+    /// The middle of the τ/p rise.
+    pub mid: usize,
+    /// Saturation.
+    pub saturated: usize,
+    /// The largest γ.
+    pub largest: usize,
+}

@@ -1,0 +1,342 @@
+//! Tables of an analysed run: one CSV per figure of the paper and a JSON
+//! summary, written atomically into `<run>/analysis/`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::Result;
+use crate::analysis::{RunAnalysis, SelectedStates};
+use crate::store::write_atomic;
+
+/// Scalar results of a run, as written to `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Number of disks.
+    pub disks: usize,
+    /// Number of analysed states.
+    pub states: usize,
+    /// Mean number of contacts per state.
+    pub mean_contacts: f64,
+    /// The states singled out by the figures.
+    pub selected: SelectedStates,
+    /// Their strains (zero, mid, saturated, largest).
+    pub selected_gamma: [f64; 4],
+    /// τ/p = m tanh(γ/γ₀).
+    pub stress_ratio_fit: Option<forcestat::TanhFit>,
+    /// a_b = m tanh(nγ), joint fits.
+    pub ab_fit: Option<forcestat::TanhFit>,
+    /// a_b = m tanh(nγ), Fourier fits of the per-bin b.
+    pub ab_bins_fit: Option<forcestat::TanhFit>,
+    /// Largest |principal-axis rotation| over states with γ ≥ 0.005, degrees.
+    pub max_axis_rotation_deg: f64,
+    /// Largest |τ/p − (a + a_n + a_t)/2| over states with γ > 0.
+    pub max_stress_ratio_deviation: f64,
+    /// Mean a_t/a_n over saturated states (γ ≥ 0.01).
+    pub at_over_an_saturated: f64,
+    /// Joint-fit δ at saturation (mean over γ ≥ 0.01).
+    pub delta_saturated: f64,
+    /// Per-bin fits that failed, over all states.
+    pub failed_fits: usize,
+}
+
+fn row(s: &mut String, vals: &[f64]) {
+    let parts: Vec<String> = vals.iter().map(|v| format!("{v:e}")).collect();
+    s.push_str(&parts.join(","));
+    s.push('\n');
+}
+
+/// The file names written by [`write_tables`], in figure order.
+pub const TABLES: [&str; 10] = [
+    "fig1_anisotropies.csv",
+    "fig1_polar.csv",
+    "fig2_pfn.csv",
+    "fig3_conditional.csv",
+    "fig4_params_vs_alpha.csv",
+    "fig5_params_vs_gamma.csv",
+    "fig6_an.csv",
+    "fig7_pft.csv",
+    "fig7_ft_ratio.csv",
+    "summary.json",
+];
+
+/// Computes the [`Summary`] of an analysis.
+pub fn summary(a: &RunAnalysis) -> Summary {
+    let sel = a.selected();
+    let st = &a.states;
+    let sat: Vec<_> = st.iter().filter(|s| s.gamma >= 0.01 - 1e-12).collect();
+    let mean = |v: Vec<f64>| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    Summary {
+        disks: a.disks,
+        states: st.len(),
+        mean_contacts: mean(st.iter().map(|s| s.contacts as f64).collect()),
+        selected: sel,
+        selected_gamma: [
+            st[sel.zero].gamma,
+            st[sel.mid].gamma,
+            st[sel.saturated].gamma,
+            st[sel.largest].gamma,
+        ],
+        stress_ratio_fit: a.stress_ratio_fit.clone(),
+        ab_fit: a.ab_fit.clone(),
+        ab_bins_fit: a.ab_bins_fit.clone(),
+        max_axis_rotation_deg: st
+            .iter()
+            .filter(|s| s.gamma >= 0.005 - 1e-12)
+            .map(|s| s.axis_rotation_deg.abs())
+            .fold(0.0, f64::max),
+        max_stress_ratio_deviation: st
+            .iter()
+            .filter(|s| s.gamma > 0.0)
+            .map(|s| s.check.deviation.abs())
+            .fold(0.0, f64::max),
+        at_over_an_saturated: mean(sat.iter().map(|s| s.tensor.a_t / s.tensor.a_n).collect()),
+        delta_saturated: mean(
+            sat.iter()
+                .filter_map(|s| s.joint.as_ref().map(|j| j.params.delta))
+                .collect(),
+        ),
+        failed_fits: st.iter().map(|s| s.failures.len()).sum(),
+    }
+}
+
+/// Writes every table into `dir` (usually `<run>/analysis`); returns the paths.
+pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
+    let sel = a.selected();
+    let st = &a.states;
+    let mut out = Vec::new();
+    let mut put = |name: &str, text: String| -> Result<()> {
+        let p = dir.join(name);
+        write_atomic(&p, text.as_bytes())?;
+        out.push(p);
+        Ok(())
+    };
+
+    let mut t = String::from(
+        "step,gamma,a,a_n,a_t,half_sum,stress_ratio,pressure,shear_stress,axis_rotation_deg,z,z_without_rattlers,fourier_a,fourier_a_n,fourier_a_t,sliding_fraction\n",
+    );
+    for s in st {
+        row(
+            &mut t,
+            &[
+                s.step as f64,
+                s.gamma,
+                s.tensor.a,
+                s.tensor.a_n,
+                s.tensor.a_t,
+                s.check.first_order,
+                s.stress_ratio,
+                s.pressure,
+                s.shear_stress,
+                s.axis_rotation_deg,
+                s.z,
+                s.z_without_rattlers,
+                s.fourier.fabric.amplitude,
+                s.fourier.normal.amplitude,
+                s.fourier.tangential.amplitude,
+                s.sliding_fraction,
+            ],
+        );
+    }
+    put(TABLES[0], t)?;
+
+    let mut t = String::from("step,gamma,alpha_deg,mean_f\n");
+    for k in [sel.zero, sel.mid, sel.saturated] {
+        let s = &st[k];
+        for b in &s.bin_fits {
+            row(
+                &mut t,
+                &[
+                    s.step as f64,
+                    s.gamma,
+                    b.alpha_center.to_degrees(),
+                    b.mean_f,
+                ],
+            );
+        }
+    }
+    put(TABLES[1], t)?;
+
+    let mut t = String::from(
+        "step,gamma,f,density,sigma,joint_integrated,bessel_paper,bessel_paper_renormalised,bessel_exact\n",
+    );
+    for s in st {
+        for (m, &f) in s.p_fn.centers.iter().enumerate() {
+            let j = s.integrated.get(m).copied().unwrap_or(f64::NAN);
+            let (bp, br, be) = s
+                .bessel
+                .as_ref()
+                .map_or((f64::NAN, f64::NAN, f64::NAN), |b| {
+                    (b.paper[m], b.paper_renormalised[m], b.exact[m])
+                });
+            row(
+                &mut t,
+                &[
+                    s.step as f64,
+                    s.gamma,
+                    f,
+                    s.p_fn.density[m],
+                    s.p_fn.sigma[m],
+                    j,
+                    bp,
+                    br,
+                    be,
+                ],
+            );
+        }
+    }
+    put(TABLES[2], t)?;
+
+    let mut t = String::from("step,gamma,bin,alpha_deg,f,conditional,sigma,fit_pdf\n");
+    let s = &st[sel.mid];
+    let c = &s.conditional;
+    for (k, bin) in s.bin_fits.iter().enumerate() {
+        for (m, &f) in c.f_centers.iter().enumerate() {
+            let fit = bin.fit.as_ref().map_or(f64::NAN, |x| x.params.pdf(f));
+            row(
+                &mut t,
+                &[
+                    s.step as f64,
+                    s.gamma,
+                    k as f64,
+                    bin.alpha_center.to_degrees(),
+                    f,
+                    c.conditional[k][m],
+                    c.conditional_sigma[k][m],
+                    fit,
+                ],
+            );
+        }
+    }
+    put(TABLES[3], t)?;
+
+    let mut t = String::from(
+        "step,gamma,bin,alpha_deg,n,mean_f,nu,nu_err,b,b_err,w,w_err,delta,delta_err,ks_distance,chi2_per_dof\n",
+    );
+    for s in st {
+        for b in &s.bin_fits {
+            let (p, e, g) = match &b.fit {
+                Some(f) => (
+                    [f.params.nu, f.params.b, f.params.w, f.params.delta],
+                    [f.errors.nu, f.errors.b, f.errors.w, f.errors.delta],
+                    [f.goodness.ks_distance, f.goodness.chi2_per_dof],
+                ),
+                None => ([f64::NAN; 4], [f64::NAN; 4], [f64::NAN; 2]),
+            };
+            row(
+                &mut t,
+                &[
+                    s.step as f64,
+                    s.gamma,
+                    b.bin as f64,
+                    b.alpha_center.to_degrees(),
+                    b.n as f64,
+                    b.mean_f,
+                    p[0],
+                    e[0],
+                    p[1],
+                    e[1],
+                    p[2],
+                    e[2],
+                    p[3],
+                    e[3],
+                    g[0],
+                    g[1],
+                ],
+            );
+        }
+    }
+    put(TABLES[4], t)?;
+
+    let mut t = String::from(
+        "step,gamma,nu,nu_err,b,b_err,w,w_err,delta,delta_err,a_b,a_b_err,theta_b_deg,ks_distance,chi2_per_dof,a_b_bins,a_b_bins_err,theta_b_bins_deg\n",
+    );
+    for s in st {
+        let j = s.joint.as_ref();
+        let jp = j.map_or([f64::NAN; 13], |j| {
+            [
+                j.params.nu,
+                j.errors.nu,
+                j.params.b,
+                j.errors.b,
+                j.params.w,
+                j.errors.w,
+                j.params.delta,
+                j.errors.delta,
+                j.params.a_b,
+                j.errors.a_b,
+                j.params.theta_b.to_degrees(),
+                j.goodness.ks_distance,
+                j.goodness.chi2_per_dof,
+            ]
+        });
+        let bf = s.b_fourier.map_or([f64::NAN; 3], |b| {
+            [
+                b.harmonic.amplitude,
+                b.amplitude_err,
+                b.harmonic.phase.to_degrees(),
+            ]
+        });
+        let mut v = vec![s.step as f64, s.gamma];
+        v.extend_from_slice(&jp);
+        v.extend_from_slice(&bf);
+        row(&mut t, &v);
+    }
+    put(TABLES[5], t)?;
+
+    let mut t = String::from(
+        "step,gamma,a_n_measured,a_n_implied,a_measured,a_implied,fourier_a_n_measured,fourier_a_n_implied\n",
+    );
+    for s in st {
+        let imp = s.joint.as_ref().map(|j| j.implied);
+        row(
+            &mut t,
+            &[
+                s.step as f64,
+                s.gamma,
+                s.tensor.a_n,
+                imp.map_or(f64::NAN, |i| i.tensor_a_n),
+                s.tensor.a,
+                imp.map_or(f64::NAN, |i| i.tensor_a),
+                s.fourier.normal.amplitude,
+                imp.map_or(f64::NAN, |i| i.normal.amplitude),
+            ],
+        );
+    }
+    put(TABLES[6], t)?;
+
+    let mut t = String::from("step,gamma,f,density,sigma\n");
+    for s in st {
+        for (m, &f) in s.p_ft.centers.iter().enumerate() {
+            row(
+                &mut t,
+                &[
+                    s.step as f64,
+                    s.gamma,
+                    f,
+                    s.p_ft.density[m],
+                    s.p_ft.sigma[m],
+                ],
+            );
+        }
+    }
+    put(TABLES[7], t)?;
+
+    let mut t = String::from("step,gamma,ft_over_fn\n");
+    for s in st {
+        row(&mut t, &[s.step as f64, s.gamma, s.ft_over_fn]);
+    }
+    put(TABLES[8], t)?;
+
+    let mut json = serde_json::to_string_pretty(&summary(a)).expect("summary serialises");
+    let _ = writeln!(json);
+    put(TABLES[9], json)?;
+    Ok(out)
+}
