@@ -1,2 +1,56 @@
-//! Repository automation: `cargo xtask ci`.
-fn main() {}
+//! Repository automation: `cargo xtask <task>`.
+//!
+//! - `ci`: what `.ci/run` runs (fmt, clippy -D warnings, docs with warnings
+//!   denied, the test suite).
+//! - `paper [args…]`: the paper-size run (20 000 disks) in release mode into
+//!   `out/paper`, then its analysis and report; prints the wall time.
+//! - `bench`: every benchmark (criterion benches and the relaxation table).
+
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+fn cargo(args: &[&str], env: &[(&str, &str)]) -> bool {
+    eprintln!("$ cargo {}", args.join(" "));
+    let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    cmd.args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.status().map(|s| s.success()).unwrap_or(false)
+}
+
+fn ci() -> bool {
+    cargo(&["fmt", "--all", "--check"], &[])
+        && cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"], &[])
+        && cargo(&["doc", "--workspace", "--no-deps"], &[("RUSTDOCFLAGS", "-D warnings")])
+        && cargo(&["test", "--workspace"], &[])
+}
+
+fn paper(extra: &[String]) -> bool {
+    let start = Instant::now();
+    let mut args = vec!["run", "--release", "--example", "pure_shear", "--", "--paper", "--out", "out/paper"];
+    args.extend(extra.iter().map(String::as_str));
+    let ok = cargo(&args, &[]);
+    eprintln!("paper run: {:.1} s wall time", start.elapsed().as_secs_f64());
+    ok
+}
+
+fn bench() -> bool {
+    cargo(&["bench", "--bench", "dem_core"], &[])
+        && cargo(&["bench", "--bench", "relax"], &[])
+        && cargo(&["bench", "-p", "forcestat", "--bench", "fits"], &[])
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let ok = match args.first().map(String::as_str) {
+        Some("ci") => ci(),
+        Some("paper") => paper(&args[1..]),
+        Some("bench") => bench(),
+        _ => {
+            eprintln!("usage: cargo xtask <ci | paper [pure_shear args…] | bench>");
+            false
+        }
+    };
+    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
