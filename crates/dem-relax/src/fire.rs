@@ -24,11 +24,20 @@
 //! the relaxer and its parameters are part of the protocol and are recorded
 //! with every run.
 
-use dem_core::reduce::{fixed_order_sum, max_of};
-use dem_core::{Dashpots, ForceTotals, Real, System};
+use dem_core::reduce::fixed_order_sum;
+use dem_core::{Dashpots, ForceTotals, Real, System, Vector};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::{RelaxError, RelaxReport, Residuals, StopReason};
+
+/// Disks per chunk of the element-wise passes.
+const PASS_CHUNK: usize = 4096;
+
+/// Whether an element-wise pass over `n` disks is worth splitting.
+fn parallel(n: usize) -> bool {
+    n >= 2 * PASS_CHUNK && rayon::current_num_threads() > 1
+}
 
 /// How FIRE mixes the velocity towards the force direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -339,7 +348,7 @@ impl Fire {
                     q.pos[i] -= back * q.vel[i];
                     q.theta[i] -= back * q.omega[i];
                 }
-                q.vel[i] = dem_core::Vector::ZERO;
+                q.vel[i] = Vector::ZERO;
                 q.omega[i] = 0.0;
             }
         }
@@ -350,31 +359,70 @@ impl Fire {
             (1.0, 0.0)
         };
         let q = sys.particles_mut().view_mut();
-        let n = q.pos.len();
-        for i in 0..n {
-            let (f, t, m, inr) = (q.force[i], q.torque[i], q.mass[i], q.inertia[i]);
-            let mut v = q.vel[i] + dt * f / m;
-            let mut w = q.omega[i] + dt * t / inr;
-            if mass_weighted {
-                v = c1 * v + c2 * f / m;
-                w = c1 * w + c2 * t / inr;
-            } else {
-                v = c1 * v + c2 * f;
-                w = c1 * w + c2 * t;
+        let (force, torque, mass, inertia, radius) =
+            (q.force, q.torque, q.mass, q.inertia, q.radius);
+        // Kick and mix, element-wise (deterministic in parallel); the largest
+        // contact-point speed comes out of the same pass.
+        let kick = |c: usize, vel: &mut [Vector], omega: &mut [Real]| {
+            let mut vmax: Real = 0.0;
+            for (k, (v, w)) in vel.iter_mut().zip(omega.iter_mut()).enumerate() {
+                let i = c * PASS_CHUNK + k;
+                let (f, t, m, inr) = (force[i], torque[i], mass[i], inertia[i]);
+                let mut vn = *v + dt * f / m;
+                let mut wn = *w + dt * t / inr;
+                if mass_weighted {
+                    vn = c1 * vn + c2 * f / m;
+                    wn = c1 * wn + c2 * t / inr;
+                } else {
+                    vn = c1 * vn + c2 * f;
+                    wn = c1 * wn + c2 * t;
+                }
+                *v = vn;
+                *w = wn;
+                vmax = vmax.max(vn.length() + radius[i] * wn.abs());
             }
-            q.vel[i] = v;
-            q.omega[i] = w;
-        }
-        let (vel, omega, radius) = (&*q.vel, &*q.omega, q.radius);
-        let vmax = max_of(n, |i| vel[i].length() + radius[i] * omega[i].abs());
+            vmax
+        };
+        let vmax = if parallel(q.pos.len()) {
+            q.vel
+                .par_chunks_mut(PASS_CHUNK)
+                .zip(q.omega.par_chunks_mut(PASS_CHUNK))
+                .enumerate()
+                .map(|(c, (v, w))| kick(c, v, w))
+                .reduce(|| 0.0, Real::max)
+        } else {
+            q.vel
+                .chunks_mut(PASS_CHUNK)
+                .zip(q.omega.chunks_mut(PASS_CHUNK))
+                .enumerate()
+                .map(|(c, (v, w))| kick(c, v, w))
+                .fold(0.0, Real::max)
+        };
         let dtx = if vmax * dt > p.max_step {
             p.max_step / vmax
         } else {
             dt
         };
-        for i in 0..n {
-            q.pos[i] += dtx * q.vel[i];
-            q.theta[i] += dtx * q.omega[i];
+        let drift = |(((x, th), v), w): (((&mut [Vector], &mut [Real]), &[Vector]), &[Real])| {
+            for k in 0..x.len() {
+                x[k] += dtx * v[k];
+                th[k] += dtx * w[k];
+            }
+        };
+        if parallel(q.pos.len()) {
+            q.pos
+                .par_chunks_mut(PASS_CHUNK)
+                .zip(q.theta.par_chunks_mut(PASS_CHUNK))
+                .zip(q.vel.par_chunks(PASS_CHUNK))
+                .zip(q.omega.par_chunks(PASS_CHUNK))
+                .for_each(drift);
+        } else {
+            q.pos
+                .chunks_mut(PASS_CHUNK)
+                .zip(q.theta.chunks_mut(PASS_CHUNK))
+                .zip(q.vel.chunks(PASS_CHUNK))
+                .zip(q.omega.chunks(PASS_CHUNK))
+                .for_each(drift);
         }
         let (_, residuals) = evaluate(sys)?;
         state.residuals = residuals;
