@@ -1,0 +1,161 @@
+//! FIRE's contract: reports, errors, Δt_max, determinism.
+
+use dem_box::Cell;
+use dem_core::{ContactParams, Particles, System, Vector};
+use dem_relax::{Fire, FireParams, Mixing, RelaxError, Relaxer, StopReason};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `n` disks at random positions (overlapping) at packing fraction `phi`.
+fn random_system(n: usize, phi: f64, seed: u64) -> System {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let radii: Vec<f64> = (0..n).map(|_| rng.random_range(0.8..1.2)).collect();
+    let area: f64 = radii
+        .iter()
+        .map(|r| std::f64::consts::PI * r * r)
+        .sum::<f64>()
+        / phi;
+    let l = area.sqrt();
+    let pos = (0..n)
+        .map(|_| Vector::new(rng.random::<f64>() * l, rng.random::<f64>() * l))
+        .collect();
+    let p = Particles::new(pos, radii).unwrap();
+    System::new(Cell::square(l).unwrap(), p, ContactParams::default(), 0.3).unwrap()
+}
+
+#[test]
+fn relaxes_a_dense_frictional_packing_to_the_criterion() {
+    let mut sys = random_system(400, 0.88, 1);
+    let fire = Fire::new(FireParams::default()).unwrap();
+    let r = fire.relax(&mut sys).unwrap();
+    assert_eq!(r.reason, StopReason::Converged);
+    assert!(r.residuals.force <= 1e-8 && r.residuals.torque <= 1e-8);
+    assert!(r.iterations > 10 && r.residuals.contacts > 400);
+    // At rest, and a second relaxation has nothing to do.
+    assert!(
+        sys.particles()
+            .velocities()
+            .iter()
+            .all(|v| *v == Vector::ZERO)
+    );
+    let again = fire.relax(&mut sys).unwrap();
+    assert_eq!(again.iterations, 0);
+    // Mass-weighted mixing reaches the criterion too.
+    let mut other = random_system(400, 0.88, 1);
+    let mw = Fire::new(FireParams {
+        mixing: Mixing::MassWeighted,
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(mw.relax(&mut other).unwrap().reason, StopReason::Converged);
+}
+
+#[test]
+fn no_contacts_is_relaxed_by_definition() {
+    let p = Particles::new(
+        vec![Vector::new(1.0, 1.0), Vector::new(5.0, 5.0)],
+        vec![1.0, 1.0],
+    )
+    .unwrap();
+    let mut sys = System::new(
+        Cell::square(10.0).unwrap(),
+        p,
+        ContactParams::default(),
+        0.3,
+    )
+    .unwrap();
+    let r = Fire::default().relax(&mut sys).unwrap();
+    assert_eq!((r.reason, r.iterations), (StopReason::NoContacts, 0));
+}
+
+#[test]
+fn running_out_of_iterations_is_an_error_with_the_report() {
+    let mut sys = random_system(300, 0.9, 2);
+    let fire = Fire::new(FireParams {
+        max_iterations: 5,
+        ..Default::default()
+    })
+    .unwrap();
+    match fire.relax(&mut sys) {
+        Err(RelaxError::NotConverged { report }) => {
+            assert_eq!(report.iterations, 5);
+            assert_eq!(report.reason, StopReason::IterationBudget);
+            assert!(report.residuals.force > 1e-8);
+        }
+        other => panic!("expected NotConverged, got {other:?}"),
+    }
+}
+
+#[test]
+fn invalid_parameters_are_rejected() {
+    for p in [
+        FireParams {
+            tolerance: 0.0,
+            ..Default::default()
+        },
+        FireParams {
+            f_dec: 1.5,
+            ..Default::default()
+        },
+        FireParams {
+            dt_max_factor: f64::NAN,
+            ..Default::default()
+        },
+    ] {
+        assert!(matches!(
+            Fire::new(p),
+            Err(RelaxError::InvalidParameter { .. })
+        ));
+    }
+}
+
+#[test]
+fn dt_max_follows_the_stiffest_mode() {
+    let sys = random_system(50, 0.5, 3);
+    let p = FireParams::default();
+    let m_min = sys
+        .particles()
+        .mass()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    assert!((p.dt_max(&sys) - 0.35 * m_min.sqrt()).abs() < 1e-15);
+    // Stiffer tangential springs (2 k_t > k_n) set the scale instead.
+    let mut stiff = sys.clone();
+    stiff
+        .set_params(ContactParams {
+            kt_ratio: 2.0,
+            ..ContactParams::default()
+        })
+        .unwrap();
+    assert!((p.dt_max(&stiff) - 0.35 * (m_min / 4.0).sqrt()).abs() < 1e-15);
+}
+
+#[test]
+fn relaxation_is_bit_identical_on_one_and_two_threads() {
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sys = random_system(20_000, 0.86, 4);
+            let fire: &dyn Relaxer = &Fire::new(FireParams {
+                max_iterations: 300,
+                ..Default::default()
+            })
+            .unwrap();
+            let _ = fire.relax(&mut sys);
+            let p = sys.particles();
+            let mut bits: Vec<u64> = p
+                .positions()
+                .iter()
+                .flat_map(|r| [r.x.to_bits(), r.y.to_bits()])
+                .collect();
+            bits.extend(p.angles().iter().map(|t| t.to_bits()));
+            bits.extend(sys.history().iter().map(|h| h.xi.to_bits()));
+            bits
+        })
+    };
+    assert!(run(1) == run(2));
+}
