@@ -31,6 +31,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::{RelaxError, RelaxReport, Residuals, StopReason};
 
+/// One chunk of the drift pass: (positions, angles), velocities, ω.
+type DriftChunk<'a> = (((&'a mut [Vector], &'a mut [Real]), &'a [Vector]), &'a [Real]);
+
 /// Disks per chunk of the element-wise passes.
 const PASS_CHUNK: usize = 4096;
 
@@ -403,7 +406,7 @@ impl Fire {
         } else {
             dt
         };
-        let drift = |(((x, th), v), w): (((&mut [Vector], &mut [Real]), &[Vector]), &[Real])| {
+        let drift = |(((x, th), v), w): DriftChunk| {
             for k in 0..x.len() {
                 x[k] += dtx * v[k];
                 th[k] += dtx * w[k];

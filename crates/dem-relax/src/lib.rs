@@ -4,7 +4,8 @@
 //! translations **and rotations**: power P = Σ F·v + T ω, velocity mixing over
 //! the combined (x, y, θ) vector, tangential springs evolving during the
 //! relaxation, no contact dashpots, and Δt_max derived from the stiffest
-//! mode. [`DampedDynamics`] relaxes with viscous damped dynamics behind the
+//! mode. It is also a real `argmin::core::Solver` ([`FireSolver`]), so
+//! argmin's executor and observers can drive it. [`DampedDynamics`] relaxes with viscous damped dynamics behind the
 //! same [`Relaxer`] interface, for cross-checks.
 //!
 //! ## Criterion
@@ -21,12 +22,14 @@
 //! E. Bitzek et al., PRL 97, 170201 (2006); J. Guénolé et al., Comput.
 //! Mater. Sci. 175, 109584 (2020).
 
+mod argmin_solver;
 mod criterion;
 mod damped;
 mod error;
 mod fire;
 mod report;
 
+pub use argmin_solver::{FireIterState, FireSolver};
 pub use criterion::Residuals;
 pub use damped::{DampedDynamics, DampedParams};
 pub use error::RelaxError;

@@ -159,3 +159,29 @@ fn relaxation_is_bit_identical_on_one_and_two_threads() {
     };
     assert!(run(1) == run(2));
 }
+
+#[test]
+fn argmin_executor_reaches_the_same_state_as_relax() {
+    use argmin::core::{Executor, State, TerminationReason, TerminationStatus};
+    let sys = random_system(500, 0.88, 9);
+    let mut direct = sys.clone();
+    let report = Fire::default().relax(&mut direct).unwrap();
+    let res = Executor::new(
+        sys,
+        dem_relax::FireSolver::new(FireParams::default()).unwrap(),
+    )
+    .configure(|s| s.max_iters(1_000_000))
+    .run()
+    .unwrap();
+    assert_eq!(
+        res.state().get_termination_status(),
+        &TerminationStatus::Terminated(TerminationReason::SolverConverged)
+    );
+    assert_eq!(res.state().get_iter() as usize, report.iterations);
+    assert!(res.state().get_cost() <= 1e-8);
+    let via_argmin = res.problem.problem.unwrap();
+    assert_eq!(
+        via_argmin.particles().positions(),
+        direct.particles().positions()
+    );
+}
