@@ -32,7 +32,10 @@ use serde::{Deserialize, Serialize};
 use crate::{RelaxError, RelaxReport, Residuals, StopReason};
 
 /// One chunk of the drift pass: (positions, angles), velocities, ω.
-type DriftChunk<'a> = (((&'a mut [Vector], &'a mut [Real]), &'a [Vector]), &'a [Real]);
+type DriftChunk<'a> = (
+    ((&'a mut [Vector], &'a mut [Real]), &'a [Vector]),
+    &'a [Real],
+);
 
 /// Disks per chunk of the element-wise passes.
 const PASS_CHUNK: usize = 4096;
@@ -50,6 +53,9 @@ pub enum Mixing {
     Plain,
     /// In the mass metric q = (√m x, √I θ): frame- and unit-consistent.
     MassWeighted,
+    /// Translations and rotations mixed separately, each with its own
+    /// |v|/|F| and |ω|/|T| ratio (HOOMD-blue's choice), one power test.
+    Separate,
 }
 
 /// Parameters of FIRE 2.0. Defaults were measured on 2 000- and
@@ -293,7 +299,7 @@ impl Fire {
     pub fn next_iter(&self, sys: &mut System, state: &mut FireState) -> Result<(), RelaxError> {
         let p = &self.params;
         let mass_weighted = p.mixing == Mixing::MassWeighted;
-        let [power, v2, f2] = {
+        let [power, v2, f2, w2, t2, mv2, fm2] = {
             let q = sys.particles();
             let (f, t, v, w, m, inr) = (
                 q.forces(),
@@ -304,20 +310,15 @@ impl Fire {
                 q.inertia(),
             );
             fixed_order_sum(q.len(), |i| {
-                let pw = f[i].dot(v[i]) + t[i] * w[i];
-                if mass_weighted {
-                    [
-                        pw,
-                        m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
-                        f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
-                    ]
-                } else {
-                    [
-                        pw,
-                        v[i].length_squared() + w[i] * w[i],
-                        f[i].length_squared() + t[i] * t[i],
-                    ]
-                }
+                [
+                    f[i].dot(v[i]) + t[i] * w[i],
+                    v[i].length_squared(),
+                    f[i].length_squared(),
+                    w[i] * w[i],
+                    t[i] * t[i],
+                    m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
+                    f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
+                ]
             })
         };
         let mix = power > 0.0;
@@ -356,10 +357,29 @@ impl Fire {
             }
         }
         let dt = state.dt;
-        let (c1, c2) = if mix && f2 > 1e-300 {
-            (1.0 - state.alpha, state.alpha * (v2 / f2).sqrt())
+        // Mixing v ← c₁ v + c_v F (or F/m), ω ← c₁ ω + c_ω T (or T/I).
+        let ratio = |num: Real, den: Real| {
+            if den > 1e-300 {
+                (num / den).sqrt()
+            } else {
+                0.0
+            }
+        };
+        let (c1, cv, cw) = if mix {
+            let a = state.alpha;
+            match p.mixing {
+                Mixing::Plain => {
+                    let r = ratio(v2 + w2, f2 + t2);
+                    (1.0 - a, a * r, a * r)
+                }
+                Mixing::MassWeighted => {
+                    let r = ratio(mv2, fm2);
+                    (1.0 - a, a * r, a * r)
+                }
+                Mixing::Separate => (1.0 - a, a * ratio(v2, f2), a * ratio(w2, t2)),
+            }
         } else {
-            (1.0, 0.0)
+            (1.0, 0.0, 0.0)
         };
         let q = sys.particles_mut().view_mut();
         let (force, torque, mass, inertia, radius) =
@@ -374,11 +394,11 @@ impl Fire {
                 let mut vn = *v + dt * f / m;
                 let mut wn = *w + dt * t / inr;
                 if mass_weighted {
-                    vn = c1 * vn + c2 * f / m;
-                    wn = c1 * wn + c2 * t / inr;
+                    vn = c1 * vn + cv * f / m;
+                    wn = c1 * wn + cw * t / inr;
                 } else {
-                    vn = c1 * vn + c2 * f;
-                    wn = c1 * wn + c2 * t;
+                    vn = c1 * vn + cv * f;
+                    wn = c1 * wn + cw * t;
                 }
                 *v = vn;
                 *w = wn;

@@ -40,7 +40,17 @@ fn relaxes_a_dense_frictional_packing_to_the_criterion() {
     );
     let again = fire.relax(&mut sys).unwrap();
     assert_eq!(again.iterations, 0);
-    // Mass-weighted mixing reaches the criterion too.
+    // The other mixings reach the criterion too.
+    let mut sep = random_system(400, 0.88, 1);
+    let separate = Fire::new(FireParams {
+        mixing: Mixing::Separate,
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(
+        separate.relax(&mut sep).unwrap().reason,
+        StopReason::Converged
+    );
     let mut other = random_system(400, 0.88, 1);
     let mw = Fire::new(FireParams {
         mixing: Mixing::MassWeighted,
