@@ -24,6 +24,7 @@ pub use forcestat;
 
 pub mod analysis;
 mod config;
+pub mod ensemble;
 mod error;
 mod packing;
 pub mod protocol;

@@ -203,13 +203,9 @@ impl RunDir {
             let entry = entry.map_err(|e| Error::io(&dir, e))?;
             let name = entry.file_name();
             let name = name.to_string_lossy();
-            if let Some(num) = name
-                .strip_prefix("state_")
-                .and_then(|s| s.strip_suffix(".bin"))
-            {
-                if let Ok(k) = num.parse() {
-                    out.push(k);
-                }
+            let num = name.strip_prefix("state_").and_then(|s| s.strip_suffix(".bin"));
+            if let Some(k) = num.and_then(|s| s.parse().ok()) {
+                out.push(k);
             }
         }
         out.sort_unstable();

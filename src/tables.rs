@@ -84,9 +84,9 @@ pub fn summary(a: &RunAnalysis) -> Summary {
             st[sel.saturated].gamma,
             st[sel.largest].gamma,
         ],
-        stress_ratio_fit: a.stress_ratio_fit.clone(),
-        ab_fit: a.ab_fit.clone(),
-        ab_bins_fit: a.ab_bins_fit.clone(),
+        stress_ratio_fit: a.stress_ratio_fit,
+        ab_fit: a.ab_fit,
+        ab_bins_fit: a.ab_bins_fit,
         max_axis_rotation_deg: st
             .iter()
             .filter(|s| s.gamma >= 0.005 - 1e-12)
