@@ -93,9 +93,10 @@ fn integrate(sys: &mut System, dt: Real, drag: Real, pass: Pass) {
         for k in 0..vel.len() {
             let i = base + k;
             let (mut v, mut w) = (vel[k], omega[k]);
+            let (a, alpha) = (force[i] / mass[i], torque[i] / inertia[i]);
             for _ in 0..pass.kicks {
-                v += h * (force[i] / mass[i] - drag * v);
-                w += h * (torque[i] / inertia[i] - drag * w);
+                v += h * (a - drag * v);
+                w += h * (alpha - drag * w);
             }
             vel[k] = v;
             omega[k] = w;

@@ -53,10 +53,9 @@ struct Inputs<'a> {
     pos: &'a [Vector],
     vel: &'a [Vector],
     omega: &'a [Real],
-    theta: &'a [Real],
-    theta_ref: &'a [Real],
+    /// Rotation Δθ of every disk since the last evaluation.
+    dtheta: &'a [Real],
     radius: &'a [Real],
-    mass: &'a [Real],
 }
 
 /// Totals of one force evaluation, reduced in a fixed order.
@@ -95,9 +94,6 @@ struct Scratch {
     /// |r|² in pass 1, |r| after pass 2.
     dist: [Real; SUB],
     inv: [Real; SUB],
-    /// m_i m_j in pass 1, m_eff after pass 2.
-    meff: [Real; SUB],
-    msum: [Real; SUB],
 }
 
 impl Scratch {
@@ -109,8 +105,6 @@ impl Scratch {
             sum: [0.0; SUB],
             dist: [0.0; SUB],
             inv: [0.0; SUB],
-            meff: [0.0; SUB],
-            msum: [0.0; SUB],
         }
     }
 }
@@ -149,6 +143,7 @@ fn law(
 #[inline(always)]
 fn eval_pairs<const DAMPED: bool>(
     slots: &mut [PairSlot],
+    meff: &[Real],
     d: &Inputs,
     p: &ContactParams,
     mut sink: impl FnMut(usize, usize, usize, Vector, Real, Real),
@@ -170,55 +165,45 @@ fn eval_pairs<const DAMPED: bool>(
             s.ry[m_] = r.y;
             s.dist[m_] = d2;
             s.sum[m_] = sum;
-            if DAMPED {
-                let (mi, mj) = (d.mass[i], d.mass[j]);
-                s.meff[m_] = mi * mj;
-                s.msum[m_] = mi + mj;
-            }
             m += touch as usize;
             slot.touching &= touch;
-            slot.xi = if touch { slot.xi } else { 0.0 };
+            // ξ = 0 unless touching, as a mask (a branch here mispredicts).
+            slot.xi = Real::from_bits(slot.xi.to_bits() & (touch as u64).wrapping_neg());
         }
         // Pass 2: square roots and divisions, vectorised.
-        for t in 0..m {
-            s.dist[t] = s.dist[t].sqrt();
-        }
-        for t in 0..m {
-            s.inv[t] = 1.0 / s.dist[t];
-        }
-        if DAMPED {
-            for t in 0..m {
-                s.meff[t] /= s.msum[t];
-            }
+        for (d, inv) in s.dist[..m].iter_mut().zip(&mut s.inv[..m]) {
+            *d = d.sqrt();
+            *inv = 1.0 / *d;
         }
         // Pass 3: the contact law on the touching pairs.
         totals.contacts += m;
-        for t in 0..m {
-            let k = s.idx[t] as usize;
+        let compact = s.idx[..m]
+            .iter()
+            .zip(&s.rx[..m])
+            .zip(&s.ry[..m])
+            .zip(&s.sum[..m])
+            .zip(&s.dist[..m])
+            .zip(&s.inv[..m]);
+        for (((((&k, &rx), &ry), &sum), &distance), &inv) in compact {
+            let k = k as usize;
             let slot = &mut sub[k];
             let (i, j) = (slot.i as usize, slot.j as usize);
             let (ri, rj) = (d.radius[i], d.radius[j]);
-            let distance = s.dist[t];
-            let overlap = s.sum[t] - distance;
+            let overlap = sum - distance;
             let g = ContactGeometry {
-                normal: Vector::new(s.rx[t], s.ry[t]) * s.inv[t],
+                normal: Vector::new(rx, ry) * inv,
                 distance,
                 overlap,
                 lever_i: ri - 0.5 * overlap,
                 lever_j: rj - 0.5 * overlap,
             };
-            let inc = spring_increment(
-                &g,
-                slot.n_prev,
-                d.theta[i] - d.theta_ref[i],
-                d.theta[j] - d.theta_ref[j],
-            );
+            let inc = spring_increment(&g, slot.n_prev, d.dtheta[i], d.dtheta[j]);
             let mut xi = if slot.touching { slot.xi + inc } else { 0.0 };
             slot.touching = true;
             slot.n_prev = g.normal;
             let (fn_, ft) = if DAMPED {
                 let (vn, vt) = contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j]);
-                law(p, overlap, vn, vt, s.meff[t], &mut xi)
+                law(p, overlap, vn, vt, meff[c * SUB + k], &mut xi)
             } else {
                 law(p, overlap, 0.0, 0.0, 0.0, &mut xi)
             };
@@ -238,12 +223,14 @@ enum Task<'a> {
     Block {
         base: usize,
         slots: &'a mut [PairSlot],
+        meff: &'a [Real],
         force: &'a mut [Vector],
         torque: &'a mut [Real],
     },
     /// A chunk of cross pairs, written to the per-pair buffer.
     Cross {
         slots: &'a mut [PairSlot],
+        meff: &'a [Real],
         out: &'a mut [PairResult],
     },
 }
@@ -253,12 +240,13 @@ fn run_task<const DAMPED: bool>(task: Task, d: &Inputs, p: &ContactParams) -> Fo
         Task::Block {
             base,
             slots,
+            meff,
             force,
             torque,
         } => {
             force.fill(Vector::ZERO);
             torque.fill(0.0);
-            eval_pairs::<DAMPED>(slots, d, p, |_, i, j, f, ti, tj| {
+            eval_pairs::<DAMPED>(slots, meff, d, p, |_, i, j, f, ti, tj| {
                 let (i, j) = (i - base, j - base);
                 force[i] += f;
                 force[j] -= f;
@@ -266,9 +254,9 @@ fn run_task<const DAMPED: bool>(task: Task, d: &Inputs, p: &ContactParams) -> Fo
                 torque[j] += tj;
             })
         }
-        Task::Cross { slots, out } => {
+        Task::Cross { slots, meff, out } => {
             out.fill(PairResult::default());
-            eval_pairs::<DAMPED>(slots, d, p, |k, _, _, f, ti, tj| {
+            eval_pairs::<DAMPED>(slots, meff, d, p, |k, _, _, f, ti, tj| {
                 out[k] = PairResult {
                     force: f,
                     torque_i: ti,
@@ -288,17 +276,30 @@ pub(crate) fn evaluate(
 ) -> ForceTotals {
     let damped = params.gamma_n != 0.0 || params.gamma_t != 0.0;
     let serial = rayon::current_num_threads() == 1;
-    let mut theta_ref = std::mem::take(&mut list.theta_ref);
-    let ((pos, vel, omega, theta, radius, mass), (force, torque)) = particles.kernel_views();
+    let ((pos, vel, omega, theta, radius), (force, torque)) = particles.kernel_views();
     let n = pos.len();
     let nblocks = n.div_ceil(BLOCK);
-    let mut results = std::mem::take(&mut list.cross_results);
-    let (pairs, layout) = list.split_for_eval();
+    let NeighborList {
+        pairs,
+        layout,
+        pair_meff,
+        theta_ref,
+        dtheta,
+        cross_results: results,
+        ..
+    } = list;
     debug_assert_eq!(layout.block_starts.len(), nblocks + 1);
     debug_assert_eq!(theta_ref.len(), n);
+    debug_assert_eq!(pair_meff.len(), pairs.len());
     let starts = &layout.block_starts;
     let cross_start = starts[nblocks] as usize;
     results.resize(pairs.len() - cross_start, PairResult::default());
+    // Rotations since the last evaluation, which becomes the reference.
+    dtheta.resize(n, 0.0);
+    for ((dt, tr), &th) in dtheta.iter_mut().zip(theta_ref.iter_mut()).zip(theta) {
+        *dt = th - *tr;
+        *tr = th;
+    }
 
     // Phase 1: internal pairs per block and cross chunks, independent tasks.
     let totals = {
@@ -306,32 +307,36 @@ pub(crate) fn evaluate(
             pos,
             vel,
             omega,
-            theta,
-            theta_ref: &theta_ref,
+            dtheta,
             radius,
-            mass,
         };
         let mut tasks = Vec::with_capacity(nblocks + results.len().div_ceil(CROSS_CHUNK));
         let (mut rest, cross) = pairs.split_at_mut(cross_start);
+        let (mut rest_meff, cross_meff) = pair_meff.split_at(cross_start);
         for ((b, f), t) in force
             .chunks_mut(BLOCK)
             .enumerate()
             .zip(torque.chunks_mut(BLOCK))
         {
-            let (slots, tail) = rest.split_at_mut((starts[b + 1] - starts[b]) as usize);
+            let len = (starts[b + 1] - starts[b]) as usize;
+            let (slots, tail) = rest.split_at_mut(len);
             rest = tail;
+            let (meff, tail) = rest_meff.split_at(len);
+            rest_meff = tail;
             tasks.push(Task::Block {
                 base: b * BLOCK,
                 slots,
+                meff,
                 force: f,
                 torque: t,
             });
         }
-        for (slots, out) in cross
+        for ((slots, meff), out) in cross
             .chunks_mut(CROSS_CHUNK)
+            .zip(cross_meff.chunks(CROSS_CHUNK))
             .zip(results.chunks_mut(CROSS_CHUNK))
         {
-            tasks.push(Task::Cross { slots, out });
+            tasks.push(Task::Cross { slots, meff, out });
         }
         let run = |task| {
             if damped {
@@ -350,39 +355,33 @@ pub(crate) fn evaluate(
             .fold(ForceTotals::default(), ForceTotals::add)
     };
 
-    // Phase 2: cross contributions per block, in cross-pair order; θ_ref.
-    let gather = |(b, ((f, t), tr))| gather_block(b, f, t, tr, layout, &results, theta);
+    // Phase 2: cross contributions per block, in cross-pair order.
+    let gather = |(b, (f, t))| gather_block(b, f, t, layout, results);
     if serial {
         force
             .chunks_mut(BLOCK)
             .zip(torque.chunks_mut(BLOCK))
-            .zip(theta_ref.chunks_mut(BLOCK))
             .enumerate()
             .for_each(gather);
     } else {
         force
             .par_chunks_mut(BLOCK)
             .zip(torque.par_chunks_mut(BLOCK))
-            .zip(theta_ref.par_chunks_mut(BLOCK))
             .enumerate()
             .with_max_len(1)
             .for_each(gather);
     }
-    list.cross_results = results;
-    list.theta_ref = theta_ref;
     totals
 }
 
 /// Adds the cross contributions of block `b` to its forces `f` and torques
-/// `t`, in cross-pair order, and stores its θ as the new reference `tr`.
+/// `t`, in cross-pair order.
 fn gather_block(
     b: usize,
     f: &mut [Vector],
     t: &mut [Real],
-    tr: &mut [Real],
     layout: &Layout,
     results: &[PairResult],
-    theta: &[Real],
 ) {
     let base = b * BLOCK;
     let range = layout.gather_block[b] as usize..layout.gather_block[b + 1] as usize;
@@ -401,5 +400,4 @@ fn gather_block(
             t[a] += res.torque_i;
         }
     }
-    tr.copy_from_slice(&theta[base..base + tr.len()]);
 }

@@ -34,6 +34,7 @@ use glam::DMat2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::contact_law::effective_mass;
 use crate::forces::{BLOCK, PairResult};
 use crate::math::{Image, Real, Vector};
 use crate::{CoreError, Particles};
@@ -94,11 +95,16 @@ pub(crate) struct Layout {
 pub struct NeighborList {
     skin: Real,
     cutoff: Real,
-    pairs: Vec<PairSlot>,
-    layout: Layout,
+    pub(crate) pairs: Vec<PairSlot>,
+    pub(crate) layout: Layout,
+    /// Effective mass m_i m_j/(m_i + m_j) of every pair, in list order.
+    pub(crate) pair_meff: Vec<Real>,
     /// Per cross pair results of the last evaluation (scratch).
     #[serde(skip)]
     pub(crate) cross_results: Vec<PairResult>,
+    /// Rotation of every disk since the previous evaluation (scratch).
+    #[serde(skip)]
+    pub(crate) dtheta: Vec<Real>,
     ref_frac: Vec<Vector>,
     ref_cell: Option<Cell>,
     /// θ of every disk at the last evaluation, for the spring increments.
@@ -125,7 +131,9 @@ impl NeighborList {
                 block_starts: vec![0],
                 ..Layout::default()
             },
+            pair_meff: Vec::new(),
             cross_results: Vec::new(),
+            dtheta: Vec::new(),
             ref_frac: Vec::new(),
             ref_cell: None,
             theta_ref: Vec::new(),
@@ -148,10 +156,6 @@ impl NeighborList {
     /// module docs.
     pub fn pairs(&self) -> &[PairSlot] {
         &self.pairs
-    }
-
-    pub(crate) fn split_for_eval(&mut self) -> (&mut [PairSlot], &Layout) {
-        (&mut self.pairs, &self.layout)
     }
 
     /// How many times the list was built.
@@ -234,15 +238,30 @@ impl NeighborList {
         }
         let strain = cell.matrix() * ref_cell.inverse() - DMat2::IDENTITY;
         let strain_norm = (strain.x_axis.length_squared() + strain.y_axis.length_squared()).sqrt();
+        // 2 max|Δr| + ‖ε‖ r_c ≥ skin  ⇔  max|Δr|² ≥ ((skin − ‖ε‖ r_c)/2)².
+        let margin = 0.5 * (self.skin - strain_norm * self.cutoff);
+        if margin.is_nan() || margin <= 0.0 {
+            return true;
+        }
+        let limit = margin * margin;
         let h = cell.matrix();
-        let max_d2 = particles
-            .positions()
-            .par_iter()
-            .with_min_len(4096)
-            .zip(self.ref_frac.par_iter())
-            .map(|(r, s0)| (*r - h * *s0).length_squared())
-            .reduce(|| 0.0, Real::max);
-        2.0 * max_d2.sqrt() + strain_norm * self.cutoff >= self.skin
+        let count = |(r, s0): (&[Vector], &[Vector])| {
+            r.iter()
+                .zip(s0)
+                .map(|(r, s0)| ((*r - h * *s0).length_squared() >= limit) as usize)
+                .sum::<usize>()
+        };
+        const CHUNK: usize = 4096;
+        let pos = particles.positions();
+        let moved = if rayon::current_num_threads() == 1 {
+            count((pos, &self.ref_frac))
+        } else {
+            pos.par_chunks(CHUNK)
+                .zip(self.ref_frac.par_chunks(CHUNK))
+                .map(count)
+                .sum()
+        };
+        moved > 0
     }
 
     /// Wraps every disk into the cell and rebuilds the list, carrying the
@@ -318,6 +337,11 @@ impl NeighborList {
         for b in 0..nblocks {
             block_starts[b + 1] += block_starts[b];
         }
+        let mass = particles.mass();
+        self.pair_meff = pairs
+            .iter()
+            .map(|p| effective_mass(mass[p.i as usize], mass[p.j as usize]))
+            .collect();
         self.pairs = pairs;
         self.layout = build_layout(n, block_starts, &cross);
         self.cross_results.clear();

@@ -161,7 +161,19 @@ impl Particles {
 
     /// Largest radius (0 for no disks).
     pub fn max_radius(&self) -> Real {
-        self.radius.iter().copied().fold(0.0, Real::max)
+        // Four independent lanes instead of one chain; a maximum does not
+        // depend on the order.
+        let mut m = [0.0; 4];
+        let mut chunks = self.radius.chunks_exact(4);
+        for c in &mut chunks {
+            for k in 0..4 {
+                m[k] = Real::max(m[k], c[k]);
+            }
+        }
+        for &r in chunks.remainder() {
+            m[0] = Real::max(m[0], r);
+        }
+        Real::max(Real::max(m[0], m[1]), Real::max(m[2], m[3]))
     }
 
     /// Sets every velocity and angular velocity to zero.
@@ -196,23 +208,16 @@ impl Particles {
     }
 
     /// Split borrows for the force kernel: (positions, velocities, ω, θ,
-    /// radii, masses) to read and (forces, torques) to write.
+    /// radii) to read and (forces, torques) to write.
     #[allow(clippy::type_complexity)]
     pub(crate) fn kernel_views(
         &mut self,
     ) -> (
-        (&[Vector], &[Vector], &[Real], &[Real], &[Real], &[Real]),
+        (&[Vector], &[Vector], &[Real], &[Real], &[Real]),
         (&mut [Vector], &mut [Real]),
     ) {
         (
-            (
-                &self.pos,
-                &self.vel,
-                &self.omega,
-                &self.theta,
-                &self.radius,
-                &self.mass,
-            ),
+            (&self.pos, &self.vel, &self.omega, &self.theta, &self.radius),
             (&mut self.force, &mut self.torque),
         )
     }
