@@ -17,7 +17,9 @@
 //! are bit-identical for any number of threads. The totals are reduced task
 //! by task in task order.
 //!
-//! The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
+//! Before phase 1 the per-disk inputs (position, velocity, radius, ω and the
+//! rotation Δθ since the last evaluation) are packed into one cache line per
+//! disk. The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
 //! branch-free gather of separations that compacts the touching pairs, a
 //! vectorisable pass of square roots and divisions (whose latencies then
 //! overlap instead of chaining per pair), and the contact law on the touching
@@ -48,15 +50,21 @@ pub(crate) struct PairResult {
     torque_j: Real,
 }
 
-/// Read-only per-disk data the kernel needs.
-struct Inputs<'a> {
-    pos: &'a [Vector],
-    vel: &'a [Vector],
-    omega: &'a [Real],
-    /// Rotation Δθ of every disk since the last evaluation.
-    dtheta: &'a [Real],
-    radius: &'a [Real],
+/// Per-disk data of one evaluation, packed in one cache line so that a pair
+/// touches two lines and two bounds checks instead of ten.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(crate) struct Body {
+    pos: Vector,
+    vel: Vector,
+    radius: Real,
+    omega: Real,
+    /// Rotation Δθ since the last evaluation.
+    dtheta: Real,
 }
+
+/// Disks per parallel chunk of the [`Body`] pre-pass.
+const BODY_CHUNK: usize = 4096;
 
 /// Totals of one force evaluation, reduced in a fixed order.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -144,7 +152,7 @@ fn law(
 fn eval_pairs<const DAMPED: bool>(
     slots: &mut [PairSlot],
     meff: &[Real],
-    d: &Inputs,
+    d: &[Body],
     p: &ContactParams,
     mut sink: impl FnMut(usize, usize, usize, Vector, Real, Real),
 ) -> ForceTotals {
@@ -155,9 +163,10 @@ fn eval_pairs<const DAMPED: bool>(
         let mut m = 0;
         for (k, slot) in sub.iter_mut().enumerate() {
             let (i, j) = (slot.i as usize, slot.j as usize);
-            let r = d.pos[i] - d.pos[j] - slot.offset;
+            let (bi, bj) = (&d[i], &d[j]);
+            let r = bi.pos - bj.pos - slot.offset;
             let d2 = r.length_squared();
-            let sum = d.radius[i] + d.radius[j];
+            let sum = bi.radius + bj.radius;
             let touch = d2 < sum * sum;
             let m_ = m.min(SUB - 1);
             s.idx[m_] = k as u32;
@@ -188,7 +197,8 @@ fn eval_pairs<const DAMPED: bool>(
             let k = k as usize;
             let slot = &mut sub[k];
             let (i, j) = (slot.i as usize, slot.j as usize);
-            let (ri, rj) = (d.radius[i], d.radius[j]);
+            let (bi, bj) = (&d[i], &d[j]);
+            let (ri, rj) = (bi.radius, bj.radius);
             let overlap = sum - distance;
             let g = ContactGeometry {
                 normal: Vector::new(rx, ry) * inv,
@@ -197,12 +207,12 @@ fn eval_pairs<const DAMPED: bool>(
                 lever_i: ri - 0.5 * overlap,
                 lever_j: rj - 0.5 * overlap,
             };
-            let inc = spring_increment(&g, slot.n_prev, d.dtheta[i], d.dtheta[j]);
+            let inc = spring_increment(&g, slot.n_prev, bi.dtheta, bj.dtheta);
             let mut xi = if slot.touching { slot.xi + inc } else { 0.0 };
             slot.touching = true;
             slot.n_prev = g.normal;
             let (fn_, ft) = if DAMPED {
-                let (vn, vt) = contact_velocities(&g, d.vel[i] - d.vel[j], d.omega[i], d.omega[j]);
+                let (vn, vt) = contact_velocities(&g, bi.vel - bj.vel, bi.omega, bj.omega);
                 law(p, overlap, vn, vt, meff[c * SUB + k], &mut xi)
             } else {
                 law(p, overlap, 0.0, 0.0, 0.0, &mut xi)
@@ -235,7 +245,7 @@ enum Task<'a> {
     },
 }
 
-fn run_task<const DAMPED: bool>(task: Task, d: &Inputs, p: &ContactParams) -> ForceTotals {
+fn run_task<const DAMPED: bool>(task: Task, d: &[Body], p: &ContactParams) -> ForceTotals {
     match task {
         Task::Block {
             base,
@@ -284,7 +294,7 @@ pub(crate) fn evaluate(
         layout,
         pair_meff,
         theta_ref,
-        dtheta,
+        bodies,
         cross_results: results,
         ..
     } = list;
@@ -294,22 +304,46 @@ pub(crate) fn evaluate(
     let starts = &layout.block_starts;
     let cross_start = starts[nblocks] as usize;
     results.resize(pairs.len() - cross_start, PairResult::default());
-    // Rotations since the last evaluation, which becomes the reference.
-    dtheta.resize(n, 0.0);
-    for ((dt, tr), &th) in dtheta.iter_mut().zip(theta_ref.iter_mut()).zip(theta) {
-        *dt = th - *tr;
-        *tr = th;
+    // Pack the disks; the rotations since the last evaluation are taken and
+    // the current angles become the reference.
+    bodies.resize(n, Body::default());
+    let pack = |((b, tr), c): ((&mut [Body], &mut [Real]), usize)| {
+        let range = c * BODY_CHUNK..c * BODY_CHUNK + b.len();
+        let src = pos[range.clone()]
+            .iter()
+            .zip(&vel[range.clone()])
+            .zip(&radius[range.clone()])
+            .zip(&omega[range.clone()])
+            .zip(&theta[range]);
+        for ((b, tr), ((((&pos, &vel), &radius), &omega), &theta)) in b.iter_mut().zip(tr).zip(src)
+        {
+            *b = Body {
+                pos,
+                vel,
+                radius,
+                omega,
+                dtheta: theta - *tr,
+            };
+            *tr = theta;
+        }
+    };
+    if serial {
+        bodies
+            .chunks_mut(BODY_CHUNK)
+            .zip(theta_ref.chunks_mut(BODY_CHUNK))
+            .zip(0..)
+            .for_each(pack);
+    } else {
+        bodies
+            .par_chunks_mut(BODY_CHUNK)
+            .zip(theta_ref.par_chunks_mut(BODY_CHUNK))
+            .zip(0..n.div_ceil(BODY_CHUNK))
+            .for_each(pack);
     }
 
     // Phase 1: internal pairs per block and cross chunks, independent tasks.
     let totals = {
-        let inputs = Inputs {
-            pos,
-            vel,
-            omega,
-            dtheta,
-            radius,
-        };
+        let inputs: &[Body] = bodies;
         let mut tasks = Vec::with_capacity(nblocks + results.len().div_ceil(CROSS_CHUNK));
         let (mut rest, cross) = pairs.split_at_mut(cross_start);
         let (mut rest_meff, cross_meff) = pair_meff.split_at(cross_start);
@@ -340,9 +374,9 @@ pub(crate) fn evaluate(
         }
         let run = |task| {
             if damped {
-                run_task::<true>(task, &inputs, params)
+                run_task::<true>(task, inputs, params)
             } else {
-                run_task::<false>(task, &inputs, params)
+                run_task::<false>(task, inputs, params)
             }
         };
         let partials: Vec<ForceTotals> = if serial {

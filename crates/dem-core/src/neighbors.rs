@@ -35,7 +35,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::contact_law::effective_mass;
-use crate::forces::{BLOCK, PairResult};
+use crate::forces::{BLOCK, Body, PairResult};
 use crate::math::{Image, Real, Vector};
 use crate::{CoreError, Particles};
 
@@ -102,9 +102,9 @@ pub struct NeighborList {
     /// Per cross pair results of the last evaluation (scratch).
     #[serde(skip)]
     pub(crate) cross_results: Vec<PairResult>,
-    /// Rotation of every disk since the previous evaluation (scratch).
+    /// Packed disks of the current evaluation (scratch).
     #[serde(skip)]
-    pub(crate) dtheta: Vec<Real>,
+    pub(crate) bodies: Vec<Body>,
     ref_frac: Vec<Vector>,
     ref_cell: Option<Cell>,
     /// θ of every disk at the last evaluation, for the spring increments.
@@ -133,7 +133,7 @@ impl NeighborList {
             },
             pair_meff: Vec::new(),
             cross_results: Vec::new(),
-            dtheta: Vec::new(),
+            bodies: Vec::new(),
             ref_frac: Vec::new(),
             ref_cell: None,
             theta_ref: Vec::new(),
