@@ -35,14 +35,15 @@ use crate::neighbors::{Layout, NeighborList, PairSlot, decode_gather};
 /// Disks per block of the force decomposition.
 pub(crate) const BLOCK: usize = 1024;
 
-/// Pairs per sub-chunk of the kernel passes (scratch stays in L1).
+/// Pairs per sub-chunk of the kernel passes (scratch stays in L1); a power
+/// of two.
 const SUB: usize = 128;
 
 /// Cross pairs per parallel task.
 const CROSS_CHUNK: usize = 1024;
 
-/// Per-pair result of a cross pair: force on i and the torques on i and j
-/// (all zero unless touching).
+/// Per-pair result of a cross pair: force on i and the negated torques
+/// ρ_i f_t = −T_i and ρ_j f_t = −T_j (all zero unless touching).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct PairResult {
     force: Vector,
@@ -146,7 +147,9 @@ fn law(
 }
 
 /// Evaluates `slots`, updating their history, and hands every touching
-/// pair's (slot index, i, j, force on i, torque on i, torque on j) to `sink`
+/// pair's (slot index, i, j, force on i, ρ_i f_t, ρ_j f_t) to `sink` (the
+/// torques are T_i = −ρ_i f_t and T_j = −ρ_j f_t; subtracting ρ f_t adds the
+/// same number as adding −ρ f_t)
 /// in slot order.
 #[inline(always)]
 fn eval_pairs<const DAMPED: bool>(
@@ -168,7 +171,8 @@ fn eval_pairs<const DAMPED: bool>(
             let d2 = r.length_squared();
             let sum = bi.radius + bj.radius;
             let touch = d2 < sum * sum;
-            let m_ = m.min(SUB - 1);
+            // m ≤ k < SUB, so the mask only proves the index in bounds.
+            let m_ = m & (SUB - 1);
             s.idx[m_] = k as u32;
             s.rx[m_] = r.x;
             s.ry[m_] = r.y;
@@ -220,7 +224,7 @@ fn eval_pairs<const DAMPED: bool>(
             slot.xi = xi;
             totals.normal_force_sum += fn_;
             let f = fn_ * g.normal + ft * perp(g.normal);
-            sink(c * SUB + k, i, j, f, -g.lever_i * ft, -g.lever_j * ft);
+            sink(c * SUB + k, i, j, f, g.lever_i * ft, g.lever_j * ft);
         }
     }
     totals
@@ -260,8 +264,8 @@ fn run_task<const DAMPED: bool>(task: Task, d: &[Body], p: &ContactParams) -> Fo
                 let (i, j) = (i - base, j - base);
                 force[i] += f;
                 force[j] -= f;
-                torque[i] += ti;
-                torque[j] += tj;
+                torque[i] -= ti;
+                torque[j] -= tj;
             })
         }
         Task::Cross { slots, meff, out } => {
@@ -428,10 +432,10 @@ fn gather_block(
         let res = &results[k];
         if is_j {
             f[a] -= res.force;
-            t[a] += res.torque_j;
+            t[a] -= res.torque_j;
         } else {
             f[a] += res.force;
-            t[a] += res.torque_i;
+            t[a] -= res.torque_i;
         }
     }
 }
