@@ -1,6 +1,7 @@
 //! dem-core speed on the LAMMPS packing `pack20k.data` (20 000 disks,
-//! φ = 0.85): one force evaluation, one neighbour rebuild, one full damped
-//! dynamics step, on one and on two threads.
+//! φ = 0.85): one force evaluation (with dashpots, and without as relaxers
+//! use it), one neighbour rebuild, one full damped dynamics step, on one and
+//! on two threads.
 //!
 //! Run: `cargo bench --bench dem_core`. Throughput is in disks per second,
 //! i.e. particle-steps/s for the `step` benchmark.
@@ -44,6 +45,10 @@ fn bench(c: &mut Criterion) {
         let mut s = base.clone();
         g.bench_function("forces", |b| {
             b.iter(|| pool.install(|| s.compute_forces(Dashpots::On).unwrap()))
+        });
+        let mut s = base.clone();
+        g.bench_function("forces-undamped", |b| {
+            b.iter(|| pool.install(|| s.compute_forces(Dashpots::Off).unwrap()))
         });
         let mut s = base.clone();
         g.bench_function("rebuild", |b| {

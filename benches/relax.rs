@@ -16,7 +16,9 @@ use softshear::dem_core::{ContactParams, System};
 use softshear::dem_relax::{Fire, FireParams};
 
 fn relaxed(name: &str, fire: &Fire) -> System {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/lammps").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/lammps")
+        .join(name);
     let d = read_data_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut s = System::new(d.cell, d.particles, ContactParams::default(), 0.3).expect("system");
     fire.relax(&mut s).expect("initial relaxation");
@@ -24,12 +26,21 @@ fn relaxed(name: &str, fire: &Fire) -> System {
 }
 
 fn main() {
-    let steps: usize = std::env::var("RELAX_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let steps: usize = std::env::var("RELAX_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3);
     let fire = Fire::new(FireParams::default()).expect("defaults are valid");
-    println!("{:>8} {:>7} {:>11} {:>6} {:>10} {:>9} {:>12}", "disks", "threads", "step", "k", "iterations", "wall (s)", "ms/iteration");
+    println!(
+        "{:>8} {:>7} {:>11} {:>6} {:>10} {:>9} {:>12}",
+        "disks", "threads", "step", "k", "iterations", "wall (s)", "ms/iteration"
+    );
     for name in ["pack2k.data", "pack20k.data"] {
         for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
             pool.install(|| {
                 let mut s = relaxed(name, &fire);
                 let n = s.particles().len();

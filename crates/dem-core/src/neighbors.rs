@@ -427,6 +427,19 @@ fn new_slot(i: usize, j: usize, image: Image, cell: &Cell) -> PairSlot {
     }
 }
 
+/// Bin `b + d` on a periodic axis of `n` bins and the image shift (−1, 0, 1)
+/// of reaching it across the boundary.
+#[inline]
+fn wrap_bin(b: usize, d: i32, n: usize) -> (usize, i32) {
+    if d < 0 && b == 0 {
+        (n - 1, -1)
+    } else if d > 0 && b + 1 == n {
+        (0, 1)
+    } else {
+        ((b as isize + d as isize) as usize, 0)
+    }
+}
+
 /// All pairs (i < j, k) with |r_i − r_j − h k| < cutoff, sorted by (i, j, k).
 /// Positions must be wrapped into the cell.
 pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<PairSlot> {
@@ -472,17 +485,34 @@ pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<PairS
             for i in c * chunk..((c + 1) * chunk).min(n) {
                 let (bx, by) = bins[i];
                 local.clear();
-                for dy in [nb[1] - 1, 0, 1] {
-                    for dx in [nb[0] - 1, 0, 1] {
-                        let b = ((by + dy) % nb[1]) * nb[0] + (bx + dx) % nb[0];
+                // The image of a neighbour follows from the bin offset: a
+                // bin reached across the boundary holds the images shifted
+                // by one lattice vector (with at least three bins per axis
+                // the image within the cut-off is unique).
+                for dy in [-1, 0, 1] {
+                    let (yb, ky) = wrap_bin(by, dy, nb[1]);
+                    for dx in [-1, 0, 1] {
+                        let (xb, kx) = wrap_bin(bx, dx, nb[0]);
+                        let b = yb * nb[0] + xb;
+                        let k = Image::new(kx, ky);
+                        let offset = cell.lattice_vector(k);
+                        let ri = pos[i];
                         for &j in &members[start[b]..start[b + 1]] {
                             let j = j as usize;
                             if j <= i {
                                 continue;
                             }
-                            let (r, k) = cell.image_by_rounding(pos[i] - pos[j]);
+                            let r = ri - pos[j] - offset;
                             if r.length_squared() < cut2 {
-                                local.push(new_slot(i, j, k, cell));
+                                local.push(PairSlot {
+                                    i: i as u32,
+                                    j: j as u32,
+                                    image: k,
+                                    offset,
+                                    n_prev: Vector::ZERO,
+                                    xi: 0.0,
+                                    touching: false,
+                                });
                             }
                         }
                     }
