@@ -212,13 +212,18 @@ fn main_inner() -> Result<(), Box<dyn std::error::Error>> {
     let t = std::time::Instant::now();
     let analysis =
         pool.install(|| softshear::analyse_run(&out, &softshear::AnalysisOptions::default()))?;
-    let dir = out.join("analysis");
-    let written = softshear::tables::write_tables(&analysis, &dir)?;
+    let written = softshear::write_report(&out, &analysis)?;
     println!(
         "analysis: {} tables in {} ({:.1} s)",
-        written.len(),
-        dir.display(),
+        written.tables.len(),
+        out.join("analysis").display(),
         t.elapsed().as_secs_f64()
+    );
+    println!(
+        "report: {} ({} figures in {})",
+        written.report.display(),
+        written.figures.len(),
+        out.join("figures").display()
     );
     Ok(())
 }

@@ -71,6 +71,14 @@ pub enum Error {
     /// An error of the statistics.
     #[error(transparent)]
     Stat(#[from] forcestat::ForcestatError),
+    /// A figure could not be drawn.
+    #[error("figure {figure}: {message}")]
+    Plot {
+        /// Which figure.
+        figure: String,
+        /// What went wrong (plotters' or the PNG encoder's error, as text).
+        message: String,
+    },
 }
 
 impl Error {

@@ -26,8 +26,10 @@ pub mod analysis;
 mod config;
 pub mod ensemble;
 mod error;
+pub mod figures;
 mod packing;
 pub mod protocol;
+pub mod report;
 pub mod store;
 pub mod tables;
 
@@ -38,4 +40,5 @@ pub use packing::{PackingParams, random_packing};
 pub use protocol::{
     CompressionRecord, CompressionState, Control, Observer, ShearRecord, Silent, run,
 };
+pub use report::{ReportFiles, write_report};
 pub use store::{RunDir, Snapshot, Stage};

@@ -1,0 +1,537 @@
+//! The report of an analysed run: tables, figures and `report.md`.
+//!
+//! [`write_report`] writes, for a run directory `<run>`:
+//!
+//! | path | content |
+//! |---|---|
+//! | `<run>/analysis/*.csv`, `summary.json` | the tables ([`crate::tables::write_tables`]) |
+//! | `<run>/figures/<name>.svg`, `.png` | the figures ([`crate::figures`]) |
+//! | `<run>/report.md` | figures, measured values beside the paper's, fit quality, conventions |
+//!
+//! Every number of the report comes from the [`RunAnalysis`] the tables are
+//! written from. The table of measured values names, for each number, where
+//! it is in the tables (a `summary.json` path such as
+//! `stress_ratio_fit.m`, or `file.csv:column:reduction`), so the report can
+//! be checked against them ([`ValueSource`]).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::analysis::RunAnalysis;
+use crate::figures::{self, FigureFiles};
+use crate::store::write_atomic;
+use crate::tables::{self, Summary};
+use crate::{Result, figures::Figure};
+
+/// What [`write_report`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportFiles {
+    /// The tables, in `<run>/analysis/`.
+    pub tables: Vec<PathBuf>,
+    /// The figures, in `<run>/figures/`.
+    pub figures: Vec<FigureFiles>,
+    /// `<run>/report.md`.
+    pub report: PathBuf,
+}
+
+/// Writes tables, figures and `report.md` of the analysed run in `run_dir`.
+pub fn write_report(run_dir: &Path, a: &RunAnalysis) -> Result<ReportFiles> {
+    let tables = tables::write_tables(a, &run_dir.join("analysis"))?;
+    let figs: Vec<Figure> = figures::build_all(run_dir, a)?;
+    let files = figures::write_figures(&figs, &run_dir.join("figures"))?;
+    let md = report_markdown(a, &files, run_dir);
+    let report = run_dir.join("report.md");
+    write_atomic(&report, md.as_bytes())?;
+    Ok(ReportFiles {
+        tables,
+        figures: files,
+        report,
+    })
+}
+
+/// Where a reported number is found in the tables.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ValueSource {
+    /// A field of `summary.json`, as a dotted path (`stress_ratio_fit.m`).
+    Summary(String),
+    /// A reduction over the finite values of one column of a CSV table:
+    /// `file.csv:column:min|max|median`, or for `fig7_pft.csv` the largest
+    /// L1 distance `Σ|P_γ(f̃_t) − P_0(f̃_t)| Δf` of any state from the first
+    /// (`fig7_pft.csv:density:max_l1_from_first`).
+    Table {
+        /// File name in `<run>/analysis/`.
+        file: String,
+        /// Column name.
+        column: String,
+        /// `min`, `max`, `median` (lower median) or `max_l1_from_first`.
+        reduction: String,
+    },
+}
+
+impl ValueSource {
+    /// Parses the key printed in the report.
+    pub fn parse(key: &str) -> Option<ValueSource> {
+        let parts: Vec<&str> = key.split(':').collect();
+        match parts.as_slice() {
+            [path] => Some(ValueSource::Summary((*path).to_string())),
+            [file, column, reduction] => Some(ValueSource::Table {
+                file: (*file).to_string(),
+                column: (*column).to_string(),
+                reduction: (*reduction).to_string(),
+            }),
+            _ => None,
+        }
+    }
+
+    /// The key as printed in the report.
+    pub fn key(&self) -> String {
+        match self {
+            ValueSource::Summary(p) => p.clone(),
+            ValueSource::Table {
+                file,
+                column,
+                reduction,
+            } => format!("{file}:{column}:{reduction}"),
+        }
+    }
+}
+
+/// One measured number of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportValue {
+    /// What it is.
+    pub quantity: String,
+    /// Where it is in the tables.
+    pub source: ValueSource,
+    /// The value.
+    pub value: f64,
+    /// The paper's value or statement.
+    pub paper: String,
+}
+
+/// Formats with 4 significant digits (plain decimals where readable).
+pub fn format_value(v: f64) -> String {
+    if !v.is_finite() {
+        return "NaN".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if v.fract() == 0.0 && a < 1e15 {
+        return format!("{v:.0}");
+    }
+    if (1e-3..1e5).contains(&a) {
+        let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// Lower median of the finite values (NaN if none).
+pub fn median(values: impl IntoIterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[(v.len() - 1) / 2]
+}
+
+fn fin_min(v: impl IntoIterator<Item = f64>) -> f64 {
+    v.into_iter()
+        .filter(|x| x.is_finite())
+        .fold(f64::NAN, f64::min)
+}
+
+fn fin_max(v: impl IntoIterator<Item = f64>) -> f64 {
+    v.into_iter()
+        .filter(|x| x.is_finite())
+        .fold(f64::NAN, f64::max)
+}
+
+/// The largest L1 distance of any state's P(f̃_t) from the first state's.
+pub fn pft_max_l1_from_first(a: &RunAnalysis) -> f64 {
+    let Some(first) = a.states.first() else {
+        return f64::NAN;
+    };
+    let h0 = &first.p_ft;
+    a.states
+        .iter()
+        .map(|s| {
+            s.p_ft
+                .density
+                .iter()
+                .zip(&h0.density)
+                .zip(h0.edges.windows(2))
+                .map(|((d, d0), e)| (d - d0).abs() * (e[1] - e[0]))
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max)
+}
+
+fn summary_value(quantity: &str, path: &str, value: f64, paper: &str) -> ReportValue {
+    ReportValue {
+        quantity: quantity.into(),
+        source: ValueSource::Summary(path.into()),
+        value,
+        paper: paper.into(),
+    }
+}
+
+fn table_value(quantity: &str, key: &str, value: f64, paper: &str) -> ReportValue {
+    ReportValue {
+        quantity: quantity.into(),
+        source: ValueSource::parse(key).unwrap_or(ValueSource::Summary(key.into())),
+        value,
+        paper: paper.into(),
+    }
+}
+
+/// The measured values of the report, computed from the analysis (the
+/// `summary.json` ones through [`tables::summary`]).
+pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
+    let sm: Summary = tables::summary(a);
+    let mut v = vec![
+        summary_value("disks", "disks", sm.disks as f64, "≈ 20 000"),
+        summary_value("analysed states", "states", sm.states as f64, "—"),
+        summary_value(
+            "mean contacts per state",
+            "mean_contacts",
+            sm.mean_contacts,
+            "—",
+        ),
+    ];
+    let nan = f64::NAN;
+    let sr = sm.stress_ratio_fit.as_ref();
+    v.extend([
+        summary_value(
+            "τ/p = m tanh(γ/γ₀): m",
+            "stress_ratio_fit.m",
+            sr.map_or(nan, |f| f.m),
+            "0.167",
+        ),
+        summary_value(
+            "  σ(m)",
+            "stress_ratio_fit.m_err",
+            sr.map_or(nan, |f| f.m_err),
+            "—",
+        ),
+        summary_value(
+            "  γ₀",
+            "stress_ratio_fit.gamma0",
+            sr.map_or(nan, |f| f.gamma0),
+            "0.005",
+        ),
+        summary_value(
+            "  σ(γ₀)",
+            "stress_ratio_fit.gamma0_err",
+            sr.map_or(nan, |f| f.gamma0_err),
+            "—",
+        ),
+        summary_value(
+            "  rms residual",
+            "stress_ratio_fit.residual_rms",
+            sr.map_or(nan, |f| f.residual_rms),
+            "—",
+        ),
+    ]);
+    let ab = sm.ab_fit.as_ref();
+    v.extend([
+        summary_value(
+            "a_b = m tanh(nγ), joint fits: m",
+            "ab_fit.m",
+            ab.map_or(nan, |f| f.m),
+            "0.51",
+        ),
+        summary_value("  σ(m)", "ab_fit.m_err", ab.map_or(nan, |f| f.m_err), "—"),
+        summary_value("  n", "ab_fit.rate", ab.map_or(nan, |f| f.rate), "124.5"),
+        summary_value(
+            "  σ(n)",
+            "ab_fit.rate_err",
+            ab.map_or(nan, |f| f.rate_err),
+            "—",
+        ),
+        summary_value(
+            "  rms residual",
+            "ab_fit.residual_rms",
+            ab.map_or(nan, |f| f.residual_rms),
+            "—",
+        ),
+    ]);
+    let abb = sm.ab_bins_fit.as_ref();
+    v.extend([
+        summary_value(
+            "a_b = m tanh(nγ), per-bin b: m",
+            "ab_bins_fit.m",
+            abb.map_or(nan, |f| f.m),
+            "0.51",
+        ),
+        summary_value(
+            "  n",
+            "ab_bins_fit.rate",
+            abb.map_or(nan, |f| f.rate),
+            "124.5",
+        ),
+        summary_value(
+            "  rms residual",
+            "ab_bins_fit.residual_rms",
+            abb.map_or(nan, |f| f.residual_rms),
+            "—",
+        ),
+        summary_value(
+            "δ of the joint fit at saturation (γ ≥ 0.01, mean)",
+            "delta_saturated",
+            sm.delta_saturated,
+            "below but near 2",
+        ),
+        summary_value(
+            "a_t/a_n at saturation (γ ≥ 0.01, mean)",
+            "at_over_an_saturated",
+            sm.at_over_an_saturated,
+            "≈ 0.1 (an order of magnitude below)",
+        ),
+        summary_value(
+            "largest principal-axis rotation for γ ≥ 0.005 [deg]",
+            "max_axis_rotation_deg",
+            sm.max_axis_rotation_deg,
+            "< 1.13",
+        ),
+        summary_value(
+            "largest |τ/p − (a + a_n + a_t)/2|",
+            "max_stress_ratio_deviation",
+            sm.max_stress_ratio_deviation,
+            "very small",
+        ),
+    ]);
+    let st = &a.states;
+    v.extend([
+        table_value(
+            "⟨|f_t|⟩/⟨f_n⟩, smallest over states",
+            "fig7_ft_ratio.csv:ft_over_fn:min",
+            fin_min(st.iter().map(|s| s.ft_over_fn)),
+            "—",
+        ),
+        table_value(
+            "⟨|f_t|⟩/⟨f_n⟩, largest over states",
+            "fig7_ft_ratio.csv:ft_over_fn:max",
+            fin_max(st.iter().map(|s| s.ft_over_fn)),
+            "—",
+        ),
+        table_value(
+            "largest ∫|P_γ(f̃_t) − P_0(f̃_t)| df over states",
+            "fig7_pft.csv:density:max_l1_from_first",
+            pft_max_l1_from_first(a),
+            "nearly invariant",
+        ),
+    ]);
+    // Goodness of the per-state fits.
+    let joint = |f: &dyn Fn(&forcestat::JointFit) -> f64| -> Vec<f64> {
+        st.iter()
+            .map(|s| s.joint.as_ref().map_or(f64::NAN, f))
+            .collect()
+    };
+    let bins = |f: &dyn Fn(&forcestat::StretchedExpFit) -> f64| -> Vec<f64> {
+        st.iter()
+            .flat_map(|s| s.bin_fits.iter())
+            .map(|b| b.fit.as_ref().map_or(f64::NAN, f))
+            .collect()
+    };
+    let jks = joint(&|j| j.goodness.ks_distance);
+    let jchi = joint(&|j| j.goodness.chi2_per_dof);
+    let bks = bins(&|b| b.goodness.ks_distance);
+    let bchi = bins(&|b| b.goodness.chi2_per_dof);
+    v.extend([
+        table_value(
+            "joint fits: median KS distance",
+            "fig5_params_vs_gamma.csv:ks_distance:median",
+            median(jks.iter().copied()),
+            "—",
+        ),
+        table_value(
+            "joint fits: largest KS distance",
+            "fig5_params_vs_gamma.csv:ks_distance:max",
+            fin_max(jks.iter().copied()),
+            "—",
+        ),
+        table_value(
+            "joint fits: median χ²/dof",
+            "fig5_params_vs_gamma.csv:chi2_per_dof:median",
+            median(jchi.iter().copied()),
+            "—",
+        ),
+        table_value(
+            "joint fits: largest χ²/dof",
+            "fig5_params_vs_gamma.csv:chi2_per_dof:max",
+            fin_max(jchi.iter().copied()),
+            "—",
+        ),
+        table_value(
+            "per-bin fits: median KS distance",
+            "fig4_params_vs_alpha.csv:ks_distance:median",
+            median(bks.iter().copied()),
+            "—",
+        ),
+        table_value(
+            "per-bin fits: median χ²/dof",
+            "fig4_params_vs_alpha.csv:chi2_per_dof:median",
+            median(bchi.iter().copied()),
+            "—",
+        ),
+        table_value(
+            "per-bin fits: largest χ²/dof",
+            "fig4_params_vs_alpha.csv:chi2_per_dof:max",
+            fin_max(bchi.iter().copied()),
+            "—",
+        ),
+        summary_value(
+            "fits that failed (all states)",
+            "failed_fits",
+            sm.failed_fits as f64,
+            "—",
+        ),
+    ]);
+    v
+}
+
+/// The text of `report.md` for `a`, with figures linked relative to `run_dir`.
+pub fn report_markdown(a: &RunAnalysis, figures: &[FigureFiles], run_dir: &Path) -> String {
+    let sm = tables::summary(a);
+    let mut md = String::new();
+    let _ = writeln!(md, "# softshear report: {}", run_dir.display());
+    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "Quasi-static pure shear of {} frictional disks, {} stored states up to γ = {}, analysed as in Boberski, Shaebani & Wolf (arXiv:1409.7804). \
+         Tables are in `analysis/` (one CSV per figure and `summary.json`), figures in `figures/` (SVG, and PNG for quick viewing). \
+         The states singled out by the figures are γ = {} (start), {} (middle of the τ/p rise, nearest to the fitted γ₀), {} (saturation, nearest to max(3γ₀, 0.01)) and {} (largest). \
+         The paper's named states are γ = 0, 0.005, 0.01 and 0.015; softshear takes them from its own τ/p fit instead.",
+        sm.disks,
+        sm.states,
+        format_value(sm.selected_gamma[3]),
+        format_value(sm.selected_gamma[0]),
+        format_value(sm.selected_gamma[1]),
+        format_value(sm.selected_gamma[2]),
+        format_value(sm.selected_gamma[3]),
+    );
+    let _ = writeln!(md);
+    let _ = writeln!(md, "## Measured values and the paper's");
+    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "Each value names where it is in the tables: a `summary.json` field, or `file.csv:column:reduction` over the finite values of a column (median = lower median). \
+         The tanh fits are unweighted least squares (χ² is the residual sum of squares, so the rms residual is their goodness). \
+         Per-state fits are unbinned maximum likelihood; KS is the Kolmogorov–Smirnov distance and χ²/dof the Pearson χ² on equal-count bins."
+    );
+    let _ = writeln!(md);
+    let _ = writeln!(md, "| quantity | softshear | paper | source |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    for r in report_values(a) {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | `{}` |",
+            r.quantity.replace('|', "\\|"),
+            format_value(r.value),
+            r.paper,
+            r.source.key()
+        );
+    }
+    let _ = writeln!(md);
+    write_comparison(&mut md, a, &sm);
+    let _ = writeln!(md, "## Figures");
+    let _ = writeln!(md);
+    for f in figures {
+        let rel = |p: &Path| p.strip_prefix(run_dir).unwrap_or(p).display().to_string();
+        let _ = writeln!(md, "### {}", f.name);
+        let _ = writeln!(md);
+        let _ = writeln!(md, "![{}]({})", f.name, rel(&f.png));
+        let _ = writeln!(md);
+        let _ = writeln!(md, "{} ([SVG]({}))", f.caption, rel(&f.svg));
+        let _ = writeln!(md);
+    }
+    write_conventions(&mut md, a);
+    md
+}
+
+fn write_comparison(md: &mut String, a: &RunAnalysis, sm: &Summary) {
+    let _ = writeln!(md, "### Reading the comparison");
+    let _ = writeln!(md);
+    if let Some(f) = &sm.stress_ratio_fit {
+        let _ = writeln!(
+            md,
+            "- τ/p saturates at m = {} (paper 0.167) on a strain scale γ₀ = {} (paper 0.005).",
+            format_value(f.m),
+            format_value(f.gamma0)
+        );
+    }
+    if let Some(f) = &sm.ab_fit {
+        let _ = writeln!(
+            md,
+            "- a_b from the joint fits saturates at m = {} with n = {} (paper 0.51 and 124.5); the Fourier fits of the per-bin b give the cross-check in Fig. 5.",
+            format_value(f.m),
+            format_value(f.rate)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "- δ of the joint fit at saturation: {} (paper: below but near 2); a_t/a_n at saturation: {} (paper: about an order of magnitude below a_n).",
+        format_value(sm.delta_saturated),
+        format_value(sm.at_over_an_saturated)
+    );
+    let _ = writeln!(
+        md,
+        "- P(f̃_t) stays within an L1 distance of {} from the γ = 0 distribution over all states (paper: nearly invariant).",
+        format_value(pft_max_l1_from_first(a))
+    );
+    if let Some(b) = a.states[sm.selected.saturated].b_fourier.as_ref() {
+        let _ = writeln!(
+            md,
+            "- The Fourier fit of the per-bin b at saturation has χ²/dof = {} (not in the tables; from the same analysis).",
+            format_value(b.chi2_per_dof)
+        );
+    }
+    let _ = writeln!(md);
+}
+
+fn write_conventions(md: &mut String, a: &RunAnalysis) {
+    let last = &a.states[a.selected().largest];
+    let _ = writeln!(
+        md,
+        "## Where softshear departs from the paper's conventions"
+    );
+    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "1. **Orientation origin and signs (Eqs. 1 and 5 conflict).** Eq. (1) puts the maxima of P(α) and f̄_n(α) at α = 0 with positive a, a_n, while Eq. (5) writes b(α) = b[1 − a_b cos 2α] with a_b > 0 peaked along the compression. \
+         softshear measures α′ from the compression axis (y) for all binning and fits, fits with free phases, and reports magnitudes with phases: b(α′) = b[1 + a_b cos 2(α′ − θ_b)], a_b ≥ 0. \
+         The anisotropies a, a_n, a_t of Fig. 1 are signed tensor anisotropies in the principal stress frame of each state (physics.md §5.2)."
+    );
+    let _ = writeln!(
+        md,
+        "2. **Sign of f̄_t(α).** The paper's f̄_t = a_t sin 2α lacks the conventional minus sign and depends on the unstated orientation of the tangent. softshear defines a_t through the tensor method, so that τ/p ≈ (a + a_n + a_t)/2; the largest deviation is tabulated above."
+    );
+    let _ = writeln!(
+        md,
+        "3. **The Bessel form, Eq. (7).** Its argument and 2π/N prefactor are right, but it drops the factor exp(−C cos² 2α), C = a_b² b²/(4w²), is not normalised, and needs δ = 2. \
+         Fig. 2 shows it as printed (dotted) next to the exact δ = 2 series, both with the joint fit's ν, b, w, a_b; the dashed line is the fitted joint model (free δ) integrated numerically over α. \
+         At the largest γ here C = {} and Eq. (7) integrates to {} times the joint normalisation.",
+        last.bessel
+            .as_ref()
+            .map_or("n/a".into(), |b| format_value(b.dropped_coefficient)),
+        last.bessel
+            .as_ref()
+            .map_or("n/a".into(), |b| format_value(b.paper_integral_over_norm)),
+    );
+    let _ = writeln!(
+        md,
+        "4. **Constraints.** The paper's ∬P = 1 and ∬fP = 1 hold for the joint distribution only; the joint fit imposes both exactly. A per-bin conditional fit has the bin's own mean f̄_n(α′) ≠ 1, so the per-bin fits (Figs. 3, 4) are unconstrained maximum likelihood. \
+         The joint model implies its own fabric and a_n; Fig. 6 compares the implied a_n with the measured one."
+    );
+    let _ = writeln!(
+        md,
+        "5. **Minor.** 'Volume' is the cell area (kept constant); γ = (1 − a²)/(2a) with a = L_y/L_x decreasing from 1 (y is the compressed axis); the relaxation criterion adds a torque test to the paper's force test. \
+         Histograms are on [0, π) folded orientations; multinomial σ assumes independent contacts and so underestimates the scatter of correlated force chains."
+    );
+    let _ = writeln!(md);
+}
