@@ -196,7 +196,7 @@ pub fn fig1_stress(a: &RunAnalysis) -> Figure {
     ];
     let mut panels = vec![main, p];
     for (n, (k, what)) in [
-        (sel.zero, "γ = 0"),
+        (sel.zero, "start"),
         (sel.mid, "middle of the rise"),
         (sel.saturated, "saturation"),
     ]
@@ -711,7 +711,7 @@ pub fn fig7_ft(a: &RunAnalysis) -> Figure {
         ));
     }
     let mut inset = panel(
-        [0.07, 0.5, 0.52, 0.93],
+        [0.12, 0.44, 0.55, 0.86],
         "",
         Axis::linear("γ"),
         Axis::linear("⟨|f_t|⟩/⟨f_n⟩"),

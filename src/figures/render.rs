@@ -466,8 +466,8 @@ fn draw_polar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
     ch.draw_series(DashedLineSeries::new(circle, 3, 4, grey.stroke_width(1)))
         .map_err(s)?;
     ch.draw_series(std::iter::once(Text::new(
-        "compression",
-        (0.04 * rmax, 0.9 * rmax),
+        "compression ↕",
+        (-0.98 * rmax, 0.98 * rmax),
         (FAMILY, 11).into_font().color(&grey),
     )))
     .map_err(s)?;
