@@ -203,7 +203,9 @@ impl RunDir {
             let entry = entry.map_err(|e| Error::io(&dir, e))?;
             let name = entry.file_name();
             let name = name.to_string_lossy();
-            let num = name.strip_prefix("state_").and_then(|s| s.strip_suffix(".bin"));
+            let num = name
+                .strip_prefix("state_")
+                .and_then(|s| s.strip_suffix(".bin"));
             if let Some(k) = num.and_then(|s| s.parse().ok()) {
                 out.push(k);
             }

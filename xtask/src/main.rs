@@ -21,17 +21,42 @@ fn cargo(args: &[&str], env: &[(&str, &str)]) -> bool {
 
 fn ci() -> bool {
     cargo(&["fmt", "--all", "--check"], &[])
-        && cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"], &[])
-        && cargo(&["doc", "--workspace", "--no-deps"], &[("RUSTDOCFLAGS", "-D warnings")])
+        && cargo(
+            &[
+                "clippy",
+                "--workspace",
+                "--all-targets",
+                "--",
+                "-D",
+                "warnings",
+            ],
+            &[],
+        )
+        && cargo(
+            &["doc", "--workspace", "--no-deps"],
+            &[("RUSTDOCFLAGS", "-D warnings")],
+        )
         && cargo(&["test", "--workspace"], &[])
 }
 
 fn paper(extra: &[String]) -> bool {
     let start = Instant::now();
-    let mut args = vec!["run", "--release", "--example", "pure_shear", "--", "--paper", "--out", "out/paper"];
+    let mut args = vec![
+        "run",
+        "--release",
+        "--example",
+        "pure_shear",
+        "--",
+        "--paper",
+        "--out",
+        "out/paper",
+    ];
     args.extend(extra.iter().map(String::as_str));
     let ok = cargo(&args, &[]);
-    eprintln!("paper run: {:.1} s wall time", start.elapsed().as_secs_f64());
+    eprintln!(
+        "paper run: {:.1} s wall time",
+        start.elapsed().as_secs_f64()
+    );
     ok
 }
 
@@ -52,5 +77,9 @@ fn main() -> ExitCode {
             false
         }
     };
-    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
