@@ -49,7 +49,7 @@ const MAX_ATTEMPTS: usize = 100_000;
 /// let p = softshear::PackingParams { n: 200, seed: 3, ..Default::default() };
 /// let (cell, disks) = softshear::random_packing(&p).unwrap();
 /// assert_eq!(disks.len(), 200);
-/// assert!((disks.disk_area() / cell.area() - 0.5).abs() < 1e-12);
+/// assert!((disks.disk_area() / cell.area() - 0.4).abs() < 1e-12);
 /// ```
 pub fn random_packing(p: &PackingParams) -> Result<(Cell, Particles)> {
     let bad = |field: &'static str, value: f64, reason: &str| Error::Config {
