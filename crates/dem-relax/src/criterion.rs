@@ -4,6 +4,16 @@ use dem_core::reduce::max_of;
 use dem_core::{ForceTotals, Real, System};
 use serde::{Deserialize, Serialize};
 
+/// The absolute force floor below which a state counts as relaxed:
+/// max(`floor`, 32 ε k_n L_max). Overlaps cannot be resolved below the
+/// rounding of the coordinates, ε L_max (ε the f64 machine epsilon, L_max
+/// the longer cell side), so an unjammed packing can keep a few contacts of
+/// overlap ~ε L_max whose forces no relaxer can remove.
+pub fn effective_floor(sys: &System, floor: Real) -> Real {
+    let l = sys.cell().lx().max(sys.cell().ly());
+    floor.max(32.0 * Real::EPSILON * sys.params().kn * l)
+}
+
 /// Residuals of a state relative to its mean normal force:
 /// r_F = max_i |F_i| / ⟨f_n⟩ and r_T = max_i (|T_i|/R_i) / ⟨f_n⟩.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

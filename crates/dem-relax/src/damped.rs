@@ -68,11 +68,12 @@ impl DampedDynamics {
         let mut totals = sys.compute_forces(Dashpots::Off)?;
         let mut iterations = 0;
         let check = p.check_every.max(1);
+        let floor = crate::effective_floor(sys, 1e-14);
         loop {
             let residuals = Residuals::of(sys, &totals);
             let reason = if residuals.contacts == 0 {
                 Some(StopReason::NoContacts)
-            } else if residuals.converged(p.tolerance, 1e-14) {
+            } else if residuals.converged(p.tolerance, floor) {
                 Some(StopReason::Converged)
             } else if iterations >= p.max_iterations {
                 Some(StopReason::IterationBudget)

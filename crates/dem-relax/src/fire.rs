@@ -97,8 +97,9 @@ pub struct FireParams {
     pub max_step: Real,
     /// Absolute force floor (units k_n r̄): a state whose every force and
     /// torque/R is below it counts as relaxed even if its mean normal force
-    /// is vanishing too (an unjammed packing losing its last overlaps).
-    /// Default 1e-14.
+    /// is vanishing too (an unjammed packing losing its last overlaps). The
+    /// floor used is never below the rounding level of overlaps,
+    /// 32 ε k_n L_max ([`crate::effective_floor`]). Default 1e-14.
     pub force_floor: Real,
 }
 
@@ -237,6 +238,8 @@ pub struct FireState {
     pub residuals: Residuals,
     /// Rebuild count of the neighbour list at the start.
     pub builds_at_start: u64,
+    /// The absolute force floor in use ([`crate::effective_floor`]).
+    pub force_floor: Real,
 }
 
 /// The FIRE 2.0 relaxer, shaped like an argmin solver:
@@ -278,6 +281,7 @@ impl Fire {
             restarts: 0,
             residuals,
             builds_at_start: sys.neighbors().builds(),
+            force_floor: crate::effective_floor(sys, self.params.force_floor),
         })
     }
 
@@ -287,7 +291,7 @@ impl Fire {
             Some(StopReason::NoContacts)
         } else if state
             .residuals
-            .converged(self.params.tolerance, self.params.force_floor)
+            .converged(self.params.tolerance, state.force_floor)
         {
             Some(StopReason::Converged)
         } else {

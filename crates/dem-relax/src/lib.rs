@@ -30,7 +30,7 @@ mod fire;
 mod report;
 
 pub use argmin_solver::{FireIterState, FireSolver};
-pub use criterion::Residuals;
+pub use criterion::{Residuals, effective_floor};
 pub use damped::{DampedDynamics, DampedParams};
 pub use error::RelaxError;
 pub use fire::{Fire, FireParams, FireState, Mixing};

@@ -195,3 +195,33 @@ fn argmin_executor_reaches_the_same_state_as_relax() {
         direct.particles().positions()
     );
 }
+
+#[test]
+fn overlaps_at_the_rounding_level_count_as_relaxed() {
+    // Two disks overlapping by 1e-13 in a large cell: the overlap is below
+    // what the coordinates (≈ 200) resolve reliably, 32 ε L ≈ 2.8e-12.
+    let c = Vector::new(200.0, 200.0);
+    let p = Particles::new(vec![c, c + Vector::new(2.0 - 1e-13, 0.0)], vec![1.0, 1.0]).unwrap();
+    let mut sys = System::new(
+        Cell::square(400.0).unwrap(),
+        p,
+        ContactParams::default(),
+        0.3,
+    )
+    .unwrap();
+    let floor = dem_relax::effective_floor(&sys, 1e-14);
+    assert!((floor - 32.0 * f64::EPSILON * 400.0).abs() < 1e-25);
+    let r = Fire::default().relax(&mut sys).unwrap();
+    assert_eq!((r.reason, r.iterations), (StopReason::Converged, 0));
+    // A real overlap is not mistaken for rounding.
+    let p = Particles::new(vec![c, c + Vector::new(2.0 - 1e-6, 0.0)], vec![1.0, 1.0]).unwrap();
+    let mut sys = System::new(
+        Cell::square(400.0).unwrap(),
+        p,
+        ContactParams::default(),
+        0.3,
+    )
+    .unwrap();
+    let r = Fire::default().relax(&mut sys).unwrap();
+    assert!(r.iterations > 0);
+}
