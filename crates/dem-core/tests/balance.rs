@@ -60,28 +60,9 @@ proptest! {
 /// (branch, force on i) of every contact, with dashpots, recomputed
 /// independently of the force loop from positions, velocities and ξ.
 fn pair_forces(sys: &System) -> Vec<(Vector, Vector)> {
-    use dem_core::{ContactGeometry, contact_force, contact_velocities, effective_mass};
-    let p = sys.particles();
-    sys.neighbors()
-        .pairs()
+    common::recomputed_contacts(sys)
         .iter()
-        .filter(|s| s.touching)
-        .map(|s| {
-            let (i, j) = (s.i as usize, s.j as usize);
-            let r = p.positions()[i] - p.positions()[j] - s.offset;
-            let g = ContactGeometry::new(r, p.radii()[i], p.radii()[j]).unwrap();
-            let (vn, vt) = contact_velocities(
-                &g,
-                p.velocities()[i] - p.velocities()[j],
-                p.angular_velocities()[i],
-                p.angular_velocities()[j],
-            );
-            let mut xi = s.xi;
-            let meff = effective_mass(p.mass()[i], p.mass()[j]);
-            // ξ is already capped, so the law reproduces the stored force.
-            let f = contact_force(sys.params(), &g, vn, vt, meff, &mut xi);
-            (r, f.vector(&g))
-        })
+        .map(|c| (c.branch, c.force.vector(&c.geometry)))
         .collect()
 }
 

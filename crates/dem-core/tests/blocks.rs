@@ -4,10 +4,7 @@
 
 mod common;
 
-use dem_core::{
-    ContactGeometry, ContactParams, Dashpots, DynamicsParams, System, Vector, contact_force,
-    contact_velocities, effective_mass,
-};
+use dem_core::{ContactParams, Dashpots, DynamicsParams, System, Vector};
 
 /// `n` random disks, renumbered in rows (spatially coherent) if `sorted`.
 fn system(n: usize, sorted: bool) -> System {
@@ -37,23 +34,12 @@ fn direct_sums(sys: &System) -> (Vec<Vector>, Vec<f64>) {
     let p = sys.particles();
     let mut f = vec![Vector::ZERO; p.len()];
     let mut t = vec![0.0; p.len()];
-    for s in sys.neighbors().pairs().iter().filter(|s| s.touching) {
-        let (i, j) = (s.i as usize, s.j as usize);
-        let r = p.positions()[i] - p.positions()[j] - s.offset;
-        let g = ContactGeometry::new(r, p.radii()[i], p.radii()[j]).unwrap();
-        let (vn, vt) = contact_velocities(
-            &g,
-            p.velocities()[i] - p.velocities()[j],
-            p.angular_velocities()[i],
-            p.angular_velocities()[j],
-        );
-        let mut xi = s.xi;
-        let meff = effective_mass(p.mass()[i], p.mass()[j]);
-        let c = contact_force(sys.params(), &g, vn, vt, meff, &mut xi);
-        f[i] += c.vector(&g);
-        f[j] -= c.vector(&g);
-        t[i] -= g.lever_i * c.ft;
-        t[j] -= g.lever_j * c.ft;
+    for c in common::recomputed_contacts(sys) {
+        let v = c.force.vector(&c.geometry);
+        f[c.i] += v;
+        f[c.j] -= v;
+        t[c.i] -= c.geometry.lever_i * c.force.ft;
+        t[c.j] -= c.geometry.lever_j * c.force.ft;
     }
     (f, t)
 }

@@ -42,3 +42,51 @@ pub fn jiggle(sys: &mut System, amplitude: f64, rng: &mut ChaCha8Rng) {
         p.theta[i] += rng.random_range(-1.0..1.0) * amplitude;
     }
 }
+
+/// A touching pair's forces recomputed from positions, velocities and the
+/// stored spring, independently of the force loop.
+pub struct Recomputed {
+    /// First disk.
+    pub i: usize,
+    /// Second disk.
+    pub j: usize,
+    /// Branch vector r_ij.
+    pub branch: Vector,
+    /// Contact geometry.
+    pub geometry: dem_core::ContactGeometry,
+    /// Forces (dashpots included, with the system's law).
+    pub force: dem_core::ContactForce,
+}
+
+/// Every touching pair of `sys`, recomputed (see [`Recomputed`]).
+pub fn recomputed_contacts(sys: &System) -> Vec<Recomputed> {
+    use dem_core::{ContactGeometry, contact_force, contact_velocities, effective_mass};
+    let p = sys.particles();
+    sys.neighbors()
+        .pairs()
+        .iter()
+        .filter(|s| s.touching)
+        .map(|s| {
+            let (i, j) = (s.i as usize, s.j as usize);
+            let r = p.positions()[i] - p.positions()[j] - s.offset;
+            let g = ContactGeometry::new(r, p.radii()[i], p.radii()[j]).unwrap();
+            let (vn, vt) = contact_velocities(
+                &g,
+                p.velocities()[i] - p.velocities()[j],
+                p.angular_velocities()[i],
+                p.angular_velocities()[j],
+            );
+            // ξ is already capped, so the law reproduces the stored force.
+            let mut xi = s.xi;
+            let meff = effective_mass(p.mass()[i], p.mass()[j]);
+            let force = contact_force(sys.params(), &g, vn, vt, meff, &mut xi);
+            Recomputed {
+                i,
+                j,
+                branch: r,
+                geometry: g,
+                force,
+            }
+        })
+        .collect()
+}
