@@ -2,7 +2,7 @@
 //! shear, storing every relaxed state.
 //!
 //! `cargo run --release --example pure_shear` runs the embedded default
-//! (5 000 disks, a few minutes on two cores); `--paper` runs the paper's size
+//! (10 000 disks, about 1.5 minutes on two cores); `--paper` runs the paper's size
 //! (20 000 disks). An interrupted run resumes from its output directory.
 
 use std::path::PathBuf;
@@ -17,7 +17,7 @@ use softshear::{CompressionRecord, Control, Observer, RelaxerChoice, RunConfig, 
 #[derive(Parser, Debug)]
 #[command(version, about)]
 struct Args {
-    /// Number of disks [default: 5000, or 20000 with --paper].
+    /// Number of disks [default: 10000, or 20000 with --paper].
     #[arg(short = 'n', long)]
     n: Option<usize>,
     /// The paper's size: 20 000 disks.

@@ -11,7 +11,9 @@ use crate::{Error, Result};
 /// How the initial packing is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PackingParams {
-    /// Number of disks.
+    /// Number of disks. Default 10 000: ≈ 16 000 contacts per state,
+    /// ≈ 1 400 per 15° bin, enough for the per-bin fits; the whole protocol
+    /// takes ≈ 1.5 min on two cores.
     pub n: usize,
     /// Seed of the portable ChaCha8 generator.
     pub seed: u64,
@@ -27,7 +29,7 @@ pub struct PackingParams {
 impl Default for PackingParams {
     fn default() -> Self {
         PackingParams {
-            n: 5000,
+            n: 10_000,
             seed: 1,
             r_min: 0.8,
             r_max: 1.2,
