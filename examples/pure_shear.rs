@@ -65,11 +65,13 @@ struct Bars {
     compression: Option<ProgressBar>,
     shear: Option<ProgressBar>,
     target: f64,
+    phi0: f64,
 }
 
 impl Observer for Bars {
     fn compression_start(&mut self, phi: f64, target: f64) {
         self.target = target;
+        self.phi0 = phi;
         let bar = ProgressBar::new(1000);
         bar.set_style(
             ProgressStyle::with_template(
@@ -82,27 +84,34 @@ impl Observer for Bars {
         self.compression = Some(bar);
     }
     fn compression_step(&mut self, r: &CompressionRecord) -> Control {
+        let line = format!(
+            "φ = {:.5}  p = {:.3e}  Z = {:.3}  ⟨δ⟩ = {:.3e}  it = {}{}",
+            r.packing_fraction,
+            r.pressure,
+            r.z_without_rattlers,
+            r.mean_overlap,
+            r.iterations,
+            if r.accepted {
+                ""
+            } else {
+                "  (overshoot, undone)"
+            }
+        );
         if let Some(bar) = &self.compression {
-            // Progress in log(⟨δ⟩) from 1e-4·target to target.
-            let frac = if r.mean_overlap > 0.0 {
-                ((r.mean_overlap / self.target).log10() / 4.0 + 1.0).clamp(0.0, 1.0)
+            // Progress: φ towards random close packing (≈ 0.8) first, then
+            // log ⟨δ⟩ from 1e-3·target to the target.
+            let phi = ((r.packing_fraction - self.phi0) / (0.8 - self.phi0)).clamp(0.0, 1.0);
+            let delta = if r.mean_overlap > 0.0 {
+                ((r.mean_overlap / self.target).log10() / 3.0 + 1.0).clamp(0.0, 1.0)
             } else {
                 0.0
             };
-            bar.set_position((frac * 1000.0) as u64);
-            bar.set_message(format!(
-                "φ = {:.5}  p = {:.3e}  Z = {:.3}  ⟨δ⟩ = {:.3e}  it = {}{}",
-                r.packing_fraction,
-                r.pressure,
-                r.z_without_rattlers,
-                r.mean_overlap,
-                r.iterations,
-                if r.accepted {
-                    ""
-                } else {
-                    "  (overshoot, undone)"
-                }
-            ));
+            bar.set_position((1000.0 * (0.7 * phi + 0.3 * delta)) as u64);
+            if bar.is_hidden() {
+                println!("compression step {}: {line}", r.step);
+            } else {
+                bar.set_message(line);
+            }
         }
         Control::Continue
     }
@@ -131,8 +140,13 @@ impl Observer for Bars {
             r.residual_force.max(r.residual_torque)
         );
         match &self.shear {
-            Some(bar) => {
+            // A hidden bar (output not a terminal) would swallow the line.
+            Some(bar) if !bar.is_hidden() => {
                 bar.println(line);
+                bar.inc(1);
+            }
+            Some(bar) => {
+                println!("{line}");
                 bar.inc(1);
             }
             None => println!("{line}"),
@@ -198,6 +212,7 @@ fn main_inner() -> Result<(), Box<dyn std::error::Error>> {
             compression: None,
             shear: None,
             target: config.compression.target_overlap,
+            phi0: config.packing.packing_fraction,
         };
         let n = pool.install(|| softshear::run(&config, &out, &mut bars))?;
         if let Some(bar) = bars.shear.take() {
