@@ -74,11 +74,16 @@ pub struct FireParams {
     pub dt_start_ratio: Real,
     /// Δt_min = ratio · Δt_max. Default 0.02.
     pub dt_min_ratio: Real,
-    /// N_delay: steps with P > 0 before Δt may grow. Default 20.
+    /// N_delay: steps with P > 0 before Δt may grow and α shrink. Default 1
+    /// (FIRE 2.0's 20 cost 3–10 % more iterations per quasi-static step at
+    /// 2 000 and 20 000 disks: FIRE restarts 4–8 times per step and each
+    /// restart waited N_delay steps at a reduced Δt).
     pub n_delay: usize,
     /// Δt growth factor f_inc. Default 1.1.
     pub f_inc: Real,
-    /// Δt shrink factor f_dec. Default 0.5.
+    /// Δt shrink factor f_dec on a restart. Default 0.9 (Δt is rarely the
+    /// cause of a restart below the stability edge; 0.5 cost a few
+    /// iterations per restart).
     pub f_dec: Real,
     /// α_start. Default 0.25.
     pub alpha_start: Real,
@@ -111,9 +116,9 @@ impl Default for FireParams {
             dt_max_factor: 0.35,
             dt_start_ratio: 0.2,
             dt_min_ratio: 0.02,
-            n_delay: 20,
+            n_delay: 1,
             f_inc: 1.1,
-            f_dec: 0.5,
+            f_dec: 0.9,
             alpha_start: 0.25,
             f_alpha: 0.99,
             max_uphill: 2000,
