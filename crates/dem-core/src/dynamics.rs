@@ -82,29 +82,76 @@ type ChunkRefs<'a> = (
     ),
 );
 
+/// The velocity (or ω) after `kicks` half kicks x ← x + h (a − c x).
+#[inline(always)]
+fn kick<T>(mut x: T, a: T, h: Real, drag: Real, kicks: u8) -> T
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Sub<Output = T>,
+    Real: std::ops::Mul<T, Output = T>,
+{
+    for _ in 0..kicks {
+        x = x + h * (a - drag * x);
+    }
+    x
+}
+
+/// One chunk: `KICKS` half kicks and, with `DRIFT`, the
+/// drift, written as straight loops over the arrays (one for the
+/// translations, one for the rotations) so that they vectorise.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn chunk_pass<const KICKS: u8, const DRIFT: bool>(
+    h: Real,
+    dt: Real,
+    drag: Real,
+    (vel, pos, force, mass): (&mut [Vector], &mut [Vector], &[Vector], &[Real]),
+    (omega, theta, torque, inertia): (&mut [Real], &mut [Real], &[Real], &[Real]),
+) {
+    let n = vel.len();
+    let (pos, force, mass) = (&mut pos[..n], &force[..n], &mass[..n]);
+    for k in 0..n {
+        let v = kick(vel[k], force[k] / mass[k], h, drag, KICKS);
+        vel[k] = v;
+        if DRIFT {
+            pos[k] += dt * v;
+        }
+    }
+    let n = omega.len();
+    let (theta, torque, inertia) = (&mut theta[..n], &torque[..n], &inertia[..n]);
+    for k in 0..n {
+        let w = kick(omega[k], torque[k] / inertia[k], h, drag, KICKS);
+        omega[k] = w;
+        if DRIFT {
+            theta[k] += dt * w;
+        }
+    }
+}
+
 /// One fused pass of half kicks v ← v + ½Δt (F/m − c v) (and likewise ω)
 /// and an optional drift r ← r + Δt v, θ ← θ + Δt ω, in parallel chunks.
 fn integrate(sys: &mut System, dt: Real, drag: Real, pass: Pass) {
+    match (pass.kicks, pass.drift) {
+        (1, true) => integrate_pass::<1, true>(sys, dt, drag),
+        (1, false) => integrate_pass::<1, false>(sys, dt, drag),
+        (2, true) => integrate_pass::<2, true>(sys, dt, drag),
+        (2, false) => integrate_pass::<2, false>(sys, dt, drag),
+        (kicks, drift) => unreachable!("pass of {kicks} kicks, drift {drift}"),
+    }
+}
+
+fn integrate_pass<const KICKS: u8, const DRIFT: bool>(sys: &mut System, dt: Real, drag: Real) {
     let p = sys.particles_mut().view_mut();
     let h = 0.5 * dt;
     let (force, torque, mass, inertia) = (p.force, p.torque, p.mass, p.inertia);
     let chunk = |(c, ((vel, omega), (pos, theta))): ChunkRefs| {
-        let base = c * CHUNK;
-        for k in 0..vel.len() {
-            let i = base + k;
-            let (mut v, mut w) = (vel[k], omega[k]);
-            let (a, alpha) = (force[i] / mass[i], torque[i] / inertia[i]);
-            for _ in 0..pass.kicks {
-                v += h * (a - drag * v);
-                w += h * (alpha - drag * w);
-            }
-            vel[k] = v;
-            omega[k] = w;
-            if pass.drift {
-                pos[k] += dt * v;
-                theta[k] += dt * w;
-            }
-        }
+        let range = c * CHUNK..c * CHUNK + vel.len();
+        chunk_pass::<KICKS, DRIFT>(
+            h,
+            dt,
+            drag,
+            (vel, pos, &force[range.clone()], &mass[range.clone()]),
+            (omega, theta, &torque[range.clone()], &inertia[range]),
+        );
     };
     if rayon::current_num_threads() == 1 {
         p.vel
