@@ -53,7 +53,9 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn full_run_obeys_the_protocol() {
-    let config = small_config(400, 7);
+    // 1 000 disks: smaller packings can lose their stress anisotropy in a
+    // single avalanche within the 21 states, whatever the relaxer.
+    let config = small_config(1000, 7);
     let dir = tmp("full");
     let n = run_in(&config, &dir, &mut Silent);
     assert_eq!(n, config.shear.steps() + 1);
