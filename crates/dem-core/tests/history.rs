@@ -18,8 +18,8 @@ fn xi(sys: &System) -> f64 {
     c[0].xi
 }
 
-#[test]
-fn survives_a_rebuild() {
+/// Two touching disks whose spring was loaded by a tangential move.
+fn loaded_pair() -> System {
     let mut s = system(
         Cell::square(20.0).unwrap(),
         [Vector::new(10.0, 10.0), Vector::new(11.9, 10.0)],
@@ -28,6 +28,12 @@ fn survives_a_rebuild() {
     s.compute_forces(Dashpots::Off).unwrap();
     s.particles_mut().positions_mut()[0].y += 0.01;
     s.compute_forces(Dashpots::Off).unwrap();
+    s
+}
+
+#[test]
+fn survives_a_rebuild() {
+    let mut s = loaded_pair();
     let before = xi(&s);
     assert!(before.abs() > 1e-3);
     let f_before = s.particles().forces().to_vec();
@@ -146,14 +152,7 @@ fn affine_pure_shear_loads_the_spring() {
 
 #[test]
 fn ends_when_the_overlap_ends() {
-    let mut s = system(
-        Cell::square(20.0).unwrap(),
-        [Vector::new(10.0, 10.0), Vector::new(11.9, 10.0)],
-        [1.0; 2],
-    );
-    s.compute_forces(Dashpots::Off).unwrap();
-    s.particles_mut().positions_mut()[0].y += 0.01;
-    s.compute_forces(Dashpots::Off).unwrap();
+    let mut s = loaded_pair();
     assert!(xi(&s).abs() > 0.0);
     s.particles_mut().positions_mut()[0].x -= 0.2; // separate
     s.compute_forces(Dashpots::Off).unwrap();

@@ -84,6 +84,20 @@ fn need(what: &'static str, needed: usize, got: usize) -> Result<()> {
     }
 }
 
+/// The mean normal force, which every normalised estimator divides by.
+fn positive_mean_f_n(set: &ContactSet) -> Result<f64> {
+    let mean_fn = set.mean_f_n();
+    if mean_fn > 0.0 {
+        Ok(mean_fn)
+    } else {
+        Err(ForcestatError::InvalidParameter {
+            name: "mean f_n",
+            value: mean_fn,
+            reason: "need a positive mean normal force",
+        })
+    }
+}
+
 /// Fourier anisotropies of a contact set (see the module docs).
 ///
 /// ```
@@ -99,14 +113,7 @@ fn need(what: &'static str, needed: usize, got: usize) -> Result<()> {
 /// ```
 pub fn fourier_anisotropies(set: &ContactSet) -> Result<FourierAnisotropies> {
     need("Fourier anisotropies", 3, set.len())?;
-    let mean_fn = set.mean_f_n();
-    if mean_fn <= 0.0 {
-        return Err(ForcestatError::InvalidParameter {
-            name: "mean f_n",
-            value: mean_fn,
-            reason: "need a positive mean normal force",
-        });
-    }
+    let mean_fn = positive_mean_f_n(set)?;
     let n = set.len() as f64;
     let (mut c, mut s) = (0.0, 0.0);
     let mut x = Vec::with_capacity(set.len());
@@ -219,14 +226,7 @@ pub fn tensor_anisotropies(set: &ContactSet, stress: [[f64; 2]; 2]) -> Result<Te
 /// Tensor anisotropies in the frame whose axis 1 points along `theta`.
 pub fn tensor_anisotropies_along(set: &ContactSet, theta: f64) -> Result<TensorAnisotropies> {
     need("tensor anisotropies", 1, set.len())?;
-    let mean_fn = set.mean_f_n();
-    if mean_fn <= 0.0 {
-        return Err(ForcestatError::InvalidParameter {
-            name: "mean f_n",
-            value: mean_fn,
-            reason: "need a positive mean normal force",
-        });
-    }
+    positive_mean_f_n(set)?;
     // Work with α' = α − θ directly: the 11 and 22 components in the rotated
     // frame are averages of cos² and sin² of α'.
     let n = set.len() as f64;
