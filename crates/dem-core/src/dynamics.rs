@@ -14,7 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use rayon::prelude::*;
 
-use crate::math::{Real, Vector};
+use crate::forces::Prepass;
+use crate::math::Real;
+use crate::particles::ParticlesMut;
 use crate::{CoreError, Dashpots, System};
 
 /// Settings of the damped velocity-Verlet integrator.
@@ -59,28 +61,9 @@ impl DynamicsParams {
     }
 }
 
-/// Disks per parallel chunk of the integrator loops (element-wise updates,
-/// so the chunking does not change any result).
-const CHUNK: usize = 2048;
-
-/// Which updates one pass over the disks applies, in this order.
-#[derive(Clone, Copy)]
-struct Pass {
-    /// Half kicks (0, 1 or 2: the closing kick of one step and the opening
-    /// kick of the next use the same forces).
-    kicks: u8,
-    /// Whether the drift follows.
-    drift: bool,
-}
-
-/// Chunk index with (velocities, ω) and (positions, θ) of the chunk.
-type ChunkRefs<'a> = (
-    usize,
-    (
-        (&'a mut [Vector], &'a mut [Real]),
-        (&'a mut [Vector], &'a mut [Real]),
-    ),
-);
+/// Disks per parallel chunk of the standalone integrator pass
+/// (element-wise updates, so the chunking does not change any result).
+const CHUNK: usize = 4096;
 
 /// The velocity (or ω) after `kicks` half kicks x ← x + h (a − c x).
 #[inline(always)]
@@ -95,20 +78,20 @@ where
     x
 }
 
-/// One chunk: `KICKS` half kicks and, with `DRIFT`, the
-/// drift, written as straight loops over the arrays (one for the
-/// translations, one for the rotations) so that they vectorise.
-#[allow(clippy::too_many_arguments)]
+/// `KICKS` half kicks v ← v + ½Δt (F/m − c v) (and likewise ω) and, with
+/// `DRIFT`, the drift r ← r + Δt v, θ ← θ + Δt ω of one chunk, written as
+/// straight loops over the arrays (one for the translations, one for the
+/// rotations) so that they vectorise.
 #[inline(always)]
-fn chunk_pass<const KICKS: u8, const DRIFT: bool>(
-    h: Real,
-    dt: Real,
-    drag: Real,
-    (vel, pos, force, mass): (&mut [Vector], &mut [Vector], &[Vector], &[Real]),
-    (omega, theta, torque, inertia): (&mut [Real], &mut [Real], &[Real], &[Real]),
-) {
-    let n = vel.len();
-    let (pos, force, mass) = (&mut pos[..n], &force[..n], &mass[..n]);
+fn chunk_pass<const KICKS: u8, const DRIFT: bool>(dt: Real, drag: Real, q: &mut ParticlesMut<'_>) {
+    let h = 0.5 * dt;
+    let n = q.len();
+    let (vel, pos, force, mass) = (
+        &mut q.vel[..n],
+        &mut q.pos[..n],
+        &q.force[..n],
+        &q.mass[..n],
+    );
     for k in 0..n {
         let v = kick(vel[k], force[k] / mass[k], h, drag, KICKS);
         vel[k] = v;
@@ -116,8 +99,12 @@ fn chunk_pass<const KICKS: u8, const DRIFT: bool>(
             pos[k] += dt * v;
         }
     }
-    let n = omega.len();
-    let (theta, torque, inertia) = (&mut theta[..n], &torque[..n], &inertia[..n]);
+    let (omega, theta, torque, inertia) = (
+        &mut q.omega[..n],
+        &mut q.theta[..n],
+        &q.torque[..n],
+        &q.inertia[..n],
+    );
     for k in 0..n {
         let w = kick(omega[k], torque[k] / inertia[k], h, drag, KICKS);
         omega[k] = w;
@@ -127,50 +114,14 @@ fn chunk_pass<const KICKS: u8, const DRIFT: bool>(
     }
 }
 
-/// One fused pass of half kicks v ← v + ½Δt (F/m − c v) (and likewise ω)
-/// and an optional drift r ← r + Δt v, θ ← θ + Δt ω, in parallel chunks.
-fn integrate(sys: &mut System, dt: Real, drag: Real, pass: Pass) {
-    match (pass.kicks, pass.drift) {
-        (1, true) => integrate_pass::<1, true>(sys, dt, drag),
-        (1, false) => integrate_pass::<1, false>(sys, dt, drag),
-        (2, true) => integrate_pass::<2, true>(sys, dt, drag),
-        (2, false) => integrate_pass::<2, false>(sys, dt, drag),
-        (kicks, drift) => unreachable!("pass of {kicks} kicks, drift {drift}"),
-    }
-}
-
-fn integrate_pass<const KICKS: u8, const DRIFT: bool>(sys: &mut System, dt: Real, drag: Real) {
-    let p = sys.particles_mut().view_mut();
-    let h = 0.5 * dt;
-    let (force, torque, mass, inertia) = (p.force, p.torque, p.mass, p.inertia);
-    let chunk = |(c, ((vel, omega), (pos, theta))): ChunkRefs| {
-        let range = c * CHUNK..c * CHUNK + vel.len();
-        chunk_pass::<KICKS, DRIFT>(
-            h,
-            dt,
-            drag,
-            (vel, pos, &force[range.clone()], &mass[range.clone()]),
-            (omega, theta, &torque[range.clone()], &inertia[range]),
-        );
-    };
+/// The closing half kick of the last step, alone (no evaluation follows).
+fn closing_kick(sys: &mut System, dt: Real, drag: Real) {
+    let chunks = sys.particles_mut().view_mut().into_chunks(CHUNK);
+    let pass = |mut q: ParticlesMut<'_>| chunk_pass::<1, false>(dt, drag, &mut q);
     if rayon::current_num_threads() == 1 {
-        p.vel
-            .chunks_mut(CHUNK)
-            .zip(p.omega.chunks_mut(CHUNK))
-            .zip(p.pos.chunks_mut(CHUNK).zip(p.theta.chunks_mut(CHUNK)))
-            .enumerate()
-            .for_each(chunk);
+        chunks.into_iter().for_each(pass);
     } else {
-        p.vel
-            .par_chunks_mut(CHUNK)
-            .zip(p.omega.par_chunks_mut(CHUNK))
-            .zip(
-                p.pos
-                    .par_chunks_mut(CHUNK)
-                    .zip(p.theta.par_chunks_mut(CHUNK)),
-            )
-            .enumerate()
-            .for_each(chunk);
+        chunks.into_par_iter().for_each(pass);
     }
 }
 
@@ -180,34 +131,22 @@ impl System {
     /// [`System::compute_forces`] once before the first call).
     ///
     /// The closing half kick of a step and the opening half kick and drift
-    /// of the next are applied in one pass over the disks; the arithmetic is
-    /// that of separate passes.
+    /// of the next are applied in one pass over the disks, inside the packing
+    /// pass of the next force evaluation; the arithmetic is that of separate
+    /// passes.
     pub fn run_dynamics(&mut self, params: &DynamicsParams, steps: usize) -> Result<(), CoreError> {
         params.validate()?;
-        let (dt, drag) = (params.dt, params.drag);
+        let (dt, drag, dashpots) = (params.dt, params.drag, params.dashpots);
+        // The kicks and drift before each evaluation run inside its packing
+        // pass.
+        let opening = move |q: &mut ParticlesMut<'_>| chunk_pass::<1, true>(dt, drag, q);
+        let between = move |q: &mut ParticlesMut<'_>| chunk_pass::<2, true>(dt, drag, q);
         for step in 0..steps {
-            if step == 0 {
-                integrate(
-                    self,
-                    dt,
-                    drag,
-                    Pass {
-                        kicks: 1,
-                        drift: true,
-                    },
-                );
-            }
-            self.compute_forces(params.dashpots)?;
-            let last = step + 1 == steps;
-            integrate(
-                self,
-                dt,
-                drag,
-                Pass {
-                    kicks: if last { 1 } else { 2 },
-                    drift: !last,
-                },
-            );
+            let prepass: &Prepass = if step == 0 { &opening } else { &between };
+            self.advance_and_compute_forces(Some(prepass), dashpots)?;
+        }
+        if steps > 0 {
+            closing_kick(self, dt, drag);
         }
         Ok(())
     }

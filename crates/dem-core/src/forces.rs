@@ -25,12 +25,15 @@
 //! overlap instead of chaining per pair), and the contact law on the touching
 //! pairs only, with a branch-free Coulomb cap.
 
+use dem_box::Cell;
+use glam::DMat2;
 use rayon::prelude::*;
 
-use crate::Particles;
 use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
 use crate::math::{Real, Vector, perp};
-use crate::neighbors::{Layout, NeighborList, PairSlot, decode_gather};
+use crate::neighbors::{Layout, NeighborList, PairSlot, decode_gather, moved_beyond};
+use crate::particles::ParticlesMut;
+use crate::{CoreError, Particles};
 
 /// Disks per block of the force decomposition.
 pub(crate) const BLOCK: usize = 1024;
@@ -66,6 +69,11 @@ pub(crate) struct Body {
 
 /// Disks per parallel chunk of the [`Body`] pre-pass.
 const BODY_CHUNK: usize = 4096;
+
+/// An element-wise update of a chunk of disks run inside the packing pass,
+/// right before the chunk is packed (an integrator's kicks and drift): the
+/// disks are then read from memory once per step instead of twice.
+pub(crate) type Prepass = dyn Fn(&mut ParticlesMut<'_>) + Sync;
 
 /// Totals of one force evaluation, reduced in a fixed order.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -281,44 +289,39 @@ fn run_task<const DAMPED: bool>(task: Task, d: &[Body], p: &ContactParams) -> Fo
     }
 }
 
-/// Evaluates all contact forces and torques into `particles`, updating the
-/// contact history. The list must be up to date.
-pub(crate) fn evaluate(
+/// One chunk of the packing pass: its disks, their packed copies, their
+/// reference angles and their fractional positions at the last build.
+type PackChunk<'a> = (
+    ((ParticlesMut<'a>, &'a mut [Body]), &'a mut [Real]),
+    &'a [Vector],
+);
+
+/// Runs `prepass` (if any) over every disk and packs the disks into the
+/// list's [`Body`] buffer, taking the rotations since the last evaluation
+/// (the current angles become the reference). With a displacement `limit`
+/// (see `NeighborList::displacement_limit`), returns whether some disk
+/// moved beyond it since the last build, from the packed positions.
+fn pack(
     list: &mut NeighborList,
+    h: DMat2,
     particles: &mut Particles,
-    params: &ContactParams,
-) -> ForceTotals {
-    let damped = params.gamma_n != 0.0 || params.gamma_t != 0.0;
-    let serial = rayon::current_num_threads() == 1;
-    let ((pos, vel, omega, theta, radius), (force, torque)) = particles.kernel_views();
-    let n = pos.len();
-    let nblocks = n.div_ceil(BLOCK);
-    let NeighborList {
-        pairs,
-        layout,
-        pair_meff,
-        theta_ref,
-        bodies,
-        cross_results: results,
-        ..
-    } = list;
-    debug_assert_eq!(layout.block_starts.len(), nblocks + 1);
-    debug_assert_eq!(theta_ref.len(), n);
-    debug_assert_eq!(pair_meff.len(), pairs.len());
-    let starts = &layout.block_starts;
-    let cross_start = starts[nblocks] as usize;
-    results.resize(pairs.len() - cross_start, PairResult::default());
-    // Pack the disks; the rotations since the last evaluation are taken and
-    // the current angles become the reference.
+    prepass: Option<&Prepass>,
+    limit: Option<Real>,
+) -> bool {
+    let n = particles.len();
+    let (bodies, theta_ref, ref_frac) = list.pack_buffers();
     bodies.resize(n, Body::default());
-    let pack = |((b, tr), c): ((&mut [Body], &mut [Real]), usize)| {
-        let range = c * BODY_CHUNK..c * BODY_CHUNK + b.len();
-        let src = pos[range.clone()]
+    let chunk = |(((mut q, b), tr), s0): PackChunk| {
+        if let Some(f) = prepass {
+            f(&mut q);
+        }
+        let src = q
+            .pos
             .iter()
-            .zip(&vel[range.clone()])
-            .zip(&radius[range.clone()])
-            .zip(&omega[range.clone()])
-            .zip(&theta[range]);
+            .zip(&*q.vel)
+            .zip(q.radius)
+            .zip(&*q.omega)
+            .zip(&*q.theta);
         for ((b, tr), ((((&pos, &vel), &radius), &omega), &theta)) in b.iter_mut().zip(tr).zip(src)
         {
             *b = Body {
@@ -330,20 +333,106 @@ pub(crate) fn evaluate(
             };
             *tr = theta;
         }
+        match limit {
+            Some(limit) => q
+                .pos
+                .iter()
+                .zip(s0)
+                .map(|(r, s0)| moved_beyond(*r, *s0, h, limit) as usize)
+                .sum(),
+            None => 0,
+        }
     };
-    if serial {
-        bodies
-            .chunks_mut(BODY_CHUNK)
+    // Without a limit the references may be stale; only their chunking is used.
+    let refs: &[Vector] = if limit.is_some() { ref_frac } else { &[] };
+    let disks = particles.view_mut().into_chunks(BODY_CHUNK);
+    let ref_chunks = refs.chunks(BODY_CHUNK).chain(std::iter::repeat(&[][..]));
+    let moved: usize = if rayon::current_num_threads() == 1 {
+        disks
+            .into_iter()
+            .zip(bodies.chunks_mut(BODY_CHUNK))
             .zip(theta_ref.chunks_mut(BODY_CHUNK))
-            .zip(0..)
-            .for_each(pack);
+            .zip(ref_chunks)
+            .map(chunk)
+            .sum()
     } else {
-        bodies
-            .par_chunks_mut(BODY_CHUNK)
+        let refs: Vec<&[Vector]> = ref_chunks.take(n.div_ceil(BODY_CHUNK)).collect();
+        disks
+            .into_par_iter()
+            .zip(bodies.par_chunks_mut(BODY_CHUNK))
             .zip(theta_ref.par_chunks_mut(BODY_CHUNK))
-            .zip(0..n.div_ceil(BODY_CHUNK))
-            .for_each(pack);
+            .zip(refs)
+            .map(chunk)
+            .sum()
+    };
+    moved > 0
+}
+
+/// Brings the list up to date for the disks as `prepass` leaves them and
+/// packs them: one fused pass in the usual case, a rebuild (and a refresh of
+/// the packed positions, which the rebuild wraps) when the disks moved too
+/// far or the cell changed too much.
+fn prepare(
+    list: &mut NeighborList,
+    cell: &Cell,
+    particles: &mut Particles,
+    prepass: Option<&Prepass>,
+) -> Result<(), CoreError> {
+    let n = particles.len();
+    let h = cell.matrix();
+    if !list.is_initialised(n) {
+        // First use: the rebuild sets the references from the advanced disks.
+        if let Some(f) = prepass {
+            for mut q in particles.view_mut().into_chunks(BODY_CHUNK) {
+                f(&mut q);
+            }
+        }
+        list.rebuild(cell, particles)?;
+        pack(list, h, particles, None, None);
+        return Ok(());
     }
+    let limit = list.displacement_limit(cell, particles);
+    let moved = pack(list, h, particles, prepass, limit);
+    if limit.is_none() || moved {
+        list.rebuild(cell, particles)?;
+        let (bodies, _, _) = list.pack_buffers();
+        for (b, &r) in bodies.iter_mut().zip(particles.positions()) {
+            b.pos = r;
+        }
+    }
+    Ok(())
+}
+
+/// Applies `prepass` to the disks, rebuilds the list if needed, and
+/// evaluates all contact forces and torques into `particles`, updating the
+/// contact history.
+pub(crate) fn evaluate(
+    list: &mut NeighborList,
+    cell: &Cell,
+    particles: &mut Particles,
+    params: &ContactParams,
+    prepass: Option<&Prepass>,
+) -> Result<ForceTotals, CoreError> {
+    prepare(list, cell, particles, prepass)?;
+    let damped = params.gamma_n != 0.0 || params.gamma_t != 0.0;
+    let serial = rayon::current_num_threads() == 1;
+    let (force, torque) = particles.forces_mut();
+    let n = force.len();
+    let nblocks = n.div_ceil(BLOCK);
+    let NeighborList {
+        pairs,
+        layout,
+        pair_meff,
+        bodies,
+        cross_results: results,
+        ..
+    } = list;
+    debug_assert_eq!(layout.block_starts.len(), nblocks + 1);
+    debug_assert_eq!(bodies.len(), n);
+    debug_assert_eq!(pair_meff.len(), pairs.len());
+    let starts = &layout.block_starts;
+    let cross_start = starts[nblocks] as usize;
+    results.resize(pairs.len() - cross_start, PairResult::default());
 
     // Phase 1: internal pairs per block and cross chunks, independent tasks.
     let totals = {
@@ -409,7 +498,7 @@ pub(crate) fn evaluate(
             .with_max_len(1)
             .for_each(gather);
     }
-    totals
+    Ok(totals)
 }
 
 /// Adds the cross contributions of block `b` to its forces `f` and torques

@@ -227,28 +227,14 @@ impl NeighborList {
 
     /// Whether the list must be rebuilt before the next evaluation.
     pub fn needs_rebuild(&self, cell: &Cell, particles: &Particles) -> bool {
-        let Some(ref_cell) = &self.ref_cell else {
+        let Some(limit) = self.displacement_limit(cell, particles) else {
             return true;
         };
-        if self.force_rebuild
-            || self.ref_frac.len() != particles.len()
-            || self.cutoff < 2.0 * particles.max_radius() + self.skin * (1.0 - 1e-12)
-        {
-            return true;
-        }
-        let strain = cell.matrix() * ref_cell.inverse() - DMat2::IDENTITY;
-        let strain_norm = (strain.x_axis.length_squared() + strain.y_axis.length_squared()).sqrt();
-        // 2 max|Δr| + ‖ε‖ r_c ≥ skin  ⇔  max|Δr|² ≥ ((skin − ‖ε‖ r_c)/2)².
-        let margin = 0.5 * (self.skin - strain_norm * self.cutoff);
-        if margin.is_nan() || margin <= 0.0 {
-            return true;
-        }
-        let limit = margin * margin;
         let h = cell.matrix();
         let count = |(r, s0): (&[Vector], &[Vector])| {
             r.iter()
                 .zip(s0)
-                .map(|(r, s0)| ((*r - h * *s0).length_squared() >= limit) as usize)
+                .map(|(r, s0)| moved_beyond(*r, *s0, h, limit) as usize)
                 .sum::<usize>()
         };
         const CHUNK: usize = 4096;
@@ -262,6 +248,38 @@ impl NeighborList {
                 .sum()
         };
         moved > 0
+    }
+
+    /// The bound on |r_i − h s⁰_i|² below which every disk may stay without
+    /// a rebuild, or `None` if the list must be rebuilt whatever the disks
+    /// did (never built, forced, radii or cell strain beyond the skin).
+    pub(crate) fn displacement_limit(&self, cell: &Cell, particles: &Particles) -> Option<Real> {
+        let ref_cell = self.ref_cell.as_ref()?;
+        if self.force_rebuild
+            || self.ref_frac.len() != particles.len()
+            || self.cutoff < 2.0 * particles.max_radius() + self.skin * (1.0 - 1e-12)
+        {
+            return None;
+        }
+        let strain = cell.matrix() * ref_cell.inverse() - DMat2::IDENTITY;
+        let strain_norm = (strain.x_axis.length_squared() + strain.y_axis.length_squared()).sqrt();
+        // 2 max|Δr| + ‖ε‖ r_c ≥ skin  ⇔  max|Δr|² ≥ ((skin − ‖ε‖ r_c)/2)².
+        let margin = 0.5 * (self.skin - strain_norm * self.cutoff);
+        if margin.is_nan() || margin <= 0.0 {
+            return None;
+        }
+        Some(margin * margin)
+    }
+
+    /// Whether the list holds its per-disk references for `n` disks.
+    pub(crate) fn is_initialised(&self, n: usize) -> bool {
+        self.ref_frac.len() == n && self.theta_ref.len() == n
+    }
+
+    /// The buffers of the packing pass: packed disks, θ at the last
+    /// evaluation (both written) and fractional positions at the last build.
+    pub(crate) fn pack_buffers(&mut self) -> (&mut Vec<Body>, &mut [Real], &[Vector]) {
+        (&mut self.bodies, &mut self.theta_ref, &self.ref_frac)
     }
 
     /// Wraps every disk into the cell and rebuilds the list, carrying the
@@ -358,6 +376,13 @@ impl NeighborList {
         self.builds += 1;
         Ok(())
     }
+}
+
+/// Whether a disk at `r`, at fractional position `s0` at the last build,
+/// moved by |r − h s0|² ≥ `limit` (the rebuild test of one disk).
+#[inline(always)]
+pub(crate) fn moved_beyond(r: Vector, s0: Vector, h: DMat2, limit: Real) -> bool {
+    (r - h * s0).length_squared() >= limit
 }
 
 /// Decodes a gather entry into (pair index, whether the particle is `j`).

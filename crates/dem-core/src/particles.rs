@@ -207,19 +207,9 @@ impl Particles {
         }
     }
 
-    /// Split borrows for the force kernel: (positions, velocities, ω, θ,
-    /// radii) to read and (forces, torques) to write.
-    #[allow(clippy::type_complexity)]
-    pub(crate) fn kernel_views(
-        &mut self,
-    ) -> (
-        (&[Vector], &[Vector], &[Real], &[Real], &[Real]),
-        (&mut [Vector], &mut [Real]),
-    ) {
-        (
-            (&self.pos, &self.vel, &self.omega, &self.theta, &self.radius),
-            (&mut self.force, &mut self.torque),
-        )
+    /// The forces and torques, for the force kernel to write.
+    pub(crate) fn forces_mut(&mut self) -> (&mut [Vector], &mut [Real]) {
+        (&mut self.force, &mut self.torque)
     }
 
     /// Sets the periodic image counters (e.g. LAMMPS image flags).
@@ -262,4 +252,66 @@ pub struct ParticlesMut<'a> {
     pub mass: &'a [Real],
     /// Moments of inertia.
     pub inertia: &'a [Real],
+}
+
+impl<'a> ParticlesMut<'a> {
+    /// Number of disks in the view.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether the view holds no disk.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Splits the view into consecutive views of `size` disks (the last may
+    /// be shorter), for chunked parallel passes.
+    ///
+    /// ```
+    /// use dem_core::{Particles, Vector};
+    /// let mut p = Particles::new(vec![Vector::ZERO; 5], vec![1.0; 5]).unwrap();
+    /// let lens: Vec<usize> = p.view_mut().into_chunks(2).iter().map(|c| c.len()).collect();
+    /// assert_eq!(lens, [2, 2, 1]);
+    /// ```
+    pub fn into_chunks(self, size: usize) -> Vec<ParticlesMut<'a>> {
+        let size = size.max(1);
+        let mut out = Vec::with_capacity(self.len().div_ceil(size));
+        let mut rest = self;
+        while !rest.is_empty() {
+            let k = size.min(rest.len());
+            let (pos, pos_tail) = rest.pos.split_at_mut(k);
+            let (vel, vel_tail) = rest.vel.split_at_mut(k);
+            let (theta, theta_tail) = rest.theta.split_at_mut(k);
+            let (omega, omega_tail) = rest.omega.split_at_mut(k);
+            let (force, force_tail) = rest.force.split_at(k);
+            let (torque, torque_tail) = rest.torque.split_at(k);
+            let (radius, radius_tail) = rest.radius.split_at(k);
+            let (mass, mass_tail) = rest.mass.split_at(k);
+            let (inertia, inertia_tail) = rest.inertia.split_at(k);
+            out.push(ParticlesMut {
+                pos,
+                vel,
+                theta,
+                omega,
+                force,
+                torque,
+                radius,
+                mass,
+                inertia,
+            });
+            rest = ParticlesMut {
+                pos: pos_tail,
+                vel: vel_tail,
+                theta: theta_tail,
+                omega: omega_tail,
+                force: force_tail,
+                torque: torque_tail,
+                radius: radius_tail,
+                mass: mass_tail,
+                inertia: inertia_tail,
+            };
+        }
+        out
+    }
 }

@@ -4,9 +4,10 @@ use dem_box::{AffineMap, Cell, CellError};
 use serde::{Deserialize, Serialize};
 
 use crate::contact_law::ContactParams;
-use crate::forces::{self, ForceTotals};
+use crate::forces::{self, ForceTotals, Prepass};
 use crate::math::Real;
 use crate::neighbors::{ContactHistory, NeighborList};
+use crate::particles::ParticlesMut;
 use crate::{CoreError, Particles};
 
 /// Whether the contact dashpots act in a force evaluation.
@@ -117,16 +118,59 @@ impl System {
     /// Returns the number of contacts and the sum of their normal forces,
     /// reduced in a fixed order (bit-identical for any thread count).
     pub fn compute_forces(&mut self, dashpots: Dashpots) -> Result<ForceTotals, CoreError> {
-        self.update_neighbors()?;
+        self.advance_and_compute_forces(None, dashpots)
+    }
+
+    /// Moves every disk by r ← r + Δt v, θ ← θ + Δt ω with its current
+    /// velocities, then evaluates the forces as [`System::compute_forces`]
+    /// does. The drift runs inside the evaluation's packing pass (one read
+    /// of the disks instead of two); the result is that of a separate drift
+    /// followed by [`System::compute_forces`], bit for bit.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Dashpots, Particles, System, Vector};
+    /// let p = Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(7.0, 5.0)], vec![1.0, 1.0]).unwrap();
+    /// let mut sys = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// sys.particles_mut().velocities_mut()[1] = Vector::new(-1.0, 0.0);
+    /// sys.drift_and_compute_forces(0.1, Dashpots::Off).unwrap();
+    /// assert_eq!(sys.particles().positions()[1], Vector::new(6.9, 5.0));
+    /// assert!((sys.particles().forces()[1].x - 0.1).abs() < 1e-12); // k_n δ, δ = 0.1
+    /// ```
+    pub fn drift_and_compute_forces(
+        &mut self,
+        dt: Real,
+        dashpots: Dashpots,
+    ) -> Result<ForceTotals, CoreError> {
+        let drift = move |q: &mut ParticlesMut<'_>| {
+            for (x, v) in q.pos.iter_mut().zip(&*q.vel) {
+                *x += dt * *v;
+            }
+            for (th, w) in q.theta.iter_mut().zip(&*q.omega) {
+                *th += dt * *w;
+            }
+        };
+        self.advance_and_compute_forces(Some(&drift), dashpots)
+    }
+
+    /// Applies `prepass` to every disk (in chunks, inside the packing pass
+    /// of the evaluation) and evaluates the forces.
+    pub(crate) fn advance_and_compute_forces(
+        &mut self,
+        prepass: Option<&Prepass>,
+        dashpots: Dashpots,
+    ) -> Result<ForceTotals, CoreError> {
         let params = match dashpots {
             Dashpots::On => self.params,
             Dashpots::Off => self.params.without_damping(),
         };
-        Ok(forces::evaluate(
+        forces::evaluate(
             &mut self.neighbors,
+            &self.cell,
             &mut self.particles,
             &params,
-        ))
+            prepass,
+        )
     }
 
     /// Deforms the cell with `step` (any dem-box deformation), maps every

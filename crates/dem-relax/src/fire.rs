@@ -31,12 +31,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::{RelaxError, RelaxReport, Residuals, StopReason};
 
-/// One chunk of the drift pass: (positions, angles), velocities, ω.
-type DriftChunk<'a> = (
-    ((&'a mut [Vector], &'a mut [Real]), &'a [Vector]),
-    &'a [Real],
-);
-
 /// Disks per chunk of the element-wise passes.
 const PASS_CHUNK: usize = 4096;
 
@@ -435,28 +429,9 @@ impl Fire {
         } else {
             dt
         };
-        let drift = |(((x, th), v), w): DriftChunk| {
-            for k in 0..x.len() {
-                x[k] += dtx * v[k];
-                th[k] += dtx * w[k];
-            }
-        };
-        if parallel(q.pos.len()) {
-            q.pos
-                .par_chunks_mut(PASS_CHUNK)
-                .zip(q.theta.par_chunks_mut(PASS_CHUNK))
-                .zip(q.vel.par_chunks(PASS_CHUNK))
-                .zip(q.omega.par_chunks(PASS_CHUNK))
-                .for_each(drift);
-        } else {
-            q.pos
-                .chunks_mut(PASS_CHUNK)
-                .zip(q.theta.chunks_mut(PASS_CHUNK))
-                .zip(q.vel.chunks(PASS_CHUNK))
-                .zip(q.omega.chunks(PASS_CHUNK))
-                .for_each(drift);
-        }
-        let (_, residuals) = evaluate(sys)?;
+        // The drift runs inside the packing pass of the evaluation.
+        let totals = sys.drift_and_compute_forces(dtx, Dashpots::Off)?;
+        let residuals = Residuals::of(sys, &totals);
         state.residuals = residuals;
         state.iteration += 1;
         Ok(())
