@@ -68,7 +68,7 @@ pub(crate) struct Body {
 }
 
 /// Disks per parallel chunk of the [`Body`] pre-pass.
-const BODY_CHUNK: usize = 4096;
+const BODY_CHUNK: usize = 2048;
 
 /// An element-wise update of a chunk of disks run inside the packing pass,
 /// right before the chunk is packed (an integrator's kicks and drift): the
@@ -128,8 +128,9 @@ impl Scratch {
 
 /// The force law of [`crate::contact_force`] with the same arithmetic, the
 /// Coulomb cap written as selects: returns (f_n, f_t) and updates `xi`.
+/// `FRICTION` is `!p.is_frictionless()`, hoisted out of the pair loop.
 #[inline(always)]
-fn law(
+fn law<const FRICTION: bool>(
     p: &ContactParams,
     overlap: Real,
     vn: Real,
@@ -138,7 +139,7 @@ fn law(
     xi: &mut Real,
 ) -> (Real, Real) {
     let fn_ = p.kn * overlap - p.gamma_n * meff * vn;
-    if p.is_frictionless() {
+    if !FRICTION {
         *xi = 0.0;
         return (fn_, 0.0);
     }
@@ -160,7 +161,7 @@ fn law(
 /// same number as adding −ρ f_t)
 /// in slot order.
 #[inline(always)]
-fn eval_pairs<const DAMPED: bool>(
+fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
     slots: &mut [PairSlot],
     meff: &[Real],
     d: &[Body],
@@ -225,9 +226,9 @@ fn eval_pairs<const DAMPED: bool>(
             slot.n_prev = g.normal;
             let (fn_, ft) = if DAMPED {
                 let (vn, vt) = contact_velocities(&g, bi.vel - bj.vel, bi.omega, bj.omega);
-                law(p, overlap, vn, vt, meff[c * SUB + k], &mut xi)
+                law::<FRICTION>(p, overlap, vn, vt, meff[c * SUB + k], &mut xi)
             } else {
-                law(p, overlap, 0.0, 0.0, 0.0, &mut xi)
+                law::<FRICTION>(p, overlap, 0.0, 0.0, 0.0, &mut xi)
             };
             slot.xi = xi;
             totals.normal_force_sum += fn_;
@@ -257,7 +258,11 @@ enum Task<'a> {
     },
 }
 
-fn run_task<const DAMPED: bool>(task: Task, d: &[Body], p: &ContactParams) -> ForceTotals {
+fn run_task<const DAMPED: bool, const FRICTION: bool>(
+    task: Task,
+    d: &[Body],
+    p: &ContactParams,
+) -> ForceTotals {
     match task {
         Task::Block {
             base,
@@ -268,7 +273,7 @@ fn run_task<const DAMPED: bool>(task: Task, d: &[Body], p: &ContactParams) -> Fo
         } => {
             force.fill(Vector::ZERO);
             torque.fill(0.0);
-            eval_pairs::<DAMPED>(slots, meff, d, p, |_, i, j, f, ti, tj| {
+            eval_pairs::<DAMPED, FRICTION>(slots, meff, d, p, |_, i, j, f, ti, tj| {
                 let (i, j) = (i - base, j - base);
                 force[i] += f;
                 force[j] -= f;
@@ -278,7 +283,7 @@ fn run_task<const DAMPED: bool>(task: Task, d: &[Body], p: &ContactParams) -> Fo
         }
         Task::Cross { slots, meff, out } => {
             out.fill(PairResult::default());
-            eval_pairs::<DAMPED>(slots, meff, d, p, |k, _, _, f, ti, tj| {
+            eval_pairs::<DAMPED, FRICTION>(slots, meff, d, p, |k, _, _, f, ti, tj| {
                 out[k] = PairResult {
                     force: f,
                     torque_i: ti,
@@ -465,12 +470,12 @@ pub(crate) fn evaluate(
         {
             tasks.push(Task::Cross { slots, meff, out });
         }
-        let run = |task| {
-            if damped {
-                run_task::<true>(task, inputs, params)
-            } else {
-                run_task::<false>(task, inputs, params)
-            }
+        let friction = !params.is_frictionless();
+        let run = |task| match (damped, friction) {
+            (true, true) => run_task::<true, true>(task, inputs, params),
+            (true, false) => run_task::<true, false>(task, inputs, params),
+            (false, true) => run_task::<false, true>(task, inputs, params),
+            (false, false) => run_task::<false, false>(task, inputs, params),
         };
         let partials: Vec<ForceTotals> = if serial {
             tasks.into_iter().map(run).collect()
