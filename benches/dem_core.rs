@@ -4,7 +4,8 @@
 //! on two threads.
 //!
 //! Run: `cargo bench --bench dem_core`. Throughput is in disks per second,
-//! i.e. particle-steps/s for the `step` benchmark.
+//! i.e. particle-steps/s for `step` (one isolated step) and `run-100-steps`
+//! (the steady rate of a dynamics run, rebuilds included).
 
 use std::path::Path;
 
@@ -62,6 +63,15 @@ fn bench(c: &mut Criterion) {
         };
         g.bench_function("step", |b| {
             b.iter(|| pool.install(|| s.run_dynamics(&dp, 1).unwrap()))
+        });
+        // A run of 100 steps, as dynamics runs: each step's closing and the
+        // next step's opening kick share one pass, fused into the packing
+        // pass of the evaluation; rebuilds happen as they come.
+        let mut s = base.clone();
+        g.throughput(Throughput::Elements(100 * n));
+        g.sample_size(10);
+        g.bench_function("run-100-steps", |b| {
+            b.iter(|| pool.install(|| s.run_dynamics(&dp, 100).unwrap()))
         });
         g.finish();
     }

@@ -50,7 +50,9 @@ impl Residuals {
             };
         }
         let (f, t, r) = (p.forces(), p.torques(), p.radii());
-        let max_f = max_of(p.len(), |i| f[i].length());
+        // √ is monotone and correctly rounded: the root of the largest |F|²
+        // is the largest |F|, bit for bit, at one root instead of N.
+        let max_f = max_of(p.len(), |i| f[i].length_squared()).sqrt();
         let max_t = max_of(p.len(), |i| t[i].abs() / r[i]);
         Residuals {
             force: max_f / mean,
