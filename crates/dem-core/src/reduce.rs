@@ -26,30 +26,53 @@ pub fn fixed_order_sum<const K: usize>(
     len: usize,
     term: impl Fn(usize) -> [Real; K] + Sync + Send,
 ) -> [Real; K] {
+    fixed_order_sum_max::<K, 0>(len, |i| (term(i), [])).0
+}
+
+/// K sums as [`fixed_order_sum`] (bit for bit: same chunks, same order)
+/// and M maxima (0 for an empty range) in one pass over the range.
+///
+/// ```
+/// let v: Vec<f64> = (0..10_000).map(|i| (i as f64).sin()).collect();
+/// let ([s], [m]) = dem_core::reduce::fixed_order_sum_max(v.len(), |i| ([v[i]], [v[i].abs()]));
+/// let [t] = dem_core::reduce::fixed_order_sum(v.len(), |i| [v[i]]);
+/// assert_eq!(s.to_bits(), t.to_bits());
+/// assert_eq!(m, v.iter().map(|x| x.abs()).fold(0.0, f64::max));
+/// ```
+pub fn fixed_order_sum_max<const K: usize, const M: usize>(
+    len: usize,
+    term: impl Fn(usize) -> ([Real; K], [Real; M]) + Sync + Send,
+) -> ([Real; K], [Real; M]) {
     let chunk_sum = |c: usize| {
-        let mut acc = [0.0; K];
+        let (mut acc, mut max) = ([0.0; K], [0.0; M]);
         for i in c * REDUCTION_CHUNK..((c + 1) * REDUCTION_CHUNK).min(len) {
-            let t = term(i);
+            let (t, u) = term(i);
             for k in 0..K {
                 acc[k] += t[k];
             }
+            for k in 0..M {
+                max[k] = Real::max(max[k], u[k]);
+            }
         }
-        acc
+        (acc, max)
     };
     let chunks = len.div_ceil(REDUCTION_CHUNK);
     // Small ranges stay on this thread: waking workers costs more than the sum.
-    let partials: Vec<[Real; K]> = if rayon::current_num_threads() == 1 || chunks < 4 {
+    let partials: Vec<([Real; K], [Real; M])> = if rayon::current_num_threads() == 1 || chunks < 4 {
         (0..chunks).map(chunk_sum).collect()
     } else {
         (0..chunks).into_par_iter().map(chunk_sum).collect()
     };
-    let mut total = [0.0; K];
-    for p in partials {
+    let (mut total, mut max) = ([0.0; K], [0.0; M]);
+    for (p, m) in partials {
         for k in 0..K {
             total[k] += p[k];
         }
+        for k in 0..M {
+            max[k] = Real::max(max[k], m[k]);
+        }
     }
-    total
+    (total, max)
 }
 
 /// max_{i < len} term(i) (0 for an empty range); order does not matter for

@@ -1,6 +1,6 @@
 //! The force-balance criterion and the residuals it measures.
 
-use dem_core::reduce::max_of;
+use dem_core::reduce::fixed_order_sum_max;
 use dem_core::{ForceTotals, Real, System};
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +38,21 @@ impl Residuals {
     /// with no contacts is relaxed by definition.
     pub fn of(sys: &System, totals: &ForceTotals) -> Residuals {
         let p = sys.particles();
+        if totals.contacts == 0 {
+            return Residuals::from_maxima(totals, 0.0, 0.0);
+        }
+        let (f, t, r) = (p.forces(), p.torques(), p.radii());
+        let ([], [max_f2, max_t]) = fixed_order_sum_max(p.len(), |i| {
+            ([], [f[i].length_squared(), t[i].abs() / r[i]])
+        });
+        Residuals::from_maxima(totals, max_f2.sqrt(), max_t)
+    }
+
+    /// Residuals from max_i |F_i| and max_i |T_i|/R_i, for relaxers that
+    /// compute these maxima in a pass of their own. (√ is monotone and
+    /// correctly rounded, so the root of the largest |F|² is the largest
+    /// |F| bit for bit.)
+    pub fn from_maxima(totals: &ForceTotals, max_force: Real, max_torque: Real) -> Residuals {
         let mean = totals.mean_normal_force();
         if totals.contacts == 0 || mean <= 0.0 {
             return Residuals {
@@ -49,18 +64,13 @@ impl Residuals {
                 max_torque: 0.0,
             };
         }
-        let (f, t, r) = (p.forces(), p.torques(), p.radii());
-        // √ is monotone and correctly rounded: the root of the largest |F|²
-        // is the largest |F|, bit for bit, at one root instead of N.
-        let max_f = max_of(p.len(), |i| f[i].length_squared()).sqrt();
-        let max_t = max_of(p.len(), |i| t[i].abs() / r[i]);
         Residuals {
-            force: max_f / mean,
-            torque: max_t / mean,
+            force: max_force / mean,
+            torque: max_torque / mean,
             mean_normal_force: mean,
             contacts: totals.contacts,
-            max_force: max_f,
-            max_torque: max_t,
+            max_force,
+            max_torque,
         }
     }
 

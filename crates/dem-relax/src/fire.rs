@@ -24,7 +24,7 @@
 //! the relaxer and its parameters are part of the protocol and are recorded
 //! with every run.
 
-use dem_core::reduce::fixed_order_sum;
+use dem_core::reduce::fixed_order_sum_max;
 use dem_core::{Dashpots, ForceTotals, Real, System, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -239,6 +239,10 @@ pub struct FireState {
     pub builds_at_start: u64,
     /// The absolute force floor in use ([`crate::effective_floor`]).
     pub force_floor: Real,
+    /// The sums of the next iteration at the current state, computed in the
+    /// residuals' pass: Σ(F·v + Tω), Σ|v|², Σ|F|², Σω², ΣT², Σ(m|v|² + Iω²),
+    /// Σ(|F|²/m + T²/I).
+    pub sums: [Real; 7],
 }
 
 /// The FIRE 2.0 relaxer, shaped like an argmin solver:
@@ -250,10 +254,39 @@ pub struct Fire {
     pub params: FireParams,
 }
 
-fn evaluate(sys: &mut System) -> Result<(ForceTotals, Residuals), RelaxError> {
-    let totals = sys.compute_forces(Dashpots::Off)?;
-    let res = Residuals::of(sys, &totals);
-    Ok((totals, res))
+/// The residuals of the forces just evaluated and FIRE's sums for the next
+/// iteration, in one pass over the disks.
+fn measure(sys: &System, totals: &ForceTotals) -> (Residuals, [Real; 7]) {
+    let q = sys.particles();
+    let (f, t, v, w, m, inr, r) = (
+        q.forces(),
+        q.torques(),
+        q.velocities(),
+        q.angular_velocities(),
+        q.mass(),
+        q.inertia(),
+        q.radii(),
+    );
+    let (sums, [max_f2, max_t]) = fixed_order_sum_max(q.len(), |i| {
+        (
+            [
+                f[i].dot(v[i]) + t[i] * w[i],
+                v[i].length_squared(),
+                f[i].length_squared(),
+                w[i] * w[i],
+                t[i] * t[i],
+                m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
+                f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
+            ],
+            [f[i].length_squared(), t[i].abs() / r[i]],
+        )
+    });
+    let residuals = if totals.contacts == 0 {
+        Residuals::from_maxima(totals, 0.0, 0.0)
+    } else {
+        Residuals::from_maxima(totals, max_f2.sqrt(), max_t)
+    };
+    (residuals, sums)
 }
 
 impl Fire {
@@ -267,7 +300,8 @@ impl Fire {
     pub fn init(&self, sys: &mut System) -> Result<FireState, RelaxError> {
         self.params.validate()?;
         sys.particles_mut().stop();
-        let (_, residuals) = evaluate(sys)?;
+        let totals = sys.compute_forces(Dashpots::Off)?;
+        let (residuals, sums) = measure(sys, &totals);
         let dt_max = self.params.dt_max(sys);
         Ok(FireState {
             dt: self.params.dt_start_ratio * dt_max,
@@ -281,6 +315,7 @@ impl Fire {
             residuals,
             builds_at_start: sys.neighbors().builds(),
             force_floor: crate::effective_floor(sys, self.params.force_floor),
+            sums,
         })
     }
 
@@ -298,32 +333,13 @@ impl Fire {
         }
     }
 
-    /// One FIRE 2.0 iteration.
+    /// One FIRE 2.0 iteration. `state` must come from [`Fire::init`] or the
+    /// previous iteration on the same, otherwise unmodified system: it
+    /// carries the sums FIRE measured there with the residuals.
     pub fn next_iter(&self, sys: &mut System, state: &mut FireState) -> Result<(), RelaxError> {
         let p = &self.params;
         let mass_weighted = p.mixing == Mixing::MassWeighted;
-        let [power, v2, f2, w2, t2, mv2, fm2] = {
-            let q = sys.particles();
-            let (f, t, v, w, m, inr) = (
-                q.forces(),
-                q.torques(),
-                q.velocities(),
-                q.angular_velocities(),
-                q.mass(),
-                q.inertia(),
-            );
-            fixed_order_sum(q.len(), |i| {
-                [
-                    f[i].dot(v[i]) + t[i] * w[i],
-                    v[i].length_squared(),
-                    f[i].length_squared(),
-                    w[i] * w[i],
-                    t[i] * t[i],
-                    m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
-                    f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
-                ]
-            })
-        };
+        let [power, v2, f2, w2, t2, mv2, fm2] = state.sums;
         let mix = power > 0.0;
         if mix {
             state.n_positive += 1;
@@ -431,8 +447,7 @@ impl Fire {
         };
         // The drift runs inside the packing pass of the evaluation.
         let totals = sys.drift_and_compute_forces(dtx, Dashpots::Off)?;
-        let residuals = Residuals::of(sys, &totals);
-        state.residuals = residuals;
+        (state.residuals, state.sums) = measure(sys, &totals);
         state.iteration += 1;
         Ok(())
     }
