@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use rayon::prelude::*;
 
-use crate::forces::Prepass;
+use crate::forces::{Prepass, serial};
 use crate::math::Real;
 use crate::particles::ParticlesMut;
 use crate::{CoreError, Dashpots, System};
@@ -116,9 +116,10 @@ fn chunk_pass<const KICKS: u8, const DRIFT: bool>(dt: Real, drag: Real, q: &mut 
 
 /// The closing half kick of the last step, alone (no evaluation follows).
 fn closing_kick(sys: &mut System, dt: Real, drag: Real) {
+    let n = sys.particles().len();
     let chunks = sys.particles_mut().view_mut().into_chunks(CHUNK);
     let pass = |mut q: ParticlesMut<'_>| chunk_pass::<1, false>(dt, drag, &mut q);
-    if rayon::current_num_threads() == 1 {
+    if serial(n) {
         chunks.into_iter().for_each(pass);
     } else {
         chunks.into_par_iter().for_each(pass);

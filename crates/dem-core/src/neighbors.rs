@@ -239,7 +239,7 @@ impl NeighborList {
         };
         const CHUNK: usize = 4096;
         let pos = particles.positions();
-        let moved = if rayon::current_num_threads() == 1 {
+        let moved = if crate::forces::serial(pos.len()) {
             count((pos, &self.ref_frac))
         } else {
             pos.par_chunks(CHUNK)

@@ -2,15 +2,15 @@
 //! what separate passes give: `drift_and_compute_forces` against a drift
 //! loop plus `compute_forces`, and `run_dynamics` against velocity Verlet
 //! written out step by step here, bit for bit, through neighbour rebuilds,
-//! on one and two threads.
+//! on one and two threads (4 000 disks: above the serial threshold).
 
 mod common;
 
 use dem_core::{ContactParams, Dashpots, DynamicsParams, System, Vector};
 
 fn moving_system() -> System {
-    let cell = common::square_for(3000, 0.86);
-    let mut sys = common::random_system(cell, 3000, 5, ContactParams::default());
+    let cell = common::square_for(4000, 0.86);
+    let mut sys = common::random_system(cell, 4000, 5, ContactParams::default());
     let v = sys.particles_mut().view_mut();
     for i in 0..v.vel.len() {
         v.vel[i] = Vector::new((i % 11) as f64 * 0.04 - 0.2, (i % 7) as f64 * 0.05 - 0.15);
