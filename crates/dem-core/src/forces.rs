@@ -28,6 +28,7 @@
 use dem_box::Cell;
 use glam::DMat2;
 use rayon::prelude::*;
+use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 
 use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
 use crate::math::{Real, Vector, perp};
@@ -168,6 +169,117 @@ fn law<const FRICTION: bool>(
     (fn_, ft)
 }
 
+/// SIMD width of the contact law.
+const LANES: usize = 4;
+
+/// What the contact law gives for one touching pair.
+#[derive(Clone, Copy, Default)]
+struct LaneOut {
+    normal: Vector,
+    xi: Real,
+    fn_: Real,
+    force: Vector,
+    torque_i: Real,
+    torque_j: Real,
+}
+
+/// The geometry, spring increment and contact law of the scalar loop for
+/// the `LANES` compacted pairs `t..t + LANES` of `s`, lane by lane with
+/// exactly the scalar arithmetic (IEEE operations in the same order, the
+/// branches as selects), so the results are bit for bit those of the
+/// scalar loop. The rare large turns get their exact angle from `atan2`.
+#[inline(always)]
+fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
+    p: &ContactParams,
+    s: &Scratch,
+    t: usize,
+    sub: &[PairSlot],
+    meff: &[Real],
+    d: &[Body],
+) -> [LaneOut; LANES] {
+    let lane = |a: &[Real]| f64x4::new([a[t], a[t + 1], a[t + 2], a[t + 3]]);
+    let slots: [&PairSlot; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
+    let bi: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
+    let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j as usize]);
+    let gather = |f: &dyn Fn(usize) -> Real| f64x4::new([f(0), f(1), f(2), f(3)]);
+    let (inv, sum, distance) = (lane(&s.inv), lane(&s.sum), lane(&s.dist));
+    let nx = lane(&s.rx) * inv;
+    let ny = lane(&s.ry) * inv;
+    let overlap = sum - distance;
+    let half = f64x4::splat(0.5);
+    let lever_i = gather(&|l| bi[l].radius) - half * overlap;
+    let lever_j = gather(&|l| bj[l].radius) - half * overlap;
+    // turn_angle(n_prev, n): the arcsine series, atan2 where it does not apply.
+    let (ax, ay) = (
+        gather(&|l| slots[l].n_prev.x),
+        gather(&|l| slots[l].n_prev.y),
+    );
+    let sn = ax * ny - ay * nx;
+    let cs = ax * nx + ay * ny;
+    let s2 = sn * sn;
+    let series =
+        f64x4::splat(1.0 / 6.0) + s2 * (f64x4::splat(3.0 / 40.0) + s2 * f64x4::splat(5.0 / 112.0));
+    let mut angle = sn * (f64x4::ONE + s2 * series);
+    let small = cs.cmp_gt(f64x4::ZERO) & sn.abs().cmp_lt(f64x4::splat(1e-2));
+    if !small.all() {
+        let (sa, ca, ok) = (sn.to_array(), cs.to_array(), small.to_array());
+        let mut a = angle.to_array();
+        for l in 0..LANES {
+            if ok[l].to_bits() == 0 {
+                a[l] = sa[l].atan2(ca[l]);
+            }
+        }
+        angle = f64x4::new(a);
+    }
+    let dthi = gather(&|l| bi[l].dtheta);
+    let dthj = gather(&|l| bj[l].dtheta);
+    let inc = distance * angle - (lever_i * dthi + lever_j * dthj);
+    let touching = f64x4::new(std::array::from_fn(|l| {
+        Real::from_bits((slots[l].touching as u64).wrapping_neg())
+    }));
+    let mut xi = touching.blend(gather(&|l| slots[l].xi) + inc, f64x4::ZERO);
+    let (vn, vt, m) = if DAMPED {
+        let vx = gather(&|l| bi[l].vel.x - bj[l].vel.x);
+        let vy = gather(&|l| bi[l].vel.y - bj[l].vel.y);
+        let (wi, wj) = (gather(&|l| bi[l].omega), gather(&|l| bj[l].omega));
+        let vn = vx * nx + vy * ny;
+        // v·t with t = (−n_y, n_x): (−v_x n_y) + v_y n_x = v_y n_x − v_x n_y.
+        let vt = (vy * nx - vx * ny) - (lever_i * wi + lever_j * wj);
+        (vn, vt, gather(&|l| meff[s.idx[t + l] as usize]))
+    } else {
+        (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO)
+    };
+    let fn_ = f64x4::splat(p.kn) * overlap - f64x4::splat(p.gamma_n) * m * vn;
+    let ft = if FRICTION {
+        let kt = p.kt();
+        let damp_t = f64x4::splat(p.gamma_t) * m * vt;
+        let trial = f64x4::splat(-kt) * xi - damp_t;
+        let cap = f64x4::splat(p.mu) * fn_.max(f64x4::ZERO);
+        let stick = trial.abs().cmp_le(cap);
+        let slide = cap.copysign(trial);
+        // −(f + d)/k_t = (f + d)/(−k_t) exactly: division is sign-symmetric.
+        let reset = (slide + damp_t) / f64x4::splat(-kt);
+        xi = stick.blend(xi, reset);
+        stick.blend(trial, slide)
+    } else {
+        xi = f64x4::ZERO;
+        f64x4::ZERO
+    };
+    // F = f_n n + f_t t: (f_n n_x + f_t (−n_y), f_n n_y + f_t n_x).
+    let fx = fn_ * nx - ft * ny;
+    let fy = fn_ * ny + ft * nx;
+    let (ti, tj) = (lever_i * ft, lever_j * ft);
+    let arrays = [nx, ny, xi, fn_, fx, fy, ti, tj].map(f64x4::to_array);
+    std::array::from_fn(|l| LaneOut {
+        normal: Vector::new(arrays[0][l], arrays[1][l]),
+        xi: arrays[2][l],
+        fn_: arrays[3][l],
+        force: Vector::new(arrays[4][l], arrays[5][l]),
+        torque_i: arrays[6][l],
+        torque_j: arrays[7][l],
+    })
+}
+
 /// Evaluates `slots`, updating their history, and hands every touching
 /// pair's (slot index, i, j, force on i, ρ_i f_t, ρ_j f_t) to `sink` (the
 /// torques are T_i = −ρ_i f_t and T_j = −ρ_j f_t; subtracting ρ f_t adds the
@@ -210,15 +322,36 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
             *d = d.sqrt();
             *inv = 1.0 / *d;
         }
-        // Pass 3: the contact law on the touching pairs.
+        // Pass 3: the contact law on the touching pairs, four at a time in
+        // SIMD lanes, the rest one by one (the same arithmetic).
         totals.contacts += m;
-        let compact = s.idx[..m]
+        let quads = m / LANES * LANES;
+        for t in (0..quads).step_by(LANES) {
+            let out = law_lanes::<DAMPED, FRICTION>(p, &s, t, sub, &meff[c * SUB..], d);
+            for (l, o) in out.iter().enumerate() {
+                let k = s.idx[t + l] as usize;
+                let slot = &mut sub[k];
+                slot.touching = true;
+                slot.n_prev = o.normal;
+                slot.xi = o.xi;
+                totals.normal_force_sum += o.fn_;
+                sink(
+                    c * SUB + k,
+                    slot.i as usize,
+                    slot.j as usize,
+                    o.force,
+                    o.torque_i,
+                    o.torque_j,
+                );
+            }
+        }
+        let compact = s.idx[quads..m]
             .iter()
-            .zip(&s.rx[..m])
-            .zip(&s.ry[..m])
-            .zip(&s.sum[..m])
-            .zip(&s.dist[..m])
-            .zip(&s.inv[..m]);
+            .zip(&s.rx[quads..m])
+            .zip(&s.ry[quads..m])
+            .zip(&s.sum[quads..m])
+            .zip(&s.dist[quads..m])
+            .zip(&s.inv[quads..m]);
         for (((((&k, &rx), &ry), &sum), &distance), &inv) in compact {
             let k = k as usize;
             let slot = &mut sub[k];

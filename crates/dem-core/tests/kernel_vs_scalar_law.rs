@@ -1,0 +1,125 @@
+//! The force kernel (four contacts per SIMD step, the rest one by one)
+//! updates every contact exactly as the public scalar contact law does:
+//! after an evaluation, every pair's spring ξ and stored normal equal, bit
+//! for bit, what `ContactGeometry::new`, `spring_increment`,
+//! `contact_velocities` and `contact_force` give from the state before it,
+//! with dashpots on and off, for small turns (arcsine series) and for large
+//! ones (atan2).
+
+mod common;
+
+use dem_core::{
+    ContactGeometry, ContactParams, Dashpots, System, Vector, contact_force, contact_velocities,
+    effective_mass, spring_increment,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// (ξ, normal) of every pair after the next evaluation, by the scalar law.
+fn scalar_expectation(
+    sys: &System,
+    angles_before: &[f64],
+    dashpots: Dashpots,
+) -> Vec<(u64, [u64; 2])> {
+    let p = sys.particles();
+    let params = match dashpots {
+        Dashpots::On => *sys.params(),
+        Dashpots::Off => sys.params().without_damping(),
+    };
+    let (pos, vel, w, th, rad, mass) = (
+        p.positions(),
+        p.velocities(),
+        p.angular_velocities(),
+        p.angles(),
+        p.radii(),
+        p.mass(),
+    );
+    sys.neighbors()
+        .pairs()
+        .iter()
+        .map(|s| {
+            let (i, j) = (s.i as usize, s.j as usize);
+            let r = pos[i] - pos[j] - s.offset;
+            match ContactGeometry::new(r, rad[i], rad[j]) {
+                None => (
+                    0.0f64.to_bits(),
+                    [s.n_prev.x.to_bits(), s.n_prev.y.to_bits()],
+                ),
+                Some(g) => {
+                    let (dthi, dthj) = (th[i] - angles_before[i], th[j] - angles_before[j]);
+                    let inc = spring_increment(&g, s.n_prev, dthi, dthj);
+                    let mut xi = if s.touching { s.xi + inc } else { 0.0 };
+                    let (vn, vt, meff) = match dashpots {
+                        Dashpots::On => {
+                            let (vn, vt) = contact_velocities(&g, vel[i] - vel[j], w[i], w[j]);
+                            (vn, vt, effective_mass(mass[i], mass[j]))
+                        }
+                        Dashpots::Off => (0.0, 0.0, 0.0),
+                    };
+                    contact_force(&params, &g, vn, vt, meff, &mut xi);
+                    (xi.to_bits(), [g.normal.x.to_bits(), g.normal.y.to_bits()])
+                }
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn kernel_updates_every_contact_like_the_scalar_law() {
+    let cell = common::square_for(3000, 0.9);
+    let mut sys = common::random_system(cell, 3000, 17, ContactParams::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    {
+        let v = sys.particles_mut().view_mut();
+        for i in 0..v.vel.len() {
+            v.vel[i] = Vector::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+            v.omega[i] = rng.random_range(-0.1..0.1);
+        }
+    }
+    sys.compute_forces(Dashpots::On).unwrap();
+    let mut large_turns = 0;
+    for (round, amplitude) in [1e-3, 3e-3, 2e-2, 1e-3, 5e-2, 1e-4].into_iter().enumerate() {
+        let dashpots = if round % 2 == 0 {
+            Dashpots::On
+        } else {
+            Dashpots::Off
+        };
+        let before_angles = sys.particles().angles().to_vec();
+        let before_normals: Vec<Vector> =
+            sys.neighbors().pairs().iter().map(|s| s.n_prev).collect();
+        common::jiggle(&mut sys, amplitude, &mut rng);
+        // Rebuilds keep the pair order only if none happens: stay below the skin.
+        assert!(!sys.neighbors().needs_rebuild(sys.cell(), sys.particles()));
+        let expected = scalar_expectation(&sys, &before_angles, dashpots);
+        sys.compute_forces(dashpots).unwrap();
+        let pairs = sys.neighbors().pairs();
+        let mut touching = 0;
+        for (k, (s, e)) in pairs.iter().zip(&expected).enumerate() {
+            assert_eq!(
+                s.xi.to_bits(),
+                e.0,
+                "round {round}, pair {k}: ξ {} vs {}",
+                s.xi,
+                f64::from_bits(e.0)
+            );
+            if s.touching {
+                touching += 1;
+                assert_eq!(
+                    [s.n_prev.x.to_bits(), s.n_prev.y.to_bits()],
+                    e.1,
+                    "round {round}, pair {k}: normal"
+                );
+                if (s.n_prev - before_normals[k]).length() > 1e-2
+                    && before_normals[k] != Vector::ZERO
+                {
+                    large_turns += 1;
+                }
+            }
+        }
+        assert!(touching > 3000, "round {round}: only {touching} contacts");
+    }
+    assert!(
+        large_turns > 10,
+        "the atan2 path must be exercised ({large_turns} large turns)"
+    );
+}
