@@ -198,21 +198,24 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     d: &[Body],
 ) -> [LaneOut; LANES] {
     let lane = |a: &[Real]| f64x4::new([a[t], a[t + 1], a[t + 2], a[t + 3]]);
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> Real) -> f64x4 {
+        f64x4::new([f(0), f(1), f(2), f(3)])
+    }
     let slots: [&PairSlot; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
     let bi: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
     let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j as usize]);
-    let gather = |f: &dyn Fn(usize) -> Real| f64x4::new([f(0), f(1), f(2), f(3)]);
     let (inv, sum, distance) = (lane(&s.inv), lane(&s.sum), lane(&s.dist));
     let nx = lane(&s.rx) * inv;
     let ny = lane(&s.ry) * inv;
     let overlap = sum - distance;
     let half = f64x4::splat(0.5);
-    let lever_i = gather(&|l| bi[l].radius) - half * overlap;
-    let lever_j = gather(&|l| bj[l].radius) - half * overlap;
+    let lever_i = gather(|l| bi[l].radius) - half * overlap;
+    let lever_j = gather(|l| bj[l].radius) - half * overlap;
     // turn_angle(n_prev, n): the arcsine series, atan2 where it does not apply.
     let (ax, ay) = (
-        gather(&|l| slots[l].n_prev.x),
-        gather(&|l| slots[l].n_prev.y),
+        gather(|l| slots[l].n_prev.x),
+        gather(|l| slots[l].n_prev.y),
     );
     let sn = ax * ny - ay * nx;
     let cs = ax * nx + ay * ny;
@@ -231,21 +234,21 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
         }
         angle = f64x4::new(a);
     }
-    let dthi = gather(&|l| bi[l].dtheta);
-    let dthj = gather(&|l| bj[l].dtheta);
+    let dthi = gather(|l| bi[l].dtheta);
+    let dthj = gather(|l| bj[l].dtheta);
     let inc = distance * angle - (lever_i * dthi + lever_j * dthj);
     let touching = f64x4::new(std::array::from_fn(|l| {
         Real::from_bits((slots[l].touching as u64).wrapping_neg())
     }));
-    let mut xi = touching.blend(gather(&|l| slots[l].xi) + inc, f64x4::ZERO);
+    let mut xi = touching.blend(gather(|l| slots[l].xi) + inc, f64x4::ZERO);
     let (vn, vt, m) = if DAMPED {
-        let vx = gather(&|l| bi[l].vel.x - bj[l].vel.x);
-        let vy = gather(&|l| bi[l].vel.y - bj[l].vel.y);
-        let (wi, wj) = (gather(&|l| bi[l].omega), gather(&|l| bj[l].omega));
+        let vx = gather(|l| bi[l].vel.x - bj[l].vel.x);
+        let vy = gather(|l| bi[l].vel.y - bj[l].vel.y);
+        let (wi, wj) = (gather(|l| bi[l].omega), gather(|l| bj[l].omega));
         let vn = vx * nx + vy * ny;
         // v·t with t = (−n_y, n_x): (−v_x n_y) + v_y n_x = v_y n_x − v_x n_y.
         let vt = (vy * nx - vx * ny) - (lever_i * wi + lever_j * wj);
-        (vn, vt, gather(&|l| meff[s.idx[t + l] as usize]))
+        (vn, vt, gather(|l| meff[s.idx[t + l] as usize]))
     } else {
         (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO)
     };
