@@ -52,6 +52,16 @@ impl Residuals {
     /// compute these maxima in a pass of their own. (√ is monotone and
     /// correctly rounded, so the root of the largest |F|² is the largest
     /// |F| bit for bit.)
+    ///
+    /// ```
+    /// use dem_core::ForceTotals;
+    /// use dem_relax::Residuals;
+    /// // 4 contacts carrying Σ f_n = 0.2, so ⟨f_n⟩ = 0.05.
+    /// let totals = ForceTotals { contacts: 4, normal_force_sum: 0.2 };
+    /// let r = Residuals::from_maxima(&totals, 1e-9, 5e-10);
+    /// assert!((r.force - 2e-8).abs() < 1e-22 && (r.torque - 1e-8).abs() < 1e-22);
+    /// assert!(!r.converged(1e-8, 1e-14) && r.converged(3e-8, 1e-14));
+    /// ```
     pub fn from_maxima(totals: &ForceTotals, max_force: Real, max_torque: Real) -> Residuals {
         let mean = totals.mean_normal_force();
         if totals.contacts == 0 || mean <= 0.0 {
