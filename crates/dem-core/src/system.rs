@@ -125,7 +125,8 @@ impl System {
     /// velocities, then evaluates the forces as [`System::compute_forces`]
     /// does. The drift runs inside the evaluation's packing pass (one read
     /// of the disks instead of two); the result is that of a separate drift
-    /// followed by [`System::compute_forces`], bit for bit.
+    /// followed by [`System::compute_forces`], bit for bit. A non-finite Δt
+    /// is [`CoreError::InvalidParameter`].
     ///
     /// ```
     /// use dem_box::Cell;
@@ -136,12 +137,20 @@ impl System {
     /// sys.drift_and_compute_forces(0.1, Dashpots::Off).unwrap();
     /// assert_eq!(sys.particles().positions()[1], Vector::new(6.9, 5.0));
     /// assert!((sys.particles().forces()[1].x - 0.1).abs() < 1e-12); // k_n δ, δ = 0.1
+    /// assert!(sys.drift_and_compute_forces(f64::NAN, Dashpots::Off).is_err());
     /// ```
     pub fn drift_and_compute_forces(
         &mut self,
         dt: Real,
         dashpots: Dashpots,
     ) -> Result<ForceTotals, CoreError> {
+        if !dt.is_finite() {
+            return Err(CoreError::InvalidParameter {
+                name: "dt",
+                value: dt,
+                reason: "must be finite",
+            });
+        }
         let drift = move |q: &mut ParticlesMut<'_>| {
             for (x, v) in q.pos.iter_mut().zip(&*q.vel) {
                 *x += dt * *v;
