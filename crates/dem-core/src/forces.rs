@@ -500,7 +500,8 @@ fn pack(
             None => 0,
         }
     };
-    // Without a limit the references may be stale; only their chunking is used.
+    // Without a limit nothing is tested and the references may be stale:
+    // every chunk gets an empty slice.
     let refs: &[Vector] = if limit.is_some() { ref_frac } else { &[] };
     let disks = particles.view_mut().into_chunks(BODY_CHUNK);
     let ref_chunks = refs.chunks(BODY_CHUNK).chain(std::iter::repeat(&[][..]));
