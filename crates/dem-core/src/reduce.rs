@@ -78,13 +78,5 @@ pub fn fixed_order_sum_max<const K: usize, const M: usize>(
 /// max_{i < len} term(i) (0 for an empty range); order does not matter for
 /// a maximum, so this is deterministic on any pool.
 pub fn max_of(len: usize, term: impl Fn(usize) -> Real + Sync + Send) -> Real {
-    if rayon::current_num_threads() == 1 || len < 4 * REDUCTION_CHUNK {
-        (0..len).map(term).fold(0.0, Real::max)
-    } else {
-        (0..len)
-            .into_par_iter()
-            .with_min_len(REDUCTION_CHUNK)
-            .map(term)
-            .reduce(|| 0.0, Real::max)
-    }
+    fixed_order_sum_max::<0, 1>(len, |i| ([], [term(i)])).1[0]
 }

@@ -1,7 +1,7 @@
 //! The force-balance criterion and the residuals it measures.
 
 use dem_core::reduce::fixed_order_sum_max;
-use dem_core::{ForceTotals, Real, System};
+use dem_core::{ForceTotals, Particles, Real, System};
 use serde::{Deserialize, Serialize};
 
 /// The absolute force floor below which a state counts as relaxed:
@@ -37,21 +37,28 @@ impl Residuals {
     /// evaluation returned. Without contacts both residuals are 0: a state
     /// with no contacts is relaxed by definition.
     pub fn of(sys: &System, totals: &ForceTotals) -> Residuals {
-        let p = sys.particles();
         if totals.contacts == 0 {
             return Residuals::from_maxima(totals, 0.0, 0.0);
         }
-        let (f, t, r) = (p.forces(), p.torques(), p.radii());
-        let ([], [max_f2, max_t]) = fixed_order_sum_max(p.len(), |i| {
-            ([], [f[i].length_squared(), t[i].abs() / r[i]])
-        });
+        let p = sys.particles();
+        let terms = maxima_terms(p);
+        let ([], maxima) = fixed_order_sum_max(p.len(), |i| ([], terms(i)));
+        Residuals::from_squared_maxima(totals, maxima)
+    }
+
+    /// [`Residuals::from_maxima`] from the maxima of [`maxima_terms`],
+    /// [max_i |F_i|², max_i |T_i|/R_i]. √ is monotone and correctly rounded,
+    /// so the root of the largest |F|² is the largest |F| bit for bit, at
+    /// one root instead of N.
+    pub(crate) fn from_squared_maxima(
+        totals: &ForceTotals,
+        [max_f2, max_t]: [Real; 2],
+    ) -> Residuals {
         Residuals::from_maxima(totals, max_f2.sqrt(), max_t)
     }
 
     /// Residuals from max_i |F_i| and max_i |T_i|/R_i, for relaxers that
-    /// compute these maxima in a pass of their own. (√ is monotone and
-    /// correctly rounded, so the root of the largest |F|² is the largest
-    /// |F| bit for bit.)
+    /// compute these maxima in a pass of their own.
     ///
     /// ```
     /// use dem_core::ForceTotals;
@@ -91,4 +98,11 @@ impl Residuals {
         (self.force <= tol && self.torque <= tol)
             || (self.max_force <= floor && self.max_torque <= floor)
     }
+}
+
+/// The per-disk terms whose maxima the residuals need: disk i gives
+/// [|F_i|², |T_i|/R_i] (see [`Residuals::from_squared_maxima`]).
+pub(crate) fn maxima_terms(p: &Particles) -> impl Fn(usize) -> [Real; 2] + Sync + Send + '_ {
+    let (f, t, r) = (p.forces(), p.torques(), p.radii());
+    move |i| [f[i].length_squared(), t[i].abs() / r[i]]
 }

@@ -258,16 +258,16 @@ pub struct Fire {
 /// iteration, in one pass over the disks.
 fn measure(sys: &System, totals: &ForceTotals) -> (Residuals, [Real; 7]) {
     let q = sys.particles();
-    let (f, t, v, w, m, inr, r) = (
+    let (f, t, v, w, m, inr) = (
         q.forces(),
         q.torques(),
         q.velocities(),
         q.angular_velocities(),
         q.mass(),
         q.inertia(),
-        q.radii(),
     );
-    let (sums, [max_f2, max_t]) = fixed_order_sum_max(q.len(), |i| {
+    let residual_terms = crate::criterion::maxima_terms(q);
+    let (sums, maxima) = fixed_order_sum_max(q.len(), |i| {
         (
             [
                 f[i].dot(v[i]) + t[i] * w[i],
@@ -278,15 +278,10 @@ fn measure(sys: &System, totals: &ForceTotals) -> (Residuals, [Real; 7]) {
                 m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
                 f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
             ],
-            [f[i].length_squared(), t[i].abs() / r[i]],
+            residual_terms(i),
         )
     });
-    let residuals = if totals.contacts == 0 {
-        Residuals::from_maxima(totals, 0.0, 0.0)
-    } else {
-        Residuals::from_maxima(totals, max_f2.sqrt(), max_t)
-    };
-    (residuals, sums)
+    (Residuals::from_squared_maxima(totals, maxima), sums)
 }
 
 impl Fire {
