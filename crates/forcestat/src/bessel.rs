@@ -262,16 +262,7 @@ mod tests {
     #[test]
     fn series_and_quadrature_match_reference_values() {
         let p = example();
-        let reference = [
-            (0.05, 0.9555258234),
-            (0.5, 3.834517387),
-            (0.8, 5.024477738),
-            (1.2, 4.505089531),
-            (2.0, 0.7386702146),
-            (3.0, 2.794757539e-3),
-            (4.0, 2.037401874e-7),
-        ];
-        for (f, want) in reference {
+        for (f, want) in crate::joint::tests::REFERENCE_UNNORMALISED {
             let s = p.series_unnormalised(f);
             let q = p.numerical_unnormalised(f);
             assert!((s / want - 1.0).abs() < 2e-9, "series f={f}: {s}");

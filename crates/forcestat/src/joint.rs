@@ -237,8 +237,21 @@ impl JointParams {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// physics.md §6.5: the α-integrated unnormalised density at δ = 2 of
+    /// ν = 0.3, b = 0.8, w = 0.35, a_b = 0.5, as (f, value); also the
+    /// reference of the Bessel form's tests.
+    pub(crate) const REFERENCE_UNNORMALISED: [(f64, f64); 7] = [
+        (0.05, 0.9555258234),
+        (0.5, 3.834517387),
+        (0.8, 5.024477738),
+        (1.2, 4.505089531),
+        (2.0, 0.7386702146),
+        (3.0, 2.794757539e-3),
+        (4.0, 2.037401874e-7),
+    ];
 
     fn reference(delta: f64) -> JointParams {
         JointParams {
@@ -277,17 +290,8 @@ mod tests {
                 );
             }
         }
-        let unnorm = [
-            (0.05, 0.9555258234),
-            (0.5, 3.834517387),
-            (0.8, 5.024477738),
-            (1.2, 4.505089531),
-            (2.0, 0.7386702146),
-            (3.0, 2.794757539e-3),
-            (4.0, 2.037401874e-7),
-        ];
         let p = reference(2.0);
-        for (f, want) in unnorm {
+        for (f, want) in REFERENCE_UNNORMALISED {
             let got = p.alpha_integral_unnormalised(f);
             assert!((got / want - 1.0).abs() < 2e-9, "f={f}: {got} vs {want}");
         }
