@@ -24,8 +24,9 @@ use serde::{Deserialize, Serialize};
 use crate::protocol::{CompressionState, ShearRecord};
 use crate::{Error, Result, RunConfig};
 
-/// Version of the snapshot format; bumped on incompatible changes.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the snapshot format; bumped on incompatible changes
+/// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`]).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Which part of the protocol a snapshot belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

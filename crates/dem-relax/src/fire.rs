@@ -1,7 +1,8 @@
 //! FIRE 2.0 over translations and rotations of frictional disks.
 //!
 //! Generalised coordinates per disk are (x, y, θ) with forces (F, T) and
-//! inertia (m, m, I). One iteration, following Guénolé et al., Comput.
+//! inertia (m, m, I), by default the stiffness-scaled inertia of
+//! [`FireInertia`]. One iteration, following Guénolé et al., Comput.
 //! Mater. Sci. 175, 109584 (2020) and LAMMPS `min_style fire`:
 //!
 //! 1. power P = Σ_i (F_i·v_i + T_i ω_i);
@@ -16,9 +17,10 @@
 //! 4. new forces, without dashpots (FIRE is its own dissipation); the
 //!    tangential springs evolve from the displacements of every step.
 //!
-//! Δt_max is derived from the stiffest mode, Δt_max = c √(m_min/k_max) with
-//! k_max = max(k_n, 2 k_t) (the rotational mode of a disk on a tangential
-//! spring has ω² = 2 k_t/m): see [`FireParams::dt_max_factor`].
+//! Δt_max is derived from the stiffest mode of the inertia in use: a
+//! dimensionless constant for the stiffness-scaled inertia, whose local
+//! frequencies are all 1, and Δt_max = c √(m_min/k_max) with
+//! k_max = max(k_n, 2 k_t) for the disks' own masses (see [`FireInertia`]).
 //!
 //! The relaxed state depends on the path because sliding is irreversible;
 //! the relaxer and its parameters are part of the protocol and are recorded
@@ -29,7 +31,7 @@ use dem_core::{Dashpots, ForceTotals, Real, System, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::{RelaxError, RelaxReport, Residuals, StopReason};
+use crate::{FireInertia, RelaxError, RelaxReport, Residuals, StopReason};
 
 /// Disks per chunk of the element-wise passes.
 const PASS_CHUNK: usize = 4096;
@@ -61,9 +63,10 @@ pub struct FireParams {
     pub tolerance: Real,
     /// Iteration budget. Default 1 000 000.
     pub max_iterations: usize,
-    /// c in Δt_max = c √(m_min/k_max). Default 0.35 (Δt_max ≈ 0.5 for the
-    /// paper's disks); above ≈ 0.5 FIRE restarts hundreds of times.
-    pub dt_max_factor: Real,
+    /// The inertia of FIRE's dynamics and its Δt_max rule. Default
+    /// [`FireInertia::STIFFNESS`] (a quarter fewer iterations than the
+    /// disks' own masses on steady-flow shear steps).
+    pub inertia: FireInertia,
     /// Δt_start = ratio · Δt_max. Default 0.2.
     pub dt_start_ratio: Real,
     /// Δt_min = ratio · Δt_max. Default 0.02.
@@ -79,7 +82,8 @@ pub struct FireParams {
     /// cause of a restart below the stability edge; 0.5 cost a few
     /// iterations per restart).
     pub f_dec: Real,
-    /// α_start. Default 0.25.
+    /// α_start. Default 0.2 (with the stiffness-scaled inertia; 0.25 and
+    /// 0.3 cost 5–20 % more iterations).
     pub alpha_start: Real,
     /// α shrink factor f_α. Default 0.99.
     pub f_alpha: Real,
@@ -107,13 +111,13 @@ impl Default for FireParams {
         FireParams {
             tolerance: 1e-8,
             max_iterations: 1_000_000,
-            dt_max_factor: 0.35,
+            inertia: FireInertia::STIFFNESS,
             dt_start_ratio: 0.2,
             dt_min_ratio: 0.02,
             n_delay: 1,
             f_inc: 1.1,
             f_dec: 0.9,
-            alpha_start: 0.25,
+            alpha_start: 0.2,
             f_alpha: 0.99,
             max_uphill: 2000,
             half_step_back: false,
@@ -151,12 +155,8 @@ impl FireParams {
             self.tolerance > 0.0,
             "must be positive",
         )?;
-        check(
-            "dt_max_factor",
-            self.dt_max_factor,
-            self.dt_max_factor > 0.0,
-            "must be positive",
-        )?;
+        let (name, step) = self.inertia.step_parameter();
+        check(name, step, step > 0.0, "must be positive")?;
         check(
             "dt_start_ratio",
             self.dt_start_ratio,
@@ -196,26 +196,14 @@ impl FireParams {
         )
     }
 
-    /// Δt_max = c √(m_min/k_max) for the disks and contact law of `sys`.
+    /// Δt_max for the disks and contact law of `sys` ([`FireInertia::dt_max`]).
     pub fn dt_max(&self, sys: &System) -> Real {
-        let m_min = sys
-            .particles()
-            .mass()
-            .iter()
-            .copied()
-            .fold(Real::INFINITY, Real::min);
-        let p = sys.params();
-        let k_max = p.kn.max(2.0 * p.kt());
-        if m_min.is_finite() {
-            self.dt_max_factor * (m_min / k_max).sqrt()
-        } else {
-            self.dt_max_factor
-        }
+        self.inertia.dt_max(sys)
     }
 }
 
 /// The state FIRE carries between iterations.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FireState {
     /// Current time step Δt.
     pub dt: Real,
@@ -243,6 +231,10 @@ pub struct FireState {
     /// residuals' pass: Σ(F·v + Tω), Σ|v|², Σ|F|², Σω², ΣT², Σ(m|v|² + Iω²),
     /// Σ(|F|²/m + T²/I).
     pub sums: [Real; 7],
+    /// The masses FIRE integrates with, per disk ([`FireInertia::masses`]).
+    pub mass: Vec<Real>,
+    /// The moments of inertia FIRE integrates with, per disk.
+    pub inertia: Vec<Real>,
 }
 
 /// The FIRE 2.0 relaxer, shaped like an argmin solver:
@@ -255,16 +247,15 @@ pub struct Fire {
 }
 
 /// The residuals of the forces just evaluated and FIRE's sums for the next
-/// iteration, in one pass over the disks.
-fn measure(sys: &System, totals: &ForceTotals) -> (Residuals, [Real; 7]) {
+/// iteration with masses `m` and moments of inertia `inr`, in one pass over
+/// the disks.
+fn measure(sys: &System, totals: &ForceTotals, m: &[Real], inr: &[Real]) -> (Residuals, [Real; 7]) {
     let q = sys.particles();
-    let (f, t, v, w, m, inr) = (
+    let (f, t, v, w) = (
         q.forces(),
         q.torques(),
         q.velocities(),
         q.angular_velocities(),
-        q.mass(),
-        q.inertia(),
     );
     let residual_terms = crate::criterion::maxima_terms(q);
     let (sums, maxima) = fixed_order_sum_max(q.len(), |i| {
@@ -296,7 +287,8 @@ impl Fire {
         self.params.validate()?;
         sys.particles_mut().stop();
         let totals = sys.compute_forces(Dashpots::Off)?;
-        let (residuals, sums) = measure(sys, &totals);
+        let (mass, inertia) = self.params.inertia.masses(sys);
+        let (residuals, sums) = measure(sys, &totals, &mass, &inertia);
         let dt_max = self.params.dt_max(sys);
         Ok(FireState {
             dt: self.params.dt_start_ratio * dt_max,
@@ -311,6 +303,8 @@ impl Fire {
             builds_at_start: sys.neighbors().builds(),
             force_floor: crate::effective_floor(sys, self.params.force_floor),
             sums,
+            mass,
+            inertia,
         })
     }
 
@@ -396,8 +390,8 @@ impl Fire {
             (1.0, 0.0, 0.0)
         };
         let q = sys.particles_mut().view_mut();
-        let (force, torque, mass, inertia, radius) =
-            (q.force, q.torque, q.mass, q.inertia, q.radius);
+        let (force, torque, radius) = (q.force, q.torque, q.radius);
+        let (mass, inertia) = (&state.mass[..], &state.inertia[..]);
         // Kick and mix, element-wise (deterministic in parallel); the largest
         // contact-point speed comes out of the same pass.
         let kick = |c: usize, vel: &mut [Vector], omega: &mut [Real]| {
@@ -442,7 +436,14 @@ impl Fire {
         };
         // The drift runs inside the packing pass of the evaluation.
         let totals = sys.drift_and_compute_forces(dtx, Dashpots::Off)?;
-        (state.residuals, state.sums) = measure(sys, &totals);
+        // Stiffness-scaled masses follow the contacts (a disk that gained
+        // springs must not stay light for them).
+        if matches!(p.inertia, FireInertia::Stiffness { .. })
+            && totals.contacts != state.residuals.contacts
+        {
+            (state.mass, state.inertia) = p.inertia.masses(sys);
+        }
+        (state.residuals, state.sums) = measure(sys, &totals, &state.mass, &state.inertia);
         state.iteration += 1;
         Ok(())
     }

@@ -27,6 +27,7 @@ mod criterion;
 mod damped;
 mod error;
 mod fire;
+mod inertia;
 mod report;
 
 pub use argmin_solver::{FireIterState, FireSolver};
@@ -34,6 +35,7 @@ pub use criterion::{Residuals, effective_floor};
 pub use damped::{DampedDynamics, DampedParams};
 pub use error::RelaxError;
 pub use fire::{Fire, FireParams, FireState, Mixing};
+pub use inertia::FireInertia;
 pub use report::{RelaxReport, StopReason};
 
 use dem_core::System;

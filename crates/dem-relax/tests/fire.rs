@@ -2,7 +2,7 @@
 
 use dem_box::Cell;
 use dem_core::{ContactParams, Particles, System, Vector};
-use dem_relax::{Fire, FireParams, Mixing, RelaxError, Relaxer, StopReason};
+use dem_relax::{Fire, FireInertia, FireParams, Mixing, RelaxError, Relaxer, StopReason};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -58,6 +58,17 @@ fn relaxes_a_dense_frictional_packing_to_the_criterion() {
     })
     .unwrap();
     assert_eq!(mw.relax(&mut other).unwrap().reason, StopReason::Converged);
+    // So do the disks' own masses.
+    let mut own = random_system(400, 0.88, 1);
+    let physical = Fire::new(FireParams {
+        inertia: FireInertia::PHYSICAL,
+        alpha_start: 0.25,
+        ..Default::default()
+    })
+    .unwrap();
+    let r = physical.relax(&mut own).unwrap();
+    assert_eq!(r.reason, StopReason::Converged);
+    assert!(r.residuals.force <= 1e-8 && r.residuals.torque <= 1e-8);
 }
 
 #[test]
@@ -108,7 +119,13 @@ fn invalid_parameters_are_rejected() {
             ..Default::default()
         },
         FireParams {
-            dt_max_factor: f64::NAN,
+            inertia: FireInertia::Physical {
+                dt_max_factor: f64::NAN,
+            },
+            ..Default::default()
+        },
+        FireParams {
+            inertia: FireInertia::Stiffness { dt_max: -0.5 },
             ..Default::default()
         },
     ] {
@@ -122,7 +139,13 @@ fn invalid_parameters_are_rejected() {
 #[test]
 fn dt_max_follows_the_stiffest_mode() {
     let sys = random_system(50, 0.5, 3);
-    let p = FireParams::default();
+    // Stiffness-scaled inertia: every local frequency is 1, Δt_max is the
+    // parameter itself.
+    assert_eq!(FireParams::default().dt_max(&sys), 0.65);
+    let p = FireParams {
+        inertia: FireInertia::PHYSICAL,
+        ..Default::default()
+    };
     let m_min = sys
         .particles()
         .mass()
@@ -224,4 +247,86 @@ fn overlaps_at_the_rounding_level_count_as_relaxed() {
     .unwrap();
     let r = Fire::default().relax(&mut sys).unwrap();
     assert!(r.iterations > 0);
+}
+
+#[test]
+fn stiffness_masses_count_every_disks_contacts() {
+    // Dense random packing: disks with 0 … 7 contacts.
+    let mut sys = random_system(600, 0.9, 11);
+    sys.compute_forces(dem_core::Dashpots::Off).unwrap();
+    let n = sys.particles().len();
+    let mut z = vec![0usize; n];
+    for c in sys.contacts() {
+        z[c.i as usize] += 1;
+        z[c.j as usize] += 1;
+    }
+    assert!(z.contains(&0) && z.iter().any(|&k| k >= 5));
+    let p = *sys.params();
+    let (kn, kt) = (p.kn, p.kn * p.kt_ratio);
+    let (m, inr) = FireInertia::STIFFNESS.masses(&sys);
+    for i in 0..n {
+        let zi = z[i].max(1) as f64;
+        let r = sys.particles().radii()[i];
+        assert_eq!(m[i], 0.5 * (kn + kt) * zi, "disk {i}");
+        assert!(
+            (inr[i] - kt * r * r * zi).abs() <= 1e-15 * inr[i],
+            "disk {i}"
+        );
+    }
+    // The disks' own masses are just that.
+    let (m, inr) = FireInertia::PHYSICAL.masses(&sys);
+    assert_eq!(m, sys.particles().mass());
+    assert_eq!(inr, sys.particles().inertia());
+}
+
+#[test]
+fn stiffness_masses_follow_the_contacts_during_a_relaxation() {
+    let mut sys = random_system(500, 0.86, 12);
+    let fire = Fire::default();
+    let mut state = fire.init(&mut sys).unwrap();
+    let mut refreshed = 0;
+    while fire.terminate(&state).is_none() && state.iteration < 400 {
+        let before = state.residuals.contacts;
+        fire.next_iter(&mut sys, &mut state).unwrap();
+        if state.residuals.contacts != before {
+            refreshed += 1;
+            // After a change of the contact count the masses are those of
+            // the new contacts.
+            let (m, inr) = FireInertia::STIFFNESS.masses(&sys);
+            assert!(m == state.mass && inr == state.inertia);
+        }
+    }
+    assert!(refreshed > 5, "contacts changed {refreshed} times");
+}
+
+#[test]
+fn the_static_state_does_not_depend_on_the_inertia() {
+    // Frictionless, so the relaxed state is the nearby energy minimum
+    // whatever dynamics reaches it: relax, compress by 1e-3, relax with
+    // both inertias.
+    let mut sys = random_system(800, 0.87, 13);
+    sys.set_params(dem_core::ContactParams {
+        mu: 0.0,
+        ..*sys.params()
+    })
+    .unwrap();
+    let fire = Fire::new(FireParams {
+        tolerance: 1e-10,
+        ..Default::default()
+    })
+    .unwrap();
+    fire.relax(&mut sys).unwrap();
+    sys.deform(|c| c.scale(1.0 / (1.0f64 + 1e-3).sqrt()))
+        .unwrap();
+    let mut own = sys.clone();
+    fire.relax(&mut sys).unwrap();
+    Fire::new(FireParams {
+        inertia: FireInertia::PHYSICAL,
+        ..fire.params
+    })
+    .unwrap()
+    .relax(&mut own)
+    .unwrap();
+    let (p1, p2) = (sys.stress().pressure, own.stress().pressure);
+    assert!(p1 > 0.0 && ((p1 - p2) / p1).abs() < 1e-9, "{p1} vs {p2}");
 }
