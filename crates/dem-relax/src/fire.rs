@@ -31,7 +31,7 @@ use dem_core::{Dashpots, ForceTotals, Real, System, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::{FireInertia, RelaxError, RelaxReport, Residuals, StopReason};
+use crate::{FireInertia, MASS_REFRESH_INTERVAL, RelaxError, RelaxReport, Residuals, StopReason};
 
 /// Disks per chunk of the element-wise passes.
 const PASS_CHUNK: usize = 4096;
@@ -235,6 +235,10 @@ pub struct FireState {
     pub mass: Vec<Real>,
     /// The moments of inertia FIRE integrates with, per disk.
     pub inertia: Vec<Real>,
+    /// The number of contacts when the masses were taken.
+    pub masses_contacts: usize,
+    /// The iteration after which the masses were taken (0: at the start).
+    pub masses_iteration: usize,
 }
 
 /// The FIRE 2.0 relaxer, shaped like an argmin solver:
@@ -305,6 +309,8 @@ impl Fire {
             sums,
             mass,
             inertia,
+            masses_contacts: totals.contacts,
+            masses_iteration: 0,
         })
     }
 
@@ -437,14 +443,18 @@ impl Fire {
         // The drift runs inside the packing pass of the evaluation.
         let totals = sys.drift_and_compute_forces(dtx, Dashpots::Off)?;
         // Stiffness-scaled masses follow the contacts (a disk that gained
-        // springs must not stay light for them).
+        // springs must not stay light for them), at most every
+        // MASS_REFRESH_INTERVAL iterations (taking them costs a pass over the
+        // list, and the contact count flickers).
+        state.iteration += 1;
         if matches!(p.inertia, FireInertia::Stiffness { .. })
-            && totals.contacts != state.residuals.contacts
+            && totals.contacts != state.masses_contacts
+            && state.iteration >= state.masses_iteration + MASS_REFRESH_INTERVAL
         {
             (state.mass, state.inertia) = p.inertia.masses(sys);
+            (state.masses_contacts, state.masses_iteration) = (totals.contacts, state.iteration);
         }
         (state.residuals, state.sums) = measure(sys, &totals, &state.mass, &state.inertia);
-        state.iteration += 1;
         Ok(())
     }
 

@@ -16,8 +16,9 @@
 //! scale, √(tr K_ii / 2m̃_i) = 1 for its translations and √(K_θθ/Ĩ_i) = 1
 //! for its rotation, so one dimensionless Δt suits them all. Rattlers count
 //! as one contact. The stiffnesses are taken when FIRE starts and again
-//! whenever the number of contacts changes, so a disk that gains contacts
-//! does not stay too light for its springs.
+//! when the number of contacts has changed, at most every
+//! [`MASS_REFRESH_INTERVAL`] iterations, so a disk that gains contacts does
+//! not stay too light for its springs.
 //!
 //! Measured on the paper's packings (docs/ARCHITECTURE.md, "FIRE"): 10 %
 //! fewer iterations on compression steps and a quarter fewer on the
@@ -25,6 +26,13 @@
 
 use dem_core::{Real, System};
 use serde::{Deserialize, Serialize};
+
+/// Fewest FIRE iterations between two takings of the stiffness-scaled
+/// masses (a pass over the neighbour list; the contact count flickers). A
+/// disk whose contacts grow from z to z′ meanwhile oscillates at up to
+/// ω² = 2 (k_n/k̄) z′/z (neighbours in antiphase), so with Δt_max = 0.65
+/// semi-implicit Euler (stable for Δt ω < 2) tolerates z′/z up to ≈ 3.5.
+pub const MASS_REFRESH_INTERVAL: usize = 10;
 
 /// Which inertia FIRE integrates with, and the Δt_max rule that goes with it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

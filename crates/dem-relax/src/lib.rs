@@ -35,7 +35,7 @@ pub use criterion::{Residuals, effective_floor};
 pub use damped::{DampedDynamics, DampedParams};
 pub use error::RelaxError;
 pub use fire::{Fire, FireParams, FireState, Mixing};
-pub use inertia::FireInertia;
+pub use inertia::{FireInertia, MASS_REFRESH_INTERVAL};
 pub use report::{RelaxReport, StopReason};
 
 use dem_core::System;

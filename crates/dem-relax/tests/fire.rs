@@ -2,7 +2,9 @@
 
 use dem_box::Cell;
 use dem_core::{ContactParams, Particles, System, Vector};
-use dem_relax::{Fire, FireInertia, FireParams, Mixing, RelaxError, Relaxer, StopReason};
+use dem_relax::{
+    Fire, FireInertia, FireParams, MASS_REFRESH_INTERVAL, Mixing, RelaxError, Relaxer, StopReason,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -286,17 +288,25 @@ fn stiffness_masses_follow_the_contacts_during_a_relaxation() {
     let mut state = fire.init(&mut sys).unwrap();
     let mut refreshed = 0;
     while fire.terminate(&state).is_none() && state.iteration < 400 {
-        let before = state.residuals.contacts;
         fire.next_iter(&mut sys, &mut state).unwrap();
-        if state.residuals.contacts != before {
+        if state.masses_iteration == state.iteration {
+            // Taken now: the masses of the current contacts.
             refreshed += 1;
-            // After a change of the contact count the masses are those of
-            // the new contacts.
             let (m, inr) = FireInertia::STIFFNESS.masses(&sys);
             assert!(m == state.mass && inr == state.inertia);
+            assert_eq!(state.masses_contacts, state.residuals.contacts);
+        } else {
+            // Not taken: the contact count is unchanged, or they were taken
+            // less than the interval ago.
+            assert!(
+                state.residuals.contacts == state.masses_contacts
+                    || state.iteration < state.masses_iteration + MASS_REFRESH_INTERVAL,
+                "iteration {}",
+                state.iteration
+            );
         }
     }
-    assert!(refreshed > 5, "contacts changed {refreshed} times");
+    assert!(refreshed > 5, "masses taken {refreshed} times");
 }
 
 #[test]
