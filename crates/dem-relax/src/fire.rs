@@ -64,8 +64,8 @@ pub struct FireParams {
     /// Iteration budget. Default 1 000 000.
     pub max_iterations: usize,
     /// The inertia of FIRE's dynamics and its Δt_max rule. Default
-    /// [`FireInertia::STIFFNESS`] (a quarter fewer iterations than the
-    /// disks' own masses on steady-flow shear steps).
+    /// [`FireInertia::STIFFNESS`] (10–27 % fewer iterations than the
+    /// disks' own masses over whole protocols).
     pub inertia: FireInertia,
     /// Δt_start = ratio · Δt_max. Default 0.2.
     pub dt_start_ratio: Real,

@@ -20,9 +20,10 @@
 //! [`MASS_REFRESH_INTERVAL`] iterations, so a disk that gains contacts does
 //! not stay too light for its springs.
 //!
-//! Measured on the paper's packings (docs/ARCHITECTURE.md, "FIRE"): 10 %
-//! fewer iterations on compression steps and a quarter fewer on the
-//! steady-flow shear steps, whose slowest steps were cut four- to sixfold.
+//! Measured (docs/ARCHITECTURE.md, "FIRE: what was measured"): 10–27 %
+//! fewer iterations than with the disks' own masses over whole compression
+//! and shear protocols of 10 000 and 20 000 disks; 4–11 % fewer on the
+//! relax bench's steps, whose slowest got 15 % shorter.
 
 use dem_core::{Real, System};
 use serde::{Deserialize, Serialize};
