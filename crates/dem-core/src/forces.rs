@@ -455,16 +455,17 @@ type PackChunk<'a> = (
 
 /// Runs `prepass` (if any) over every disk and packs the disks into the
 /// list's [`Body`] buffer, taking the rotations since the last evaluation
-/// (the current angles become the reference). With a displacement `limit`
-/// (see `NeighborList::displacement_limit`), returns whether some disk
-/// moved beyond it since the last build, from the packed positions.
+/// (the current angles become the reference). Returns whether some disk
+/// moved beyond the displacement `limit` since the last build (if a limit
+/// is given, see `NeighborList::displacement_limit`), from the packed
+/// positions, and the largest radius packed.
 fn pack(
     list: &mut NeighborList,
     h: DMat2,
     particles: &mut Particles,
     prepass: Option<&Prepass>,
     limit: Option<Real>,
-) -> bool {
+) -> (bool, Real) {
     let n = particles.len();
     let (bodies, theta_ref, ref_frac) = list.pack_buffers();
     bodies.resize(n, Body::default());
@@ -479,8 +480,10 @@ fn pack(
             .zip(q.radius)
             .zip(&*q.omega)
             .zip(&*q.theta);
+        let mut rmax: Real = 0.0;
         for ((b, tr), ((((&pos, &vel), &radius), &omega), &theta)) in b.iter_mut().zip(tr).zip(src)
         {
+            rmax = rmax.max(radius);
             *b = Body {
                 pos,
                 vel,
@@ -490,7 +493,7 @@ fn pack(
             };
             *tr = theta;
         }
-        match limit {
+        let moved = match limit {
             Some(limit) => q
                 .pos
                 .iter()
@@ -498,21 +501,23 @@ fn pack(
                 .map(|(r, s0)| moved_beyond(*r, *s0, h, limit) as usize)
                 .sum(),
             None => 0,
-        }
+        };
+        (moved, rmax)
     };
+    let reduce = |(m1, r1): (usize, Real), (m2, r2): (usize, Real)| (m1 + m2, r1.max(r2));
     // Without a limit nothing is tested and the references may be stale:
     // every chunk gets an empty slice.
     let refs: &[Vector] = if limit.is_some() { ref_frac } else { &[] };
     let disks = particles.view_mut().into_chunks(BODY_CHUNK);
     let ref_chunks = refs.chunks(BODY_CHUNK).chain(std::iter::repeat(&[][..]));
-    let moved: usize = if serial(n) {
+    let (moved, rmax) = if serial(n) {
         disks
             .into_iter()
             .zip(bodies.chunks_mut(BODY_CHUNK))
             .zip(theta_ref.chunks_mut(BODY_CHUNK))
             .zip(ref_chunks)
             .map(chunk)
-            .sum()
+            .fold((0, 0.0), reduce)
     } else {
         let refs: Vec<&[Vector]> = ref_chunks.take(n.div_ceil(BODY_CHUNK)).collect();
         disks
@@ -521,9 +526,9 @@ fn pack(
             .zip(theta_ref.par_chunks_mut(BODY_CHUNK))
             .zip(refs)
             .map(chunk)
-            .sum()
+            .reduce(|| (0, 0.0), reduce)
     };
-    moved > 0
+    (moved > 0, rmax)
 }
 
 /// Brings the list up to date for the disks as `prepass` leaves them and
@@ -549,9 +554,9 @@ fn prepare(
         pack(list, h, particles, None, None);
         return Ok(());
     }
-    let limit = list.displacement_limit(cell, particles);
-    let moved = pack(list, h, particles, prepass, limit);
-    if limit.is_none() || moved {
+    let limit = list.strain_limit(cell, n);
+    let (moved, rmax) = pack(list, h, particles, prepass, limit);
+    if limit.is_none() || moved || !list.covers_radius(rmax) {
         list.rebuild(cell, particles)?;
         let (bodies, _, _) = list.pack_buffers();
         for (b, &r) in bodies.iter_mut().zip(particles.positions()) {

@@ -254,11 +254,23 @@ impl NeighborList {
     /// a rebuild, or `None` if the list must be rebuilt whatever the disks
     /// did (never built, forced, radii or cell strain beyond the skin).
     pub(crate) fn displacement_limit(&self, cell: &Cell, particles: &Particles) -> Option<Real> {
+        if !self.covers_radius(particles.max_radius()) {
+            return None;
+        }
+        self.strain_limit(cell, particles.len())
+    }
+
+    /// Whether the cutoff still covers two disks of radius `rmax` and the
+    /// skin (the radii of the disks may have been replaced since the build).
+    pub(crate) fn covers_radius(&self, rmax: Real) -> bool {
+        self.cutoff >= 2.0 * rmax + self.skin * (1.0 - 1e-12)
+    }
+
+    /// [`NeighborList::displacement_limit`] without the radius test, for `n`
+    /// disks (the packing pass tests the radii it reads).
+    pub(crate) fn strain_limit(&self, cell: &Cell, n: usize) -> Option<Real> {
         let ref_cell = self.ref_cell.as_ref()?;
-        if self.force_rebuild
-            || self.ref_frac.len() != particles.len()
-            || self.cutoff < 2.0 * particles.max_radius() + self.skin * (1.0 - 1e-12)
-        {
+        if self.force_rebuild || self.ref_frac.len() != n {
             return None;
         }
         let strain = cell.matrix() * ref_cell.inverse() - DMat2::IDENTITY;

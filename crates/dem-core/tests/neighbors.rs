@@ -107,3 +107,25 @@ fn deformation_steps_trigger_rebuilds_and_stay_exact() {
     }
     assert!(sys.neighbors().builds() > 5);
 }
+
+#[test]
+fn replacing_the_disks_by_larger_ones_rebuilds_the_list() {
+    let mut sys = common::random_system(
+        Cell::square(60.0).unwrap(),
+        600,
+        21,
+        ContactParams::default(),
+    );
+    sys.compute_forces(Dashpots::Off).unwrap();
+    let builds = sys.neighbors().builds();
+    // Same positions, every radius 40 % larger: pairs far outside the old
+    // cutoff now overlap.
+    let p = sys.particles();
+    let grown: Vec<f64> = p.radii().iter().map(|r| 1.4 * r).collect();
+    let larger = dem_core::Particles::new(p.positions().to_vec(), grown).unwrap();
+    *sys.particles_mut() = larger;
+    sys.compute_forces(Dashpots::Off).unwrap();
+    assert_eq!(sys.neighbors().builds(), builds + 1);
+    let bf = brute_force_contacts(&sys);
+    assert_eq!(list_contacts(&sys), bf);
+}
