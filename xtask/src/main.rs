@@ -62,6 +62,7 @@ fn paper(extra: &[String]) -> bool {
 
 fn bench() -> bool {
     cargo(&["bench", "--bench", "dem_core"], &[])
+        && cargo(&["bench", "--bench", "step_rate"], &[])
         && cargo(&["bench", "--bench", "relax"], &[])
         && cargo(&["bench", "-p", "forcestat", "--bench", "fits"], &[])
 }
