@@ -17,10 +17,11 @@
 //! 4. new forces, without dashpots (FIRE is its own dissipation); the
 //!    tangential springs evolve from the displacements of every step.
 //!
-//! Δt_max is derived from the stiffest mode of the inertia in use: a
-//! dimensionless constant for the stiffness-scaled inertia, whose local
-//! frequencies are all 1, and Δt_max = c √(m_min/k_max) with
-//! k_max = max(k_n, 2 k_t) for the disks' own masses (see [`FireInertia`]).
+//! Δt_max is derived from the stiffest local mode of the inertia in use:
+//! Δt_max = c/ω_loc with ω_loc = 1 for the stiffness-scaled inertia (every
+//! disk's local frequency, by construction), and Δt_max = c √(m_min/k_max)
+//! with k_max = max(k_n, 2 k_t) for the disks' own masses (see
+//! [`FireInertia`]).
 //!
 //! The relaxed state depends on the path because sliding is irreversible;
 //! the relaxer and its parameters are part of the protocol and are recorded
@@ -155,8 +156,8 @@ impl FireParams {
             self.tolerance > 0.0,
             "must be positive",
         )?;
-        let (name, step) = self.inertia.step_parameter();
-        check(name, step, step > 0.0, "must be positive")?;
+        let c = self.inertia.dt_max_factor();
+        check("dt_max_factor", c, c > 0.0, "must be positive")?;
         check(
             "dt_start_ratio",
             self.dt_start_ratio,

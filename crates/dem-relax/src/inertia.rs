@@ -46,12 +46,14 @@ pub enum FireInertia {
         /// c in Δt_max = c √(m_min/k_max); 0.35 measured best.
         dt_max_factor: Real,
     },
-    /// The stiffness-scaled inertia of the module docs, with a
-    /// dimensionless Δt_max (every disk's local frequency scale is 1). FIRE
-    /// restarts hundreds of times per step above Δt_max ≈ 0.8.
+    /// The stiffness-scaled inertia of the module docs, with
+    /// Δt_max = c/ω_loc, where ω_loc = √(k̄ z_i/m̃_i) = 1 is the local
+    /// frequency every disk has by construction (the masses carry the
+    /// stiffness, so Δt_max is a pure number). FIRE restarts hundreds of
+    /// times per step above c ≈ 0.8.
     Stiffness {
-        /// Δt_max; 0.65 measured best.
-        dt_max: Real,
+        /// c in Δt_max = c/ω_loc; 0.65 measured best.
+        dt_max_factor: Real,
     },
 }
 
@@ -61,14 +63,17 @@ impl FireInertia {
         dt_max_factor: 0.35,
     };
 
-    /// The stiffness-scaled inertia with its measured Δt_max 0.65.
-    pub const STIFFNESS: FireInertia = FireInertia::Stiffness { dt_max: 0.65 };
+    /// The stiffness-scaled inertia with its measured Δt_max factor 0.65.
+    pub const STIFFNESS: FireInertia = FireInertia::Stiffness {
+        dt_max_factor: 0.65,
+    };
 
-    /// The Δt_max parameter of either rule (for validation).
-    pub(crate) fn step_parameter(&self) -> (&'static str, Real) {
+    /// The factor c of either Δt_max rule.
+    pub fn dt_max_factor(&self) -> Real {
         match *self {
-            FireInertia::Physical { dt_max_factor } => ("dt_max_factor", dt_max_factor),
-            FireInertia::Stiffness { dt_max } => ("dt_max", dt_max),
+            FireInertia::Physical { dt_max_factor } | FireInertia::Stiffness { dt_max_factor } => {
+                dt_max_factor
+            }
         }
     }
 
@@ -90,7 +95,7 @@ impl FireInertia {
                     dt_max_factor
                 }
             }
-            FireInertia::Stiffness { dt_max } => dt_max,
+            FireInertia::Stiffness { dt_max_factor } => dt_max_factor,
         }
     }
 

@@ -127,7 +127,9 @@ fn invalid_parameters_are_rejected() {
             ..Default::default()
         },
         FireParams {
-            inertia: FireInertia::Stiffness { dt_max: -0.5 },
+            inertia: FireInertia::Stiffness {
+                dt_max_factor: -0.5,
+            },
             ..Default::default()
         },
     ] {
