@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use softshear::dem_relax::{DampedParams, FireParams};
+use softshear::dem_relax::{DampedParams, FireInertia, FireParams};
 use softshear::{CompressionRecord, Control, Observer, RelaxerChoice, RunConfig, ShearRecord};
 
 /// Quasi-static pure shear of soft frictional disks (Boberski et al. protocol).
@@ -50,6 +50,10 @@ struct Args {
     /// Relaxer: `fire` or `damped`.
     #[arg(long, default_value = "fire")]
     relaxer: String,
+    /// FIRE's inertia: `stiffness` (stiffness-scaled masses, fastest) or
+    /// `own` (the disks' masses).
+    #[arg(long, default_value = "stiffness")]
+    fire_inertia: String,
     /// Worker threads (0 = all cores). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -184,7 +188,19 @@ fn main_inner() -> Result<(), Box<dyn std::error::Error>> {
     config.shear.gamma_max = a.gamma_max;
     config.shear.dgamma = a.dgamma;
     config.relaxer = match a.relaxer.as_str() {
-        "fire" => RelaxerChoice::Fire(FireParams::default()),
+        "fire" => RelaxerChoice::Fire(match a.fire_inertia.as_str() {
+            "stiffness" => FireParams::default(),
+            // α_start 0.25 as before the stiffness-scaled default: `own`
+            // reproduces the runs of that FIRE.
+            "own" => FireParams {
+                inertia: FireInertia::PHYSICAL,
+                alpha_start: 0.25,
+                ..FireParams::default()
+            },
+            other => {
+                return Err(format!("unknown FIRE inertia `{other}` (stiffness or own)").into());
+            }
+        }),
         "damped" => RelaxerChoice::Damped(DampedParams::default()),
         other => return Err(format!("unknown relaxer `{other}` (fire or damped)").into()),
     };
