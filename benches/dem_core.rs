@@ -7,39 +7,19 @@
 //! i.e. particle-steps/s for `step` (one isolated step) and `run-100-steps`
 //! (the steady rate of a dynamics run, rebuilds included).
 
-use std::path::Path;
-
 use criterion::{Criterion, Throughput, criterion_main};
-use dem_core::lammps::read_data_file;
-use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
+use dem_core::{Dashpots, DynamicsParams};
 
-fn packing() -> System {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/lammps/pack20k.data");
-    let d = read_data_file(path).expect("pack20k.data");
-    // The contact law of the LAMMPS reference runs.
-    let params = ContactParams {
-        kn: 1.0,
-        kt_ratio: 0.5,
-        mu: 0.5,
-        gamma_n: 0.5,
-        gamma_t: 0.25,
-    };
-    let mut s = System::new(d.cell, d.particles, params, 0.3).expect("system");
-    s.compute_forces(Dashpots::On).expect("forces");
-    s
-}
+mod common;
 
 fn bench(c: &mut Criterion) {
-    let base = packing();
+    let base = common::pack20k();
     let n = base.particles().len() as u64;
     let pairs = base.neighbors().pairs().len();
     let contacts = base.neighbors().touching();
     eprintln!("pack20k: {n} disks, {pairs} list pairs, {contacts} contacts");
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = common::pool(threads);
         let mut g = c.benchmark_group(format!("pack20k/{threads}-thread"));
         g.throughput(Throughput::Elements(n));
         // Installing the pool costs microseconds against milliseconds of work.

@@ -8,17 +8,16 @@
 //! a relaxation is too long to repeat many times). Set `RELAX_STEPS` to the
 //! number of steps of each kind (default 3).
 
-use std::path::Path;
 use std::time::Instant;
 
 use softshear::dem_core::lammps::read_data_file;
 use softshear::dem_core::{ContactParams, System};
 use softshear::dem_relax::{Fire, FireParams};
 
+mod common;
+
 fn relaxed(name: &str, fire: &Fire) -> System {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/lammps")
-        .join(name);
+    let path = common::lammps_file(name);
     let d = read_data_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut s = System::new(d.cell, d.particles, ContactParams::default(), 0.3).expect("system");
     fire.relax(&mut s).expect("initial relaxation");
@@ -37,10 +36,7 @@ fn main() {
     );
     for name in ["pack2k.data", "pack20k.data"] {
         for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("pool");
+            let pool = common::pool(threads);
             pool.install(|| {
                 let mut s = relaxed(name, &fire);
                 let n = s.particles().len();

@@ -10,26 +10,11 @@
 //! Run: `cargo bench --bench step_rate` (prints a table; set `BLOCKS` to
 //! change the number of blocks).
 
-use std::path::Path;
 use std::time::Instant;
 
-use dem_core::lammps::read_data_file;
-use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
+use dem_core::{Dashpots, DynamicsParams, System};
 
-fn packing() -> System {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/lammps/pack20k.data");
-    let d = read_data_file(path).expect("pack20k.data");
-    let params = ContactParams {
-        kn: 1.0,
-        kt_ratio: 0.5,
-        mu: 0.5,
-        gamma_n: 0.5,
-        gamma_t: 0.25,
-    };
-    let mut s = System::new(d.cell, d.particles, params, 0.3).expect("system");
-    s.compute_forces(Dashpots::On).expect("forces");
-    s
-}
+mod common;
 
 /// FNV-1a over the bits of every position.
 fn checksum(s: &System) -> u64 {
@@ -64,12 +49,9 @@ fn main() {
         "checksum"
     );
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
+        let pool = common::pool(threads);
         pool.install(|| {
-            let mut s = packing();
+            let mut s = common::pack20k();
             let n = s.particles().len();
             let builds = s.neighbors().builds();
             let start = Instant::now();

@@ -1,0 +1,39 @@
+//! What the benches share: the LAMMPS reference packings and thread pools.
+
+use std::path::{Path, PathBuf};
+
+use dem_core::lammps::read_data_file;
+use dem_core::{ContactParams, Dashpots, System};
+
+/// A file of `shared/data/lammps`.
+pub fn lammps_file(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/lammps")
+        .join(name)
+}
+
+/// `pack20k.data` (20 000 disks, φ = 0.85) with the contact law of the
+/// LAMMPS reference runs (k_n = 1, k_t/k_n = 0.5, μ = 0.5, γ_n = 0.5,
+/// γ_t = 0.25) and its forces evaluated.
+#[allow(dead_code)] // not every bench uses it
+pub fn pack20k() -> System {
+    let d = read_data_file(lammps_file("pack20k.data")).expect("pack20k.data");
+    let params = ContactParams {
+        kn: 1.0,
+        kt_ratio: 0.5,
+        mu: 0.5,
+        gamma_n: 0.5,
+        gamma_t: 0.25,
+    };
+    let mut s = System::new(d.cell, d.particles, params, 0.3).expect("system");
+    s.compute_forces(Dashpots::On).expect("forces");
+    s
+}
+
+/// A pool of `threads` workers.
+pub fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool")
+}
