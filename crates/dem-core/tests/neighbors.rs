@@ -129,3 +129,28 @@ fn replacing_the_disks_by_larger_ones_rebuilds_the_list() {
     let bf = brute_force_contacts(&sys);
     assert_eq!(list_contacts(&sys), bf);
 }
+
+#[test]
+fn one_grown_disk_rebuilds_the_list_on_two_threads() {
+    // Enough disks for the parallel packing pass (≥ 3 072), the grown disk
+    // in its first chunk: the largest radius must come out of the reduction
+    // over all chunks.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let cell = common::square_for(3200, 0.8);
+        let mut sys = common::random_system(cell, 3200, 22, ContactParams::default());
+        sys.compute_forces(Dashpots::Off).unwrap();
+        let builds = sys.neighbors().builds();
+        let p = sys.particles();
+        let mut radii = p.radii().to_vec();
+        radii[7] = 2.0;
+        let other = dem_core::Particles::new(p.positions().to_vec(), radii).unwrap();
+        *sys.particles_mut() = other;
+        sys.compute_forces(Dashpots::Off).unwrap();
+        assert_eq!(sys.neighbors().builds(), builds + 1);
+        assert_eq!(list_contacts(&sys), brute_force_contacts(&sys));
+    });
+}

@@ -34,6 +34,15 @@ pub enum RelaxError {
         /// Why.
         reason: &'static str,
     },
+    /// A FIRE state was handed a system of another size than the one it
+    /// was started on.
+    #[error("FIRE state of {state_disks} disks used on a system of {system_disks} disks")]
+    StateMismatch {
+        /// Disks of the system the state was started on.
+        state_disks: usize,
+        /// Disks of the system it was used on.
+        system_disks: usize,
+    },
     /// An error of the underlying system (e.g. the cell became too small).
     #[error(transparent)]
     Core(#[from] dem_core::CoreError),

@@ -48,7 +48,8 @@ pub enum Mixing {
     /// Over the plain vector (v_x, v_y, ω) against (F_x, F_y, T), in units
     /// r̄ = 1 (measured fastest).
     Plain,
-    /// In the mass metric q = (√m x, √I θ): frame- and unit-consistent.
+    /// In the mass metric q = (√m x, √I θ) of FIRE's inertia (see
+    /// [`FireInertia`]): frame- and unit-consistent.
     MassWeighted,
     /// Translations and rotations mixed separately, each with its own
     /// |v|/|F| and |ω|/|T| ratio (HOOMD-blue's choice), one power test.
@@ -230,7 +231,7 @@ pub struct FireState {
     pub force_floor: Real,
     /// The sums of the next iteration at the current state, computed in the
     /// residuals' pass: Σ(F·v + Tω), Σ|v|², Σ|F|², Σω², ΣT², Σ(m|v|² + Iω²),
-    /// Σ(|F|²/m + T²/I).
+    /// Σ(|F|²/m + T²/I), with FIRE's masses m and I ([`FireState::mass`]).
     pub sums: [Real; 7],
     /// The masses FIRE integrates with, per disk ([`FireInertia::masses`]).
     pub mass: Vec<Real>,
@@ -331,8 +332,15 @@ impl Fire {
 
     /// One FIRE 2.0 iteration. `state` must come from [`Fire::init`] or the
     /// previous iteration on the same, otherwise unmodified system: it
-    /// carries the sums FIRE measured there with the residuals.
+    /// carries the sums FIRE measured there with the residuals (a system of
+    /// another size is [`RelaxError::StateMismatch`]).
     pub fn next_iter(&self, sys: &mut System, state: &mut FireState) -> Result<(), RelaxError> {
+        if state.mass.len() != sys.particles().len() {
+            return Err(RelaxError::StateMismatch {
+                state_disks: state.mass.len(),
+                system_disks: sys.particles().len(),
+            });
+        }
         let p = &self.params;
         let mass_weighted = p.mixing == Mixing::MassWeighted;
         let [power, v2, f2, w2, t2, mv2, fm2] = state.sums;

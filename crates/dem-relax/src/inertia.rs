@@ -29,19 +29,30 @@ use dem_core::{Real, System};
 use serde::{Deserialize, Serialize};
 
 /// Fewest FIRE iterations between two takings of the stiffness-scaled
-/// masses (a pass over the neighbour list; the contact count flickers). A
-/// disk whose contacts grow from z to z′ meanwhile oscillates at up to
-/// ω² = 2 (k_n/k̄) z′/z (neighbours in antiphase), so with Δt_max = 0.65
-/// semi-implicit Euler (stable for Δt ω < 2) tolerates z′/z up to ≈ 3.5.
+/// masses (a pass over the neighbour list; the contact count flickers).
+/// They are retaken when the total number of contacts has changed, so a
+/// contact gained while another is lost waits for the next change.
+///
+/// A disk whose contacts grow from z to z′ before its masses are retaken
+/// oscillates at up to ω² = 2 max(k_n, k_t + k̄)/k̄ · z′/z: the normal mode
+/// gives k_n/k̄ per contact, the tangential translation coupled with the
+/// rotation (k_t/m̃ + k_t R²/Ĩ) gives (k_t + k̄)/k̄, and neighbours in
+/// antiphase double it. Semi-implicit Euler is stable for Δt ω < 2, so with
+/// the default law (k_t = k_n/2) and Δt = 0.65 a disk tolerates
+/// z′/z < 2.8; beyond that it oscillates until its masses are retaken
+/// (FIRE's restarts and step limit bound the damage), which costs
+/// iterations, not correctness.
 pub const MASS_REFRESH_INTERVAL: usize = 10;
 
 /// Which inertia FIRE integrates with, and the Δt_max rule that goes with it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum FireInertia {
     /// The disks' own mass m and moment of inertia I = m r²/2, with
-    /// Δt_max = c √(m_min/k_max), k_max = max(k_n, 2 k_t) (a disk on one
-    /// contact; the rotational mode of a disk on a tangential spring has
-    /// ω² = 2 k_t/m). FIRE becomes unstable above c ≈ 0.5.
+    /// Δt_max = c √(m_min/k_max), k_max = max(k_n, 2 k_t): the scale of a
+    /// disk on one contact (normal mode k_n/m, rotation on a tangential
+    /// spring 2 k_t/m; coupled with the tangential translation that mode
+    /// has ω² = 3 k_t/m, which c absorbs). FIRE becomes unstable above
+    /// c ≈ 0.5.
     Physical {
         /// c in Δt_max = c √(m_min/k_max); 0.35 measured best.
         dt_max_factor: Real,
@@ -49,8 +60,10 @@ pub enum FireInertia {
     /// The stiffness-scaled inertia of the module docs, with
     /// Δt_max = c/ω_loc, where ω_loc = √(k̄ z_i/m̃_i) = 1 is the local
     /// frequency every disk has by construction (the masses carry the
-    /// stiffness, so Δt_max is a pure number). FIRE restarts hundreds of
-    /// times per step above c ≈ 0.8.
+    /// stiffness, so Δt_max is a pure number). The fastest real mode is
+    /// faster, ω² ≤ 2 max(k_n, k_t + k̄)/k̄ (≈ 1.8² for k_t = k_n/2, see
+    /// [`MASS_REFRESH_INTERVAL`]), and FIRE restarts hundreds of times per
+    /// step above c ≈ 0.8.
     Stiffness {
         /// c in Δt_max = c/ω_loc; 0.65 measured best.
         dt_max_factor: Real,

@@ -143,8 +143,21 @@ fn invalid_parameters_are_rejected() {
 #[test]
 fn dt_max_follows_the_stiffest_mode() {
     let sys = random_system(50, 0.5, 3);
-    // Stiffness-scaled inertia: every local frequency is 1, Δt_max is the
-    // parameter itself.
+    // Stiffness-scaled inertia: Δt_max = c/ω_loc with ω_loc² = k̄ z/m̃ = 1
+    // for every disk with contacts.
+    let mut touching = sys.clone();
+    touching.compute_forces(dem_core::Dashpots::Off).unwrap();
+    let (m, _) = FireInertia::STIFFNESS.masses(&touching);
+    let params = *touching.params();
+    let k_mean = 0.5 * params.kn * (1.0 + params.kt_ratio);
+    let mut z = vec![0usize; m.len()];
+    for c in touching.contacts() {
+        z[c.i as usize] += 1;
+        z[c.j as usize] += 1;
+    }
+    for (mi, &zi) in m.iter().zip(&z).filter(|(_, z)| **z > 0) {
+        assert!(((k_mean * zi as f64 / mi).sqrt() - 1.0).abs() < 1e-15);
+    }
     assert_eq!(FireParams::default().dt_max(&sys), 0.65);
     let p = FireParams {
         inertia: FireInertia::PHYSICAL,
@@ -290,16 +303,21 @@ fn stiffness_masses_follow_the_contacts_during_a_relaxation() {
     let mut state = fire.init(&mut sys).unwrap();
     let mut refreshed = 0;
     while fire.terminate(&state).is_none() && state.iteration < 400 {
+        let (taken_at, taken_with) = (state.masses_iteration, state.masses_contacts);
         fire.next_iter(&mut sys, &mut state).unwrap();
         if state.masses_iteration == state.iteration {
-            // Taken now: the masses of the current contacts.
+            // Taken now: the masses of the current contacts, because their
+            // number changed, and not sooner than the interval allows.
             refreshed += 1;
             let (m, inr) = FireInertia::STIFFNESS.masses(&sys);
             assert!(m == state.mass && inr == state.inertia);
             assert_eq!(state.masses_contacts, state.residuals.contacts);
+            assert_ne!(state.masses_contacts, taken_with);
+            assert!(state.iteration >= taken_at + MASS_REFRESH_INTERVAL);
         } else {
             // Not taken: the contact count is unchanged, or they were taken
             // less than the interval ago.
+            assert_eq!(state.masses_iteration, taken_at);
             assert!(
                 state.residuals.contacts == state.masses_contacts
                     || state.iteration < state.masses_iteration + MASS_REFRESH_INTERVAL,
@@ -309,6 +327,39 @@ fn stiffness_masses_follow_the_contacts_during_a_relaxation() {
         }
     }
     assert!(refreshed > 5, "masses taken {refreshed} times");
+}
+
+#[test]
+fn stiffness_masses_without_tangential_springs_relax() {
+    // k_t = 0: no torques, and the rotational masses fall back to k_n R² z
+    // (a zero moment of inertia would make T/I = 0/0).
+    let mut sys = random_system(400, 0.88, 14);
+    sys.set_params(dem_core::ContactParams {
+        kt_ratio: 0.0,
+        ..*sys.params()
+    })
+    .unwrap();
+    sys.compute_forces(dem_core::Dashpots::Off).unwrap();
+    let (m, inr) = FireInertia::STIFFNESS.masses(&sys);
+    assert!(m.iter().chain(&inr).all(|&x| x > 0.0 && x.is_finite()));
+    let r = Fire::default().relax(&mut sys).unwrap();
+    assert_eq!(r.reason, StopReason::Converged);
+    assert!(r.residuals.force <= 1e-8);
+}
+
+#[test]
+fn a_state_used_on_another_system_is_an_error() {
+    let fire = Fire::default();
+    let mut a = random_system(300, 0.88, 15);
+    let mut b = random_system(301, 0.88, 15);
+    let mut state = fire.init(&mut a).unwrap();
+    match fire.next_iter(&mut b, &mut state) {
+        Err(RelaxError::StateMismatch {
+            state_disks: 300,
+            system_disks: 301,
+        }) => {}
+        other => panic!("expected StateMismatch, got {other:?}"),
+    }
 }
 
 #[test]
