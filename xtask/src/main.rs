@@ -63,6 +63,7 @@ fn paper(extra: &[String]) -> bool {
 fn bench() -> bool {
     cargo(&["bench", "--bench", "dem_core"], &[])
         && cargo(&["bench", "--bench", "step_rate"], &[])
+        && cargo(&["bench", "--bench", "vs_lammps"], &[])
         && cargo(&["bench", "--bench", "relax"], &[])
         && cargo(&["bench", "-p", "forcestat", "--bench", "fits"], &[])
 }
