@@ -8,7 +8,7 @@
 //! (the steady rate of a dynamics run, rebuilds included).
 
 use criterion::{Criterion, Throughput, criterion_main};
-use dem_core::{Dashpots, DynamicsParams};
+use dem_core::Dashpots;
 
 mod common;
 
@@ -36,11 +36,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| pool.install(|| s.rebuild_neighbors().unwrap()))
         });
         let mut s = base.clone();
-        let dp = DynamicsParams {
-            dt: 0.05,
-            drag: 0.2,
-            dashpots: Dashpots::On,
-        };
+        let dp = common::lammps_dynamics();
         g.bench_function("step", |b| {
             b.iter(|| pool.install(|| s.run_dynamics(&dp, 1).unwrap()))
         });

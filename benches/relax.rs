@@ -25,10 +25,7 @@ fn relaxed(name: &str, fire: &Fire) -> System {
 }
 
 fn main() {
-    let steps: usize = std::env::var("RELAX_STEPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(3);
+    let steps = common::env_count("RELAX_STEPS", 3);
     let fire = Fire::new(FireParams::default()).expect("defaults are valid");
     println!(
         "{:>8} {:>7} {:>11} {:>6} {:>10} {:>9} {:>12}",

@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use dem_core::{Dashpots, DynamicsParams, System};
+use dem_core::System;
 
 mod common;
 
@@ -28,15 +28,8 @@ fn checksum(s: &System) -> u64 {
 }
 
 fn main() {
-    let blocks: usize = std::env::var("BLOCKS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(30);
-    let dp = DynamicsParams {
-        dt: 0.05,
-        drag: 0.2,
-        dashpots: Dashpots::On,
-    };
+    let blocks = common::env_count("BLOCKS", 30).max(1);
+    let dp = common::lammps_dynamics();
     println!(
         "{:>7} {:>9} {:>11} {:>11} {:>11} {:>14} {:>8} {:>18}",
         "threads",

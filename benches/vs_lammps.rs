@@ -24,16 +24,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-use dem_core::{Dashpots, DynamicsParams};
-
 mod common;
-
-fn env_or(name: &str, default: usize) -> usize {
-    std::env::var(name)
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default)
-}
 
 /// LAMMPS's loop time (s) of the last run of `in.damped` on `procs`
 /// processes, or why it could not be had.
@@ -71,25 +62,17 @@ fn lammps_seconds(procs: usize, warmup: usize, steps: usize) -> Result<f64, Stri
         .find(|l| l.starts_with("Loop time of"))
         .ok_or_else(|| format!("no loop time in the output of {lmp}"))?;
     let words: Vec<&str> = line.split_whitespace().collect();
-    let ran: usize = words[8]
-        .parse()
-        .map_err(|_| format!("unexpected line: {line}"))?;
-    if ran != steps || words[5] != procs.to_string() {
-        return Err(format!("unexpected line: {line}"));
+    let field = |k: usize| words.get(k).and_then(|w| w.parse::<f64>().ok());
+    match (field(3), field(5), field(8)) {
+        (Some(seconds), Some(p), Some(s)) if p == procs as f64 && s == steps as f64 => Ok(seconds),
+        _ => Err(format!("unexpected line: {line}")),
     }
-    words[3]
-        .parse()
-        .map_err(|_| format!("unexpected line: {line}"))
 }
 
 /// softshear's wall time (s) of `steps` damped steps after `warmup`, on a
 /// pool of `threads`.
 fn softshear_seconds(threads: usize, warmup: usize, steps: usize) -> f64 {
-    let dp = DynamicsParams {
-        dt: 0.05,
-        drag: 0.2,
-        dashpots: Dashpots::On,
-    };
+    let dp = common::lammps_dynamics();
     common::pool(threads).install(|| {
         let mut s = common::pack20k();
         s.run_dynamics(&dp, warmup).expect("dynamics");
@@ -110,9 +93,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let rounds = env_or("ROUNDS", 5).max(1);
-    let steps = env_or("STEPS", 3000).max(1);
-    let warmup = env_or("WARMUP", 200);
+    let rounds = common::env_count("ROUNDS", 5).max(1);
+    let steps = common::env_count("STEPS", 3000).max(1);
+    let warmup = common::env_count("WARMUP", 200);
     let disks = 20_000.0;
     if let Err(e) = lammps_seconds(1, 1, 1) {
         println!("vs_lammps: LAMMPS is not available ({e}); nothing measured");

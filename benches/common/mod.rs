@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use dem_core::lammps::read_data_file;
-use dem_core::{ContactParams, Dashpots, System};
+use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
 
 /// A file of `shared/data/lammps`.
 pub fn lammps_file(name: &str) -> PathBuf {
@@ -28,6 +28,27 @@ pub fn pack20k() -> System {
     let mut s = System::new(d.cell, d.particles, params, 0.3).expect("system");
     s.compute_forces(Dashpots::On).expect("forces");
     s
+}
+
+/// The damped dynamics of the LAMMPS reference runs: Δt = 0.05, drag 0.2,
+/// dashpots on.
+#[allow(dead_code)] // not every bench uses it
+pub fn lammps_dynamics() -> DynamicsParams {
+    DynamicsParams {
+        dt: 0.05,
+        drag: 0.2,
+        dashpots: Dashpots::On,
+    }
+}
+
+/// The count in the environment variable `name`, or `default` if it is
+/// unset or not a number.
+#[allow(dead_code)] // not every bench uses it
+pub fn env_count(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
 }
 
 /// A pool of `threads` workers.
