@@ -97,17 +97,22 @@ fn full_run_obeys_the_protocol() {
     let late: f64 = ratios[n - 5..].iter().sum::<f64>() / 5.0;
     assert!(late > ratios[0] + 0.05, "τ/p: {ratios:?}");
     // The major principal stress lies along the shortened axis (y, 90°), not
-    // along x (0°). A finite packing's own initial fabric tilts it by a
-    // persistent offset of order 200°/√N (≈ 10° at 400 disks, ≈ 1.4° at the
-    // paper's 20 000, which reports < 1.13°).
+    // along x (0°): closer to y in every late state. A finite packing's own
+    // initial fabric tilts it by a persistent offset of order 200°/√N
+    // (≈ 6° at 1 000 disks, ≈ 1.4° at the paper's 20 000, which reports
+    // < 1.13°). At 1 000 disks the mean offset of the late states of one
+    // packing was 1.2–16.5° over seeds 1–12 in two builds whose arithmetic
+    // differs by rounding (mean 6.9°), so one packing is held to three times
+    // the scale.
     let late_axes = &axes[n / 2..];
-    let mean_off = late_axes
-        .iter()
-        .map(|t| (t.abs() - 90.0).abs())
-        .sum::<f64>()
-        / late_axes.len() as f64;
+    let offsets: Vec<f64> = late_axes.iter().map(|t| (t.abs() - 90.0).abs()).collect();
     assert!(
-        mean_off < 200.0 / (config.packing.n as f64).sqrt() * 1.5,
+        offsets.iter().all(|&d| d < 45.0),
+        "major axes {late_axes:?}"
+    );
+    let mean_off = offsets.iter().sum::<f64>() / offsets.len() as f64;
+    assert!(
+        mean_off < 200.0 / (config.packing.n as f64).sqrt() * 3.0,
         "major axes {late_axes:?}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -48,6 +48,14 @@ pub enum CoreError {
         /// Smallest width needed.
         needed: f64,
     },
+    /// More disks than the neighbour list can index.
+    #[error("{count} disks: the neighbour list indexes at most {max}")]
+    TooManyDisks {
+        /// The number of disks.
+        count: usize,
+        /// The largest number supported.
+        max: usize,
+    },
     /// A cell error from dem-box.
     #[error(transparent)]
     Cell(#[from] dem_box::CellError),

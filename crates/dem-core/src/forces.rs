@@ -31,12 +31,15 @@
 
 use dem_box::Cell;
 use glam::DMat2;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use rayon::prelude::*;
 use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 
 use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
 use crate::math::{Real, Vector, perp};
-use crate::neighbors::{Layout, NeighborList, PairSlot, decode_gather, moved_beyond};
+use crate::neighbors::{Layout, ListPair, NeighborList, decode_gather, moved_beyond};
 use crate::particles::ParticlesMut;
 use crate::{CoreError, Particles};
 
@@ -199,7 +202,7 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     p: &ContactParams,
     s: &Scratch,
     t: usize,
-    sub: &[PairSlot],
+    sub: &[ListPair],
     meff: &[Real],
     d: &[Body],
 ) -> [LaneOut; LANES] {
@@ -208,9 +211,9 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     fn gather(f: impl Fn(usize) -> Real) -> f64x4 {
         f64x4::new([f(0), f(1), f(2), f(3)])
     }
-    let slots: [&PairSlot; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
+    let slots: [&ListPair; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
     let bi: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
-    let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j as usize]);
+    let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j() as usize]);
     let (inv, sum, distance) = (lane(&s.inv), lane(&s.sum), lane(&s.dist));
     let nx = lane(&s.rx) * inv;
     let ny = lane(&s.ry) * inv;
@@ -241,7 +244,7 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     let dthj = gather(|l| bj[l].dtheta);
     let inc = distance * angle - (lever_i * dthi + lever_j * dthj);
     let touching = f64x4::new(std::array::from_fn(|l| {
-        Real::from_bits((slots[l].touching as u64).wrapping_neg())
+        Real::from_bits((slots[l].touching() as u64).wrapping_neg())
     }));
     let mut xi = touching.blend(gather(|l| slots[l].xi) + inc, f64x4::ZERO);
     let (vn, vt, m) = if DAMPED {
@@ -290,10 +293,12 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
 /// pair's (slot index, i, j, force on i, ρ_i f_t, ρ_j f_t) to `sink` (the
 /// torques are T_i = −ρ_i f_t and T_j = −ρ_j f_t; subtracting ρ f_t adds the
 /// same number as adding −ρ f_t)
-/// in slot order.
+/// in slot order. With `OFFSET` the pairs' lattice vectors h k are
+/// `offsets` (one per slot), without it k = 0.
 #[inline(always)]
-fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
-    slots: &mut [PairSlot],
+fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
+    slots: &mut [ListPair],
+    offsets: &[Vector],
     meff: &[Real],
     d: &[Body],
     p: &ContactParams,
@@ -304,10 +309,19 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
     for (c, sub) in slots.chunks_mut(SUB).enumerate() {
         // Pass 1: separations; compact the touching pairs; reset the others.
         let mut m = 0;
+        let off = if OFFSET {
+            &offsets[c * SUB..c * SUB + sub.len()]
+        } else {
+            &[]
+        };
         for (k, slot) in sub.iter_mut().enumerate() {
-            let (i, j) = (slot.i as usize, slot.j as usize);
+            let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
-            let r = bi.pos - bj.pos - slot.offset;
+            let r = if OFFSET {
+                bi.pos - bj.pos - off[k]
+            } else {
+                bi.pos - bj.pos
+            };
             let d2 = r.length_squared();
             let sum = bi.radius + bj.radius;
             let touch = d2 < sum * sum;
@@ -319,7 +333,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
             s.dist[m_] = d2;
             s.sum[m_] = sum;
             m += touch as usize;
-            slot.touching &= touch;
+            slot.keep_touching_if(touch);
             // ξ = 0 unless touching, as a mask (a branch here mispredicts).
             slot.xi = Real::from_bits(slot.xi.to_bits() & (touch as u64).wrapping_neg());
         }
@@ -337,14 +351,14 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
             for (l, o) in out.iter().enumerate() {
                 let k = s.idx[t + l] as usize;
                 let slot = &mut sub[k];
-                slot.touching = true;
+                slot.set_touching();
                 slot.n_prev = o.normal;
                 slot.xi = o.xi;
                 totals.normal_force_sum += o.fn_;
                 sink(
                     c * SUB + k,
                     slot.i as usize,
-                    slot.j as usize,
+                    slot.j() as usize,
                     o.force,
                     o.torque_i,
                     o.torque_j,
@@ -361,7 +375,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
         for (((((&k, &rx), &ry), &sum), &distance), &inv) in compact {
             let k = k as usize;
             let slot = &mut sub[k];
-            let (i, j) = (slot.i as usize, slot.j as usize);
+            let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
             let (ri, rj) = (bi.radius, bj.radius);
             let overlap = sum - distance;
@@ -373,8 +387,8 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool>(
                 lever_j: rj - 0.5 * overlap,
             };
             let inc = spring_increment(&g, slot.n_prev, bi.dtheta, bj.dtheta);
-            let mut xi = if slot.touching { slot.xi + inc } else { 0.0 };
-            slot.touching = true;
+            let mut xi = if slot.touching() { slot.xi + inc } else { 0.0 };
+            slot.set_touching();
             slot.n_prev = g.normal;
             let (fn_, ft) = if DAMPED {
                 let (vn, vt) = contact_velocities(&g, bi.vel - bj.vel, bi.omega, bj.omega);
@@ -397,17 +411,28 @@ enum Task<'a> {
     /// into the block's forces and torques.
     Block {
         base: usize,
-        slots: &'a mut [PairSlot],
+        slots: &'a mut [ListPair],
         meff: &'a [Real],
         force: &'a mut [Vector],
         torque: &'a mut [Real],
     },
-    /// A chunk of cross pairs, written to the per-pair buffer.
+    /// A chunk of cross pairs with their lattice vectors, written to the
+    /// per-pair buffer.
     Cross {
-        slots: &'a mut [PairSlot],
+        slots: &'a mut [ListPair],
+        offsets: &'a [Vector],
         meff: &'a [Real],
         out: &'a mut [PairResult],
     },
+}
+
+impl Task<'_> {
+    /// Pairs of the task (its cost, to first order).
+    fn pairs(&self) -> usize {
+        match self {
+            Task::Block { slots, .. } | Task::Cross { slots, .. } => slots.len(),
+        }
+    }
 }
 
 fn run_task<const DAMPED: bool, const FRICTION: bool>(
@@ -425,7 +450,7 @@ fn run_task<const DAMPED: bool, const FRICTION: bool>(
         } => {
             force.fill(Vector::ZERO);
             torque.fill(0.0);
-            eval_pairs::<DAMPED, FRICTION>(slots, meff, d, p, |_, i, j, f, ti, tj| {
+            eval_pairs::<DAMPED, FRICTION, false>(slots, &[], meff, d, p, |_, i, j, f, ti, tj| {
                 let (i, j) = (i - base, j - base);
                 force[i] += f;
                 force[j] -= f;
@@ -433,15 +458,27 @@ fn run_task<const DAMPED: bool, const FRICTION: bool>(
                 torque[j] -= tj;
             })
         }
-        Task::Cross { slots, meff, out } => {
+        Task::Cross {
+            slots,
+            offsets,
+            meff,
+            out,
+        } => {
             out.fill(PairResult::default());
-            eval_pairs::<DAMPED, FRICTION>(slots, meff, d, p, |k, _, _, f, ti, tj| {
-                out[k] = PairResult {
-                    force: f,
-                    torque_i: ti,
-                    torque_j: tj,
-                };
-            })
+            eval_pairs::<DAMPED, FRICTION, true>(
+                slots,
+                offsets,
+                meff,
+                d,
+                p,
+                |k, _, _, f, ti, tj| {
+                    out[k] = PairResult {
+                        force: f,
+                        torque_i: ti,
+                        torque_j: tj,
+                    };
+                },
+            )
         }
     }
 }
@@ -584,6 +621,7 @@ pub(crate) fn evaluate(
     let nblocks = n.div_ceil(BLOCK);
     let NeighborList {
         pairs,
+        cross_offsets,
         layout,
         pair_meff,
         bodies,
@@ -621,12 +659,19 @@ pub(crate) fn evaluate(
                 torque: t,
             });
         }
-        for ((slots, meff), out) in cross
+        debug_assert_eq!(cross_offsets.len(), cross.len());
+        for (((slots, offsets), meff), out) in cross
             .chunks_mut(CROSS_CHUNK)
+            .zip(cross_offsets.chunks(CROSS_CHUNK))
             .zip(cross_meff.chunks(CROSS_CHUNK))
             .zip(results.chunks_mut(CROSS_CHUNK))
         {
-            tasks.push(Task::Cross { slots, meff, out });
+            tasks.push(Task::Cross {
+                slots,
+                offsets,
+                meff,
+                out,
+            });
         }
         let friction = !params.is_frictionless();
         let run = |task| match (damped, friction) {
@@ -638,7 +683,7 @@ pub(crate) fn evaluate(
         let partials: Vec<ForceTotals> = if serial {
             tasks.into_iter().map(run).collect()
         } else {
-            tasks.into_par_iter().with_max_len(1).map(run).collect()
+            run_largest_first(tasks, Task::pairs, run)
         };
         partials
             .into_iter()
@@ -662,6 +707,54 @@ pub(crate) fn evaluate(
             .for_each(gather);
     }
     Ok(totals)
+}
+
+/// Runs `tasks` on every thread of the current pool and returns their
+/// results in task order. The threads take the tasks from a shared queue
+/// ordered by decreasing `cost` (ties in task order), so that the last task
+/// to start is a small one and the threads finish together (rayon's
+/// splitting left the two threads of a damped step idle 7 % of phase 1, the
+/// queue 3 %). Which thread runs a task does not change its result.
+fn run_largest_first<T: Send, R: Send + Default>(
+    tasks: Vec<T>,
+    cost: impl Fn(&T) -> usize,
+    run: impl Fn(T) -> R + Sync,
+) -> Vec<R> {
+    let n = tasks.len();
+    let mut order: Vec<(usize, T)> = tasks.into_iter().enumerate().collect();
+    order.sort_by_key(|(k, t)| (std::cmp::Reverse(cost(t)), *k));
+    let queue: Vec<Mutex<Option<(usize, T)>>> =
+        order.into_iter().map(|e| Mutex::new(Some(e))).collect();
+    let results: Vec<Mutex<R>> = (0..n).map(|_| Mutex::new(R::default())).collect();
+    let next = AtomicUsize::new(0);
+    let worker = || {
+        loop {
+            let q = next.fetch_add(1, Ordering::Relaxed);
+            let Some(entry) = queue.get(q) else { break };
+            // Every entry is taken once (q is unique), so the locks are
+            // uncontended; a poisoned one means a task panicked, which
+            // rayon propagates.
+            let taken = entry.lock().ok().and_then(|mut e| e.take());
+            if let Some((k, task)) = taken {
+                let r = run(task);
+                if let Ok(mut out) = results[k].lock() {
+                    *out = r;
+                }
+            }
+        }
+    };
+    // Helpers for the idle threads to steal; the calling thread works too,
+    // so a busy pool (nested parallelism) delays nothing.
+    rayon::scope(|s| {
+        for _ in 1..rayon::current_num_threads() {
+            s.spawn(|_| worker());
+        }
+        worker();
+    });
+    results
+        .into_iter()
+        .map(|m| m.into_inner().unwrap_or_default())
+        .collect()
 }
 
 /// Adds the cross contributions of block `b` to its forces `f` and torques

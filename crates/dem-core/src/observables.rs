@@ -151,7 +151,6 @@ impl System {
         let params = self.params().without_damping();
         self.neighbors()
             .pairs()
-            .iter()
             .filter(|s| s.touching)
             .filter_map(|s| {
                 let (i, j) = (s.i as usize, s.j as usize);

@@ -246,7 +246,6 @@ impl System {
         let kt = self.params.kt();
         self.neighbors
             .pairs()
-            .iter()
             .filter(|p| p.touching)
             .map(|p| {
                 let (i, j) = (p.i as usize, p.j as usize);

@@ -80,7 +80,7 @@ fn run_with_threads(threads: usize) -> (Vec<Vector>, Vec<f64>, Vec<f64>) {
         };
         sys.run_dynamics(&dp, 200).unwrap();
         let p = sys.particles();
-        let xi = sys.neighbors().pairs().iter().map(|s| s.xi).collect();
+        let xi = sys.neighbors().pairs().map(|s| s.xi).collect();
         (p.forces().to_vec(), p.torques().to_vec(), xi)
     })
 }

@@ -94,11 +94,7 @@ fn run(threads: usize, sorted: bool, dashpots: Dashpots) -> (Vec<u64>, Vec<u64>,
                 .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
                 .collect(),
             p.torques().iter().map(|x| x.to_bits()).collect(),
-            sys.neighbors()
-                .pairs()
-                .iter()
-                .map(|s| s.xi.to_bits())
-                .collect(),
+            sys.neighbors().pairs().map(|s| s.xi.to_bits()).collect(),
             sys.neighbors().builds(),
         )
     })

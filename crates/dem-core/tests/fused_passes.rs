@@ -33,7 +33,7 @@ fn bits(sys: &System) -> Vec<u64> {
     out.extend(p.angles().iter().map(|x| x.to_bits()));
     out.extend(p.angular_velocities().iter().map(|x| x.to_bits()));
     out.extend(p.torques().iter().map(|x| x.to_bits()));
-    out.extend(sys.neighbors().pairs().iter().map(|s| s.xi.to_bits()));
+    out.extend(sys.neighbors().pairs().map(|s| s.xi.to_bits()));
     out
 }
 

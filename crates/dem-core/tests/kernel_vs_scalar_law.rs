@@ -36,7 +36,6 @@ fn scalar_expectation(
     );
     sys.neighbors()
         .pairs()
-        .iter()
         .map(|s| {
             let (i, j) = (s.i as usize, s.j as usize);
             let r = pos[i] - pos[j] - s.offset;
@@ -85,14 +84,13 @@ fn kernel_updates_every_contact_like_the_scalar_law() {
             Dashpots::Off
         };
         let before_angles = sys.particles().angles().to_vec();
-        let before_normals: Vec<Vector> =
-            sys.neighbors().pairs().iter().map(|s| s.n_prev).collect();
+        let before_normals: Vec<Vector> = sys.neighbors().pairs().map(|s| s.n_prev).collect();
         common::jiggle(&mut sys, amplitude, &mut rng);
         // Rebuilds keep the pair order only if none happens: stay below the skin.
         assert!(!sys.neighbors().needs_rebuild(sys.cell(), sys.particles()));
         let expected = scalar_expectation(&sys, &before_angles, dashpots);
         sys.compute_forces(dashpots).unwrap();
-        let pairs = sys.neighbors().pairs();
+        let pairs: Vec<_> = sys.neighbors().pairs().collect();
         let mut touching = 0;
         for (k, (s, e)) in pairs.iter().zip(&expected).enumerate() {
             assert_eq!(

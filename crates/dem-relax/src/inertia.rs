@@ -129,7 +129,7 @@ impl FireInertia {
 fn stiffness_masses(sys: &System) -> (Vec<Real>, Vec<Real>) {
     let n = sys.particles().len();
     let mut z = vec![0u32; n];
-    for s in sys.neighbors().pairs().iter().filter(|s| s.touching) {
+    for s in sys.neighbors().pairs().filter(|s| s.touching) {
         z[s.i as usize] += 1;
         z[s.j as usize] += 1;
     }

@@ -64,7 +64,6 @@ pub fn recomputed_contacts(sys: &System) -> Vec<Recomputed> {
     let p = sys.particles();
     sys.neighbors()
         .pairs()
-        .iter()
         .filter(|s| s.touching)
         .map(|s| {
             let (i, j) = (s.i as usize, s.j as usize);
