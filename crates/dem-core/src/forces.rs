@@ -8,7 +8,8 @@
 //! 1. Every block's internal pairs are evaluated by one task that zeroes the
 //!    block's forces and torques and scatters into them directly, in pair
 //!    order; the cross pairs are evaluated in fixed chunks into a persistent
-//!    per-pair buffer. All these tasks are independent and run in parallel.
+//!    per-pair buffer. All these tasks are independent and run in parallel,
+//!    taken largest first from a shared queue.
 //! 2. Per block, the cross contributions of its disks are then added in
 //!    cross-pair order.
 //!

@@ -35,7 +35,8 @@
 //! and ξ; two per cache line), and what the kernel does not need per pair
 //! lives beside it: the image labels (read at rebuilds) and the cached
 //! lattice vectors h k of the cross pairs only. Halving the record from
-//! 64 bytes made an evaluation 13 % faster on one thread.
+//! 64 bytes made a damped step on 20 000 disks 8 % faster on one and on two
+//! threads (paired runs).
 
 use dem_box::{Cell, FlipEvent};
 use glam::DMat2;
