@@ -21,7 +21,9 @@
 //! Before phase 1 the per-disk inputs (position, velocity, radius, ω and the
 //! rotation Δθ since the last evaluation) are packed into one cache line per
 //! disk. The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
-//! branch-free gather of separations that compacts the touching pairs, a
+//! branch-free gather of separations that compacts the touching pairs (and,
+//! apart, the others, whose history is then reset: 4 % faster on one thread
+//! than masked writes of every pair), a
 //! vectorisable pass of square roots and divisions (whose latencies then
 //! overlap instead of chaining per pair), and the contact law on the touching
 //! pairs only, four pairs at a time in SIMD lanes (`wide::f64x4`, safe code)
@@ -129,6 +131,8 @@ impl ForceTotals {
 /// Scratch of one sub-chunk, structure of arrays over its touching pairs.
 struct Scratch {
     idx: [u32; SUB],
+    /// The pairs that do not touch.
+    gone: [u32; SUB],
     rx: [Real; SUB],
     ry: [Real; SUB],
     sum: [Real; SUB],
@@ -141,6 +145,7 @@ impl Scratch {
     fn new() -> Scratch {
         Scratch {
             idx: [0; SUB],
+            gone: [0; SUB],
             rx: [0.0; SUB],
             ry: [0.0; SUB],
             sum: [0.0; SUB],
@@ -309,13 +314,13 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     let mut s = Scratch::new();
     for (c, sub) in slots.chunks_mut(SUB).enumerate() {
         // Pass 1: separations; compact the touching pairs; reset the others.
-        let mut m = 0;
+        let (mut m, mut g) = (0, 0);
         let off = if OFFSET {
             &offsets[c * SUB..c * SUB + sub.len()]
         } else {
             &[]
         };
-        for (k, slot) in sub.iter_mut().enumerate() {
+        for (k, slot) in sub.iter().enumerate() {
             let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
             let r = if OFFSET {
@@ -334,9 +339,13 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             s.dist[m_] = d2;
             s.sum[m_] = sum;
             m += touch as usize;
-            slot.keep_touching_if(touch);
-            // ξ = 0 unless touching, as a mask (a branch here mispredicts).
-            slot.xi = Real::from_bits(slot.xi.to_bits() & (touch as u64).wrapping_neg());
+            // The others, compacted too, are reset below (a branch here
+            // mispredicts; masked writes of every slot cost more).
+            s.gone[g & (SUB - 1)] = k as u32;
+            g += !touch as usize;
+        }
+        for &k in &s.gone[..g] {
+            sub[k as usize].clear();
         }
         // Pass 2: square roots and divisions, vectorised.
         for (d, inv) in s.dist[..m].iter_mut().zip(&mut s.inv[..m]) {

@@ -102,10 +102,11 @@ impl ListPair {
         self.j_touching |= TOUCHING;
     }
 
-    /// Clears the touching mark unless `touch` (branch-free).
+    /// Marks the pair not touching and resets its spring (ξ = 0).
     #[inline(always)]
-    pub(crate) fn keep_touching_if(&mut self, touch: bool) {
-        self.j_touching &= ((touch as u32) << 31) | !TOUCHING;
+    pub(crate) fn clear(&mut self) {
+        self.j_touching &= !TOUCHING;
+        self.xi = 0.0;
     }
 }
 
