@@ -345,7 +345,12 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             g += !touch as usize;
         }
         for &k in &s.gone[..g] {
-            sub[k as usize].clear();
+            // Only contacts that just ended have history to reset; the
+            // others are left clean (not written back to memory).
+            let slot = &mut sub[k as usize];
+            if slot.touching() {
+                slot.clear();
+            }
         }
         // Pass 2: square roots and divisions, vectorised.
         for (d, inv) in s.dist[..m].iter_mut().zip(&mut s.inv[..m]) {
