@@ -295,11 +295,62 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     })
 }
 
-/// Evaluates `slots`, updating their history, and hands every touching
-/// pair's (slot index, i, j, force on i, ρ_i f_t, ρ_j f_t) to `sink` (the
-/// torques are T_i = −ρ_i f_t and T_j = −ρ_j f_t; subtracting ρ f_t adds the
-/// same number as adding −ρ f_t)
-/// in slot order. With `OFFSET` the pairs' lattice vectors h k are
+/// Where [`eval_pairs`] puts its results.
+trait Sink {
+    /// The contact of slot `k` ended since the last evaluation.
+    fn ended(&mut self, k: usize);
+    /// Slot `k`, disks i and j, touch with force `f` on i and the negated
+    /// torques ρ_i f_t, ρ_j f_t (T_i = −ρ_i f_t and T_j = −ρ_j f_t;
+    /// subtracting ρ f_t adds the same number as adding −ρ f_t).
+    fn contact(&mut self, k: usize, i: usize, j: usize, f: Vector, ti: Real, tj: Real);
+}
+
+/// A block's internal pairs scatter into the block's forces and torques.
+struct BlockSink<'a> {
+    base: usize,
+    force: &'a mut [Vector],
+    torque: &'a mut [Real],
+}
+
+impl Sink for BlockSink<'_> {
+    #[inline(always)]
+    fn ended(&mut self, _: usize) {}
+
+    #[inline(always)]
+    fn contact(&mut self, _: usize, i: usize, j: usize, f: Vector, ti: Real, tj: Real) {
+        let (i, j) = (i - self.base, j - self.base);
+        self.force[i] += f;
+        self.force[j] -= f;
+        self.torque[i] -= ti;
+        self.torque[j] -= tj;
+    }
+}
+
+/// Cross pairs write the per-pair buffer. A pair's entry is zero unless it
+/// touched at the last evaluation (the list clears the buffer when it is
+/// built), so only touching pairs and contacts that ended are written.
+struct CrossSink<'a> {
+    out: &'a mut [PairResult],
+}
+
+impl Sink for CrossSink<'_> {
+    #[inline(always)]
+    fn ended(&mut self, k: usize) {
+        self.out[k] = PairResult::default();
+    }
+
+    #[inline(always)]
+    fn contact(&mut self, k: usize, _: usize, _: usize, f: Vector, ti: Real, tj: Real) {
+        self.out[k] = PairResult {
+            force: f,
+            torque_i: ti,
+            torque_j: tj,
+        };
+    }
+}
+
+/// Evaluates `slots`, updating their history, and hands every contact that
+/// ended and every touching pair to `sink`, in slot order. With `OFFSET` the pairs' lattice vectors h k are
 /// `offsets` (one per slot), without it k = 0.
 #[inline(always)]
 fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
@@ -308,7 +359,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     meff: &[Real],
     d: &[Body],
     p: &ContactParams,
-    mut sink: impl FnMut(usize, usize, usize, Vector, Real, Real),
+    mut sink: impl Sink,
 ) -> ForceTotals {
     let mut totals = ForceTotals::default();
     let mut s = Scratch::new();
@@ -350,6 +401,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             let slot = &mut sub[k as usize];
             if slot.touching() {
                 slot.clear();
+                sink.ended(c * SUB + k as usize);
             }
         }
         // Pass 2: square roots and divisions, vectorised.
@@ -370,7 +422,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
                 slot.n_prev = o.normal;
                 slot.xi = o.xi;
                 totals.normal_force_sum += o.fn_;
-                sink(
+                sink.contact(
                     c * SUB + k,
                     slot.i as usize,
                     slot.j() as usize,
@@ -414,7 +466,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             slot.xi = xi;
             totals.normal_force_sum += fn_;
             let f = fn_ * g.normal + ft * perp(g.normal);
-            sink(c * SUB + k, i, j, f, g.lever_i * ft, g.lever_j * ft);
+            sink.contact(c * SUB + k, i, j, f, g.lever_i * ft, g.lever_j * ft);
         }
     }
     totals
@@ -465,36 +517,19 @@ fn run_task<const DAMPED: bool, const FRICTION: bool>(
         } => {
             force.fill(Vector::ZERO);
             torque.fill(0.0);
-            eval_pairs::<DAMPED, FRICTION, false>(slots, &[], meff, d, p, |_, i, j, f, ti, tj| {
-                let (i, j) = (i - base, j - base);
-                force[i] += f;
-                force[j] -= f;
-                torque[i] -= ti;
-                torque[j] -= tj;
-            })
+            let sink = BlockSink {
+                base,
+                force,
+                torque,
+            };
+            eval_pairs::<DAMPED, FRICTION, false>(slots, &[], meff, d, p, sink)
         }
         Task::Cross {
             slots,
             offsets,
             meff,
             out,
-        } => {
-            out.fill(PairResult::default());
-            eval_pairs::<DAMPED, FRICTION, true>(
-                slots,
-                offsets,
-                meff,
-                d,
-                p,
-                |k, _, _, f, ti, tj| {
-                    out[k] = PairResult {
-                        force: f,
-                        torque_i: ti,
-                        torque_j: tj,
-                    };
-                },
-            )
-        }
+        } => eval_pairs::<DAMPED, FRICTION, true>(slots, offsets, meff, d, p, CrossSink { out }),
     }
 }
 
