@@ -8,8 +8,10 @@
 //! 1. Every block's internal pairs are evaluated by one task that zeroes the
 //!    block's forces and torques and scatters into them directly, in pair
 //!    order; the cross pairs are evaluated in fixed chunks into a persistent
-//!    per-pair buffer. All these tasks are independent and run in parallel,
-//!    taken largest first from a shared queue.
+//!    per-pair buffer, whose entry is zero unless the pair touches (only
+//!    touching pairs and contacts that ended are written). All these tasks
+//!    are independent and run in parallel, taken largest first from a shared
+//!    queue.
 //! 2. Per block, the cross contributions of its disks are then added in
 //!    cross-pair order.
 //!
@@ -22,9 +24,8 @@
 //! rotation Δθ since the last evaluation) are packed into one cache line per
 //! disk. The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
 //! branch-free gather of separations that compacts the touching pairs (and,
-//! apart, the others, whose history is then reset: 4 % faster on one thread
-//! than masked writes of every pair), a
-//! vectorisable pass of square roots and divisions (whose latencies then
+//! apart, the others, of which only contacts that just ended are written: a
+//! masked write of every pair cost 4 % on one thread), a vectorisable pass of square roots and divisions (whose latencies then
 //! overlap instead of chaining per pair), and the contact law on the touching
 //! pairs only, four pairs at a time in SIMD lanes (`wide::f64x4`, safe code)
 //! with the Coulomb cap and the history reset as lane selects, the last
