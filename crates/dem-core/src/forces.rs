@@ -351,8 +351,10 @@ impl Sink for CrossSink<'_> {
 }
 
 /// Evaluates `slots`, updating their history, and hands every contact that
-/// ended and every touching pair to `sink`, in slot order. With `OFFSET` the pairs' lattice vectors h k are
-/// `offsets` (one per slot), without it k = 0.
+/// ended and every touching pair to `sink`: per sub-chunk the ended ones
+/// first, each group in slot order (the touching pairs' order is what makes
+/// the block sums deterministic). With `OFFSET` the pairs' lattice vectors
+/// h k are `offsets` (one per slot), without it k = 0.
 #[inline(always)]
 fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     slots: &mut [ListPair],
