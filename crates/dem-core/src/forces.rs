@@ -25,19 +25,20 @@
 //! disk. The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
 //! branch-free gather of separations that compacts the touching pairs (and,
 //! apart, the others, of which only contacts that just ended are written: a
-//! masked write of every pair cost 4 % on one thread), a vectorisable pass of square roots and divisions (whose latencies then
-//! overlap instead of chaining per pair), and the contact law on the touching
+//! masked write of every pair cost 4 % on one thread), a vectorisable pass
+//! of square roots and divisions (whose latencies then overlap instead of
+//! chaining per pair), and the contact law on the touching
 //! pairs only, four pairs at a time in SIMD lanes (`wide::f64x4`, safe code)
 //! with the Coulomb cap and the history reset as lane selects, the last
 //! pairs of a sub-chunk one by one. Both paths perform the IEEE operations of
 //! the public scalar law in the same order, so they agree bit for bit
 //! (tested against `contact_force` and `spring_increment`).
 
-use dem_box::Cell;
-use glam::DMat2;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use dem_box::Cell;
+use glam::DMat2;
 use rayon::prelude::*;
 use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 

@@ -84,6 +84,17 @@ impl ListPair {
         }
     }
 
+    /// A touching pair carrying the history (normal, ξ) of an earlier
+    /// evaluation.
+    fn with_history(i: u32, j: u32, n_prev: Vector, xi: Real) -> ListPair {
+        ListPair {
+            i,
+            j_touching: j | TOUCHING,
+            n_prev,
+            xi,
+        }
+    }
+
     /// The second disk.
     #[inline(always)]
     pub(crate) fn j(&self) -> u32 {
@@ -318,13 +329,7 @@ impl NeighborList {
             .collect();
         self.pairs = history
             .iter()
-            .map(|h| {
-                let mut p = ListPair::new(h.i, h.j);
-                p.set_touching();
-                p.n_prev = h.n_prev;
-                p.xi = h.xi;
-                p
-            })
+            .map(|h| ListPair::with_history(h.i, h.j, h.n_prev, h.xi))
             .collect();
         // Only the rebuild this forces gives the pairs lattice vectors and
         // blocks: until then they are all cross pairs at h k = 0.
@@ -480,13 +485,13 @@ impl NeighborList {
             while o < old.len() && key_cmp(&old[o].key, &key).is_lt() {
                 o += 1;
             }
-            let mut p = ListPair::new(f.i, f.j);
-            if o < old.len() && old[o].key == key {
-                p.xi = old[o].xi;
-                p.n_prev = old[o].n_prev;
-                p.set_touching();
+            let p = if o < old.len() && old[o].key == key {
+                let h = &old[o];
                 o += 1;
-            }
+                ListPair::with_history(f.i, f.j, h.n_prev, h.xi)
+            } else {
+                ListPair::new(f.i, f.j)
+            };
             let b = f.i as usize / BLOCK;
             if b == f.j as usize / BLOCK && f.image == Image::ZERO {
                 block_starts[b + 1] += 1;
