@@ -28,8 +28,9 @@
 //! masked write of every pair cost 4 % on one thread), a vectorisable pass
 //! of square roots and divisions (whose latencies then overlap instead of
 //! chaining per pair), and the contact law on the touching
-//! pairs only, four pairs at a time in SIMD lanes (`wide::f64x4`, safe code)
-//! with the Coulomb cap and the history reset as lane selects, the last
+//! pairs only, four pairs at a time in SIMD lanes (`wide::f64x4`, safe code;
+//! the four disk and pair records loaded as 4 × 4 transposes, see
+//! `lanes`) with the Coulomb cap and the history reset as lane selects, the last
 //! pairs of a sub-chunk one by one. Both paths perform the IEEE operations of
 //! the public scalar law in the same order, so they agree bit for bit
 //! (tested against `contact_force` and `spring_increment`).
@@ -43,6 +44,7 @@ use rayon::prelude::*;
 use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 
 use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
+use crate::lanes::{select_signed, transpose};
 use crate::math::{Real, Vector, perp};
 use crate::neighbors::{Layout, ListPair, NeighborList, decode_gather, moved_beyond};
 use crate::particles::ParticlesMut;
@@ -81,16 +83,55 @@ pub(crate) struct PairResult {
 }
 
 /// Per-disk data of one evaluation, packed in one cache line so that a pair
-/// touches two lines and two bounds checks instead of ten.
+/// touches two lines and two bounds checks instead of ten: `lo` is
+/// (x, y, v_x, v_y), `hi` is (R, ω, Δθ, 0) with Δθ the rotation since the
+/// last evaluation (rows of four that the contact law transposes into its
+/// lanes, see [`crate::lanes`]).
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(64))]
 pub(crate) struct Body {
-    pos: Vector,
-    vel: Vector,
-    radius: Real,
-    omega: Real,
-    /// Rotation Δθ since the last evaluation.
-    dtheta: Real,
+    lo: [Real; 4],
+    hi: [Real; 4],
+}
+
+impl Body {
+    #[inline(always)]
+    fn new(pos: Vector, vel: Vector, radius: Real, omega: Real, dtheta: Real) -> Body {
+        Body {
+            lo: [pos.x, pos.y, vel.x, vel.y],
+            hi: [radius, omega, dtheta, 0.0],
+        }
+    }
+
+    #[inline(always)]
+    fn pos(&self) -> Vector {
+        Vector::new(self.lo[0], self.lo[1])
+    }
+
+    #[inline(always)]
+    fn set_pos(&mut self, r: Vector) {
+        [self.lo[0], self.lo[1]] = [r.x, r.y];
+    }
+
+    #[inline(always)]
+    fn vel(&self) -> Vector {
+        Vector::new(self.lo[2], self.lo[3])
+    }
+
+    #[inline(always)]
+    fn radius(&self) -> Real {
+        self.hi[0]
+    }
+
+    #[inline(always)]
+    fn omega(&self) -> Real {
+        self.hi[1]
+    }
+
+    #[inline(always)]
+    fn dtheta(&self) -> Real {
+        self.hi[2]
+    }
 }
 
 /// Disks per chunk of the packing pass: small enough that a chunk's arrays
@@ -227,10 +268,15 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     let ny = lane(&s.ry) * inv;
     let overlap = sum - distance;
     let half = f64x4::splat(0.5);
-    let lever_i = gather(|l| bi[l].radius) - half * overlap;
-    let lever_j = gather(|l| bj[l].radius) - half * overlap;
+    // The lanes of the disks' and the pairs' fields, as 4 × 4 transposes.
+    let [_, _, vxi, vyi] = transpose(bi.map(|b| b.lo));
+    let [_, _, vxj, vyj] = transpose(bj.map(|b| b.lo));
+    let [ri, wi, dthi, _] = transpose(bi.map(|b| b.hi));
+    let [rj, wj, dthj, _] = transpose(bj.map(|b| b.hi));
+    let [was_touching, ax, ay, xi_prev] = transpose(slots.map(ListPair::as_lanes));
+    let lever_i = ri - half * overlap;
+    let lever_j = rj - half * overlap;
     // turn_angle(n_prev, n): the arcsine series, atan2 where it does not apply.
-    let (ax, ay) = (gather(|l| slots[l].n_prev.x), gather(|l| slots[l].n_prev.y));
     let sn = ax * ny - ay * nx;
     let cs = ax * nx + ay * ny;
     let s2 = sn * sn;
@@ -248,17 +294,10 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
         }
         angle = f64x4::new(a);
     }
-    let dthi = gather(|l| bi[l].dtheta);
-    let dthj = gather(|l| bj[l].dtheta);
     let inc = distance * angle - (lever_i * dthi + lever_j * dthj);
-    let touching = f64x4::new(std::array::from_fn(|l| {
-        Real::from_bits((slots[l].touching() as u64).wrapping_neg())
-    }));
-    let mut xi = touching.blend(gather(|l| slots[l].xi) + inc, f64x4::ZERO);
+    let mut xi = select_signed(was_touching, xi_prev + inc);
     let (vn, vt, m) = if DAMPED {
-        let vx = gather(|l| bi[l].vel.x - bj[l].vel.x);
-        let vy = gather(|l| bi[l].vel.y - bj[l].vel.y);
-        let (wi, wj) = (gather(|l| bi[l].omega), gather(|l| bj[l].omega));
+        let (vx, vy) = (vxi - vxj, vyi - vyj);
         let vn = vx * nx + vy * ny;
         // v·t with t = (−n_y, n_x): (−v_x n_y) + v_y n_x = v_y n_x − v_x n_y.
         let vt = (vy * nx - vx * ny) - (lever_i * wi + lever_j * wj);
@@ -379,12 +418,12 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
             let r = if OFFSET {
-                bi.pos - bj.pos - off[k]
+                bi.pos() - bj.pos() - off[k]
             } else {
-                bi.pos - bj.pos
+                bi.pos() - bj.pos()
             };
             let d2 = r.length_squared();
-            let sum = bi.radius + bj.radius;
+            let sum = bi.radius() + bj.radius();
             let touch = d2 < sum * sum;
             // m ≤ k < SUB, so the mask only proves the index in bounds.
             let m_ = m & (SUB - 1);
@@ -448,7 +487,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             let slot = &mut sub[k];
             let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
-            let (ri, rj) = (bi.radius, bj.radius);
+            let (ri, rj) = (bi.radius(), bj.radius());
             let overlap = sum - distance;
             let g = ContactGeometry {
                 normal: Vector::new(rx, ry) * inv,
@@ -457,12 +496,12 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
                 lever_i: ri - 0.5 * overlap,
                 lever_j: rj - 0.5 * overlap,
             };
-            let inc = spring_increment(&g, slot.n_prev, bi.dtheta, bj.dtheta);
+            let inc = spring_increment(&g, slot.n_prev, bi.dtheta(), bj.dtheta());
             let mut xi = if slot.touching() { slot.xi + inc } else { 0.0 };
             slot.set_touching();
             slot.n_prev = g.normal;
             let (fn_, ft) = if DAMPED {
-                let (vn, vt) = contact_velocities(&g, bi.vel - bj.vel, bi.omega, bj.omega);
+                let (vn, vt) = contact_velocities(&g, bi.vel() - bj.vel(), bi.omega(), bj.omega());
                 law::<FRICTION>(p, overlap, vn, vt, meff[c * SUB + k], &mut xi)
             } else {
                 law::<FRICTION>(p, overlap, 0.0, 0.0, 0.0, &mut xi)
@@ -575,13 +614,7 @@ fn pack(
         for ((b, tr), ((((&pos, &vel), &radius), &omega), &theta)) in b.iter_mut().zip(tr).zip(src)
         {
             rmax = rmax.max(radius);
-            *b = Body {
-                pos,
-                vel,
-                radius,
-                omega,
-                dtheta: theta - *tr,
-            };
+            *b = Body::new(pos, vel, radius, omega, theta - *tr);
             *tr = theta;
         }
         let moved = match limit {
@@ -651,7 +684,7 @@ fn prepare(
         list.rebuild(cell, particles)?;
         let (bodies, _, _) = list.pack_buffers();
         for (b, &r) in bodies.iter_mut().zip(particles.positions()) {
-            b.pos = r;
+            b.set_pos(r);
         }
     }
     Ok(())

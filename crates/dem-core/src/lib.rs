@@ -35,6 +35,7 @@ mod dynamics;
 mod error;
 mod forces;
 pub mod lammps;
+mod lanes;
 pub mod math;
 mod neighbors;
 pub mod observables;

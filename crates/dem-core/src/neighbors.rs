@@ -113,6 +113,20 @@ impl ListPair {
         self.j_touching |= TOUCHING;
     }
 
+    /// The record as a row of four lanes (i | j with the touching bit, n_x,
+    /// n_y, ξ); the touching bit is then the sign bit of the first lane.
+    #[inline(always)]
+    pub(crate) fn as_lanes(&self) -> [Real; 4] {
+        const {
+            assert!(
+                TOUCHING == 1 << 31,
+                "the touching bit must land on the sign bit"
+            )
+        };
+        let ij = (self.i as u64) | ((self.j_touching as u64) << 32);
+        [Real::from_bits(ij), self.n_prev.x, self.n_prev.y, self.xi]
+    }
+
     /// Marks the pair not touching and resets its spring (ξ = 0).
     #[inline(always)]
     pub(crate) fn clear(&mut self) {
