@@ -10,8 +10,9 @@
 //!    order; the cross pairs are evaluated in fixed chunks into a persistent
 //!    per-pair buffer, whose entry is zero unless the pair touches (only
 //!    touching pairs and contacts that ended are written). All these tasks
-//!    are independent and run in parallel, taken largest first from a shared
-//!    queue.
+//!    are independent and run in parallel; each block is listed with the
+//!    cross chunks that start in it, so that the thread that packs a block's
+//!    disks also evaluates its pairs (see `schedule`).
 //! 2. Per block, the cross contributions of its disks are then added in
 //!    cross-pair order.
 //!
@@ -35,12 +36,8 @@
 //! the public scalar law in the same order, so they agree bit for bit
 //! (tested against `contact_force` and `spring_increment`).
 
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use dem_box::Cell;
 use glam::DMat2;
-use rayon::prelude::*;
 use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 
 use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
@@ -48,6 +45,7 @@ use crate::lanes::{select_signed, transpose};
 use crate::math::{Real, Vector, perp};
 use crate::neighbors::{Layout, ListPair, NeighborList, decode_gather, moved_beyond};
 use crate::particles::ParticlesMut;
+use crate::schedule::run_tasks;
 use crate::{CoreError, Particles};
 
 /// Disks per block of the force decomposition.
@@ -543,6 +541,15 @@ impl Task<'_> {
             Task::Block { slots, .. } | Task::Cross { slots, .. } => slots.len(),
         }
     }
+
+    /// The block whose disks the task starts with: the block itself, or that
+    /// of a cross chunk's first disk i.
+    fn first_block(&self) -> usize {
+        match self {
+            Task::Block { base, .. } => base / BLOCK,
+            Task::Cross { slots, .. } => slots.first().map_or(0, |p| p.i as usize / BLOCK),
+        }
+    }
 }
 
 fn run_task<const DAMPED: bool, const FRICTION: bool>(
@@ -634,24 +641,15 @@ fn pack(
     let refs: &[Vector] = if limit.is_some() { ref_frac } else { &[] };
     let disks = particles.view_mut().into_chunks(BODY_CHUNK);
     let ref_chunks = refs.chunks(BODY_CHUNK).chain(std::iter::repeat(&[][..]));
-    let (moved, rmax) = if serial(n) {
-        disks
-            .into_iter()
-            .zip(bodies.chunks_mut(BODY_CHUNK))
-            .zip(theta_ref.chunks_mut(BODY_CHUNK))
-            .zip(ref_chunks)
-            .map(chunk)
-            .fold((0, 0.0), reduce)
-    } else {
-        let refs: Vec<&[Vector]> = ref_chunks.take(n.div_ceil(BODY_CHUNK)).collect();
-        disks
-            .into_par_iter()
-            .zip(bodies.par_chunks_mut(BODY_CHUNK))
-            .zip(theta_ref.par_chunks_mut(BODY_CHUNK))
-            .zip(refs)
-            .map(chunk)
-            .reduce(|| (0, 0.0), reduce)
-    };
+    let chunks: Vec<PackChunk> = disks
+        .into_iter()
+        .zip(bodies.chunks_mut(BODY_CHUNK))
+        .zip(theta_ref.chunks_mut(BODY_CHUNK))
+        .zip(ref_chunks)
+        .collect();
+    let (moved, rmax) = run_tasks(serial(n), chunks, |_| 1, chunk)
+        .into_iter()
+        .fold((0, 0.0), reduce);
     (moved > 0, rmax)
 }
 
@@ -767,11 +765,15 @@ pub(crate) fn evaluate(
             (false, true) => run_task::<false, true>(task, inputs, params),
             (false, false) => run_task::<false, false>(task, inputs, params),
         };
-        let partials: Vec<ForceTotals> = if serial {
-            tasks.into_iter().map(run).collect()
-        } else {
-            run_largest_first(tasks, Task::pairs, run)
-        };
+        // In disk order (each block, then the cross chunks whose first pair
+        // starts in it) for the threads' segments; the totals are still
+        // reduced in task order.
+        let mut ordered: Vec<(usize, Task)> = tasks.into_iter().enumerate().collect();
+        ordered.sort_by_key(|(k, t)| (t.first_block(), *k));
+        let mut partials = vec![ForceTotals::default(); ordered.len()];
+        for (k, r) in run_tasks(serial, ordered, |(_, t)| t.pairs(), |(k, t)| (k, run(t))) {
+            partials[k] = r;
+        }
         partials
             .into_iter()
             .fold(ForceTotals::default(), ForceTotals::add)
@@ -779,69 +781,13 @@ pub(crate) fn evaluate(
 
     // Phase 2: cross contributions per block, in cross-pair order.
     let gather = |(b, (f, t))| gather_block(b, f, t, layout, results);
-    if serial {
-        force
-            .chunks_mut(BLOCK)
-            .zip(torque.chunks_mut(BLOCK))
-            .enumerate()
-            .for_each(gather);
-    } else {
-        force
-            .par_chunks_mut(BLOCK)
-            .zip(torque.par_chunks_mut(BLOCK))
-            .enumerate()
-            .with_max_len(1)
-            .for_each(gather);
-    }
+    let blocks: Vec<_> = force
+        .chunks_mut(BLOCK)
+        .zip(torque.chunks_mut(BLOCK))
+        .enumerate()
+        .collect();
+    run_tasks(serial, blocks, |_| 1, gather);
     Ok(totals)
-}
-
-/// Runs `tasks` on every thread of the current pool and returns their
-/// results in task order. The threads take the tasks from a shared queue
-/// ordered by decreasing `cost` (ties in task order), so that the last task
-/// to start is a small one and the threads finish together (rayon's
-/// splitting left the two threads of a damped step idle 7 % of phase 1, the
-/// queue 3 %). Which thread runs a task does not change its result.
-fn run_largest_first<T: Send, R: Send + Default>(
-    tasks: Vec<T>,
-    cost: impl Fn(&T) -> usize,
-    run: impl Fn(T) -> R + Sync,
-) -> Vec<R> {
-    let n = tasks.len();
-    let mut order: Vec<(usize, T)> = tasks.into_iter().enumerate().collect();
-    order.sort_by_key(|(k, t)| (std::cmp::Reverse(cost(t)), *k));
-    let queue: Vec<Mutex<Option<(usize, T)>>> =
-        order.into_iter().map(|e| Mutex::new(Some(e))).collect();
-    let results: Vec<Mutex<R>> = (0..n).map(|_| Mutex::new(R::default())).collect();
-    let next = AtomicUsize::new(0);
-    let worker = || {
-        loop {
-            let q = next.fetch_add(1, Ordering::Relaxed);
-            let Some(entry) = queue.get(q) else { break };
-            // Every entry is taken once (q is unique), so the locks are
-            // uncontended; a poisoned one means a task panicked, which
-            // rayon propagates.
-            let taken = entry.lock().ok().and_then(|mut e| e.take());
-            if let Some((k, task)) = taken {
-                let r = run(task);
-                if let Ok(mut out) = results[k].lock() {
-                    *out = r;
-                }
-            }
-        }
-    };
-    // Helpers for the idle threads to steal; the calling thread works too,
-    // so a busy pool (nested parallelism) delays nothing.
-    rayon::scope(|s| {
-        for _ in 1..rayon::current_num_threads() {
-            s.spawn(|_| worker());
-        }
-        worker();
-    });
-    results
-        .into_iter()
-        .map(|m| m.into_inner().unwrap_or_default())
-        .collect()
 }
 
 /// Adds the cross contributions of block `b` to its forces `f` and torques

@@ -41,6 +41,7 @@ mod neighbors;
 pub mod observables;
 mod particles;
 pub mod reduce;
+mod schedule;
 mod system;
 
 pub use contact_law::{
