@@ -64,6 +64,7 @@ fn bench() -> bool {
     cargo(&["bench", "--bench", "dem_core"], &[])
         && cargo(&["bench", "--bench", "step_rate"], &[])
         && cargo(&["bench", "--bench", "vs_lammps"], &[])
+        && cargo(&["bench", "--bench", "machine"], &[])
         && cargo(&["bench", "--bench", "relax"], &[])
         && cargo(&["bench", "-p", "forcestat", "--bench", "fits"], &[])
 }
