@@ -619,6 +619,27 @@ pub(crate) struct FoundPair {
     pub(crate) image: Image,
 }
 
+impl FoundPair {
+    /// The pair of disks a and c ≠ a at separation r_a − r_c − h k, stored
+    /// with i < j (as (c, a, −k) if c < a).
+    #[inline]
+    fn new(a: u32, c: u32, k: Image) -> FoundPair {
+        if a < c {
+            FoundPair {
+                i: a,
+                j: c,
+                image: k,
+            }
+        } else {
+            FoundPair {
+                i: c,
+                j: a,
+                image: -k,
+            }
+        }
+    }
+}
+
 /// Bin `b + d` on a periodic axis of `n` bins and the image shift (−1, 0, 1)
 /// of reaching it across the boundary.
 #[inline]
@@ -668,50 +689,73 @@ pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
         fill[b] += 1;
     }
     let cut2 = cutoff * cutoff;
-    let chunk = 1024;
-    let per_chunk: Vec<Vec<FoundPair>> = (0..n.div_ceil(chunk))
+    // Half stencil: a bin's own later members and four of its eight
+    // neighbours, so that every pair of bins is visited once (with at least
+    // three bins per axis no two offsets reach the same pair of bins). The
+    // image of a neighbour follows from the bin offset: a bin reached across
+    // the boundary holds the images shifted by one lattice vector, and the
+    // image within the cut-off is unique.
+    const HALF: [(i32, i32); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
+    let rows_per_task = 4;
+    let found: Vec<Vec<FoundPair>> = (0..nb[1].div_ceil(rows_per_task))
         .into_par_iter()
-        .map(|c| {
+        .map(|t| {
             let mut out = Vec::new();
-            let mut local = Vec::new();
-            for i in c * chunk..((c + 1) * chunk).min(n) {
-                let (bx, by) = bins[i];
-                local.clear();
-                // The image of a neighbour follows from the bin offset: a
-                // bin reached across the boundary holds the images shifted
-                // by one lattice vector (with at least three bins per axis
-                // the image within the cut-off is unique).
-                for dy in [-1, 0, 1] {
-                    let (yb, ky) = wrap_bin(by, dy, nb[1]);
-                    for dx in [-1, 0, 1] {
+            for by in t * rows_per_task..((t + 1) * rows_per_task).min(nb[1]) {
+                for bx in 0..nb[0] {
+                    let b = by * nb[0] + bx;
+                    let own = &members[start[b]..start[b + 1]];
+                    let neighbours = HALF.map(|(dx, dy)| {
                         let (xb, kx) = wrap_bin(bx, dx, nb[0]);
-                        let b = yb * nb[0] + xb;
+                        let (yb, ky) = wrap_bin(by, dy, nb[1]);
                         let k = Image::new(kx, ky);
-                        let offset = cell.lattice_vector(k);
-                        let ri = pos[i];
-                        for &j in &members[start[b]..start[b + 1]] {
-                            let j = j as usize;
-                            if j <= i {
-                                continue;
+                        let c = yb * nb[0] + xb;
+                        (&members[start[c]..start[c + 1]], cell.lattice_vector(k), k)
+                    });
+                    for (p, &a) in own.iter().enumerate() {
+                        let ra = pos[a as usize];
+                        // Members are in index order, so a < c here.
+                        for &c in &own[p + 1..] {
+                            if (ra - pos[c as usize]).length_squared() < cut2 {
+                                out.push(FoundPair::new(a, c, Image::ZERO));
                             }
-                            let r = ri - pos[j] - offset;
-                            if r.length_squared() < cut2 {
-                                local.push(FoundPair {
-                                    i: i as u32,
-                                    j: j as u32,
-                                    image: k,
-                                });
+                        }
+                        for (others, offset, k) in &neighbours {
+                            for &c in *others {
+                                if (ra - pos[c as usize] - *offset).length_squared() < cut2 {
+                                    out.push(FoundPair::new(a, c, *k));
+                                }
                             }
                         }
                     }
                 }
-                local.sort_unstable_by_key(|p| (p.j, p.image.x, p.image.y));
-                out.extend_from_slice(&local);
             }
             out
         })
         .collect();
-    per_chunk.concat()
+    sorted_by_pair(n, found)
+}
+
+/// The pairs of `found` sorted by (i, j, k): a counting sort by i, then each
+/// disk's few pairs by (j, k).
+fn sorted_by_pair(n: usize, found: Vec<Vec<FoundPair>>) -> Vec<FoundPair> {
+    let mut start = vec![0usize; n + 1];
+    for p in found.iter().flatten() {
+        start[p.i as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut out = vec![FoundPair::new(0, 1, Image::ZERO); start[n]];
+    let mut fill = start.clone();
+    for p in found.into_iter().flatten() {
+        out[fill[p.i as usize]] = p;
+        fill[p.i as usize] += 1;
+    }
+    for i in 0..n {
+        out[start[i]..start[i + 1]].sort_unstable_by_key(|p| (p.j, p.image.x, p.image.y));
+    }
+    out
 }
 
 /// All-pairs search over a block of images, for cells too small for bins.
@@ -740,4 +784,39 @@ fn find_pairs_all_images(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
     }
     out.sort_unstable_by_key(|p| (p.i, p.j, p.image.x, p.image.y));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The binned search finds exactly the pairs of the search over all
+        /// images, in the same (i, j, k) order, in rectangular, sheared and
+        /// tilted cells, with disks on and across the boundaries.
+        #[test]
+        fn binned_search_equals_all_images(
+            lx in 8.0..30.0f64,
+            aspect in 0.4..2.5f64,
+            tilt_frac in -0.5..0.5f64,
+            cutoff in 1.0..2.6f64,
+            frac in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 2..160),
+        ) {
+            let cell = Cell::new(lx, lx * aspect, tilt_frac * lx).unwrap();
+            // Disks on the edges too (fractional 0), wrapped as the list keeps them.
+            let pos: Vec<Vector> = frac
+                .iter()
+                .enumerate()
+                .map(|(k, &(x, y))| {
+                    let s = if k % 7 == 0 { Vector::new(0.0, y) } else { Vector::new(x, y) };
+                    cell.wrap(cell.to_cartesian(s)).0
+                })
+                .collect();
+            let binned = find_pairs(&cell, &pos, cutoff);
+            let mut all = find_pairs_all_images(&cell, &pos, cutoff);
+            all.sort_unstable_by_key(|p| (p.i, p.j, p.image.x, p.image.y));
+            prop_assert_eq!(binned, all);
+        }
+    }
 }
