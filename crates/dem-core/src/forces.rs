@@ -12,7 +12,7 @@
 //!    touching pairs and contacts that ended are written). All these tasks
 //!    are independent and run in parallel; each block is listed with the
 //!    cross chunks that start in it, so that the thread that packs a block's
-//!    disks also evaluates its pairs (see `schedule`).
+//!    disks mostly also evaluates its pairs (see `schedule`).
 //! 2. Per block, the cross contributions of its disks are then added in
 //!    cross-pair order.
 //!

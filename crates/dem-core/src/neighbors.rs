@@ -6,7 +6,12 @@
 //! r_c = 2 R_max + skin. Bins are laid out in fractional coordinates with at
 //! least r_c of perpendicular width each (w₁/n₁ ≥ r_c, w₂/n₂ ≥ r_c), which is
 //! correct for any tilt; with fewer than three bins along an axis the list
-//! falls back to an all-pairs search over a block of images.
+//! falls back to an all-pairs search over a block of images. The binned
+//! search visits each pair of neighbouring bins once (a bin with itself and
+//! four of its eight neighbours) and then orders the pairs by a counting
+//! sort on i; visiting the full stencil and keeping j > i did every
+//! distance test twice (a rebuild of 20 000 disks 4.7 → 3.5–3.8 ms on one
+//! thread).
 //!
 //! ## Rebuild criterion
 //! With s⁰ and h⁰ the fractional positions and cell at the last build, the
@@ -691,7 +696,8 @@ pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
     let cut2 = cutoff * cutoff;
     // Half stencil: a bin's own later members and four of its eight
     // neighbours, so that every pair of bins is visited once (with at least
-    // three bins per axis no two offsets reach the same pair of bins). The
+    // three bins per axis no two offsets reach the same pair of bins through
+    // the same image, and a bin is never its own neighbour). The
     // image of a neighbour follows from the bin offset: a bin reached across
     // the boundary holds the images shifted by one lattice vector, and the
     // image within the cut-off is unique.
@@ -797,26 +803,44 @@ mod tests {
         /// tilted cells, with disks on and across the boundaries.
         #[test]
         fn binned_search_equals_all_images(
-            lx in 8.0..30.0f64,
+            lx in 7.5..30.0f64,
             aspect in 0.4..2.5f64,
             tilt_frac in -0.5..0.5f64,
             cutoff in 1.0..2.6f64,
             frac in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 2..160),
         ) {
             let cell = Cell::new(lx, lx * aspect, tilt_frac * lx).unwrap();
-            // Disks on the edges too (fractional 0), wrapped as the list keeps them.
+            // Disks on the edges too (a fractional coordinate 0), wrapped as
+            // the list keeps them.
             let pos: Vec<Vector> = frac
                 .iter()
                 .enumerate()
                 .map(|(k, &(x, y))| {
-                    let s = if k % 7 == 0 { Vector::new(0.0, y) } else { Vector::new(x, y) };
+                    let s = match k % 7 {
+                        0 => Vector::new(0.0, y),
+                        1 => Vector::new(x, 0.0),
+                        _ => Vector::new(x, y),
+                    };
                     cell.wrap(cell.to_cartesian(s)).0
                 })
                 .collect();
-            let binned = find_pairs(&cell, &pos, cutoff);
-            let mut all = find_pairs_all_images(&cell, &pos, cutoff);
-            all.sort_unstable_by_key(|p| (p.i, p.j, p.image.x, p.image.y));
-            prop_assert_eq!(binned, all);
+            // Only cells that the binned search handles (otherwise both
+            // sides would be the all-images search).
+            let w = cell.widths();
+            prop_assume!(w.min_element() >= 3.0 * cutoff && cutoff < cell.rounding_range());
+            prop_assert_eq!(find_pairs(&cell, &pos, cutoff), find_pairs_all_images(&cell, &pos, cutoff));
+        }
+
+        /// The smallest binned case, three bins along each axis (each bin's
+        /// neighbours across both edges are then the same two bins).
+        #[test]
+        fn three_bins_per_axis(frac in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 2..120), tilt in -0.5..0.5f64) {
+            let cutoff = 2.0;
+            let cell = Cell::new(6.2, 6.4, tilt * 6.2).unwrap();
+            let w = cell.widths();
+            prop_assume!((w.x / cutoff).floor() == 3.0 && (w.y / cutoff).floor() == 3.0);
+            let pos: Vec<Vector> = frac.iter().map(|&(x, y)| cell.to_cartesian(Vector::new(x, y))).collect();
+            prop_assert_eq!(find_pairs(&cell, &pos, cutoff), find_pairs_all_images(&cell, &pos, cutoff));
         }
     }
 }

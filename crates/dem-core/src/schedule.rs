@@ -8,10 +8,11 @@
 //! blocks to whichever thread is free made the packing pass 20 % slower per
 //! chunk on two threads than on one. [`run_segmented`] instead cuts each
 //! pass's task list (in disk order) into one contiguous segment per thread,
-//! of equal cost, and a thread always takes the same segment, so the disks a
-//! thread packs are the disks whose pairs it evaluates and whose forces it
-//! gathers. Threads that finish early help from the back of the segment
-//! with the most work left, where each segment keeps its cheapest tasks.
+//! of equal cost, and a thread always takes the same segment (the calling
+//! thread the first, as in rayon's own splitting), so the disks a thread
+//! packs are, but for the segments' ends and stolen tasks, the disks whose
+//! pairs it evaluates and whose forces it gathers. Threads that finish early help from the back of the segment
+//! with the most tasks left, where each segment keeps its cheapest tasks.
 //!
 //! Which thread runs a task does not change its result, and results are
 //! returned in task order, so passes stay bit-identical for any pool.
@@ -105,8 +106,10 @@ pub(crate) fn run_tasks<T: Send, R: Send>(
 /// Runs `tasks` on every thread of the current rayon pool and returns their
 /// results in task order. `cost` is a task's relative cost (segments are
 /// cut to equal cost; within a segment the costliest tasks run first).
-/// Thread t of the pool runs segment t (by its pool index), so that passes
-/// over the same disks keep each disk on one thread; see the module doc.
+/// The calling pool thread runs segment 0 and pool thread t segment
+/// t − caller (mod threads); called from outside the pool, thread t runs
+/// segment t. So passes over the same disks keep each disk on one thread;
+/// see the module doc.
 fn run_segmented<T: Send, R: Send>(
     tasks: Vec<T>,
     cost: impl Fn(&T) -> usize,
@@ -134,8 +137,12 @@ fn run_segmented<T: Send, R: Send>(
         .map(|s| Cursor::new(bounds[s], bounds[s + 1]))
         .collect();
     let done: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(n));
-    let worker = || {
-        let own = rayon::current_thread_index().unwrap_or(0) % threads;
+    // Segments are numbered from the thread that opens the region, as
+    // rayon's own splitting gives the calling thread the first half: passes
+    // split either way (FIRE's, this module's) then agree on who owns which
+    // disks.
+    let worker = |caller: usize| {
+        let own = (rayon::current_thread_index().unwrap_or(0) + threads - caller) % threads;
         let mut mine = Vec::new();
         loop {
             // Own segment from the front, then the back of the fullest.
@@ -152,8 +159,8 @@ fn run_segmented<T: Send, R: Send>(
                 continue;
             };
             // Every slot is taken once (the cursors hand each index out
-            // once), so the lock is uncontended; a poisoned one means a task
-            // panicked, which rayon propagates.
+            // once), so the lock is uncontended and never held while a task
+            // runs.
             let taken = slots[slot].lock().ok().and_then(|mut e| e.take());
             if let Some((k, task)) = taken {
                 mine.push((k, run(task)));
@@ -163,16 +170,24 @@ fn run_segmented<T: Send, R: Send>(
             d.append(&mut mine);
         }
     };
+    // Called from outside the pool, each region may open on another pool
+    // thread: number from thread 0 then, so the owners stay put.
+    let inside = rayon::current_thread_index().is_some();
     rayon::scope(|s| {
+        let caller = match inside {
+            true => rayon::current_thread_index().unwrap_or(0) % threads,
+            false => 0,
+        };
         for _ in 1..threads {
-            s.spawn(|_| worker());
+            s.spawn(move |_| worker(caller));
         }
-        worker();
+        worker(caller);
     });
     let mut results: Vec<Option<R>> = (0..n).map(|_| None).collect();
     for (k, r) in done.into_inner().unwrap_or_default() {
         results[k] = Some(r);
     }
+    debug_assert!(results.iter().all(Option::is_some), "a task did not run");
     results.into_iter().flatten().collect()
 }
 
