@@ -172,12 +172,8 @@ fn run_segmented<T: Send, R: Send>(
     };
     // Called from outside the pool, each region may open on another pool
     // thread: number from thread 0 then, so the owners stay put.
-    let inside = rayon::current_thread_index().is_some();
+    let caller = rayon::current_thread_index().map_or(0, |i| i % threads);
     rayon::scope(|s| {
-        let caller = match inside {
-            true => rayon::current_thread_index().unwrap_or(0) % threads,
-            false => 0,
-        };
         for _ in 1..threads {
             s.spawn(move |_| worker(caller));
         }
