@@ -360,17 +360,13 @@ impl NeighborList {
         self.force_rebuild = true;
     }
 
-    /// Recomputes the cached lattice vectors h k after the cell changed.
+    /// Computes the cached lattice vectors h k of the cross pairs for `cell`
+    /// (at a build and after the cell changed).
     pub(crate) fn refresh_offsets(&mut self, cell: &Cell) {
-        let h = cell.matrix();
-        let cross_start = self.cross_start();
-        for (offset, k) in self
-            .cross_offsets
-            .iter_mut()
-            .zip(&self.images[cross_start..])
-        {
-            *offset = h * k.as_dvec2();
-        }
+        let cross = &self.images[self.cross_start()..];
+        self.cross_offsets.clear();
+        self.cross_offsets
+            .extend(cross.iter().map(|&k| cell.lattice_vector(k)));
     }
 
     /// Relabels images after a Lees–Edwards flip and schedules a rebuild.
@@ -525,10 +521,6 @@ impl NeighborList {
             block_starts[b + 1] += block_starts[b];
         }
         self.layout = build_layout(n, block_starts, &cross);
-        self.cross_offsets = cross_images
-            .iter()
-            .map(|&k| cell.lattice_vector(k))
-            .collect();
         pairs.append(&mut cross);
         pair_images.append(&mut cross_images);
         let mass = particles.mass();
@@ -538,6 +530,7 @@ impl NeighborList {
             .collect();
         self.pairs = pairs;
         self.images = pair_images;
+        self.refresh_offsets(cell);
         self.cross_results.clear();
         self.ref_frac = particles
             .positions()
