@@ -169,14 +169,13 @@ impl ForceTotals {
     }
 }
 
-/// Scratch of one sub-chunk, structure of arrays over its touching pairs.
+/// Scratch of one sub-chunk, structure of arrays over its touching pairs
+/// (what pass 3 cannot reload from the disks: the separation and the radii
+/// are cheaper to recompute there than to store and load, 4 % on the step).
 struct Scratch {
     idx: [u32; SUB],
     /// The pairs that do not touch.
     gone: [u32; SUB],
-    rx: [Real; SUB],
-    ry: [Real; SUB],
-    sum: [Real; SUB],
     /// |r|² in pass 1, |r| after pass 2.
     dist: [Real; SUB],
     inv: [Real; SUB],
@@ -187,12 +186,20 @@ impl Scratch {
         Scratch {
             idx: [0; SUB],
             gone: [0; SUB],
-            rx: [0.0; SUB],
-            ry: [0.0; SUB],
-            sum: [0.0; SUB],
             dist: [0.0; SUB],
             inv: [0.0; SUB],
         }
+    }
+}
+
+/// The separation r_ij = r_i − r_j − h k of slot `k` of a sub-chunk whose
+/// lattice vectors are `off` (k = 0 without `OFFSET`).
+#[inline(always)]
+fn separation<const OFFSET: bool>(bi: &Body, bj: &Body, off: &[Vector], k: usize) -> Vector {
+    if OFFSET {
+        bi.pos() - bj.pos() - off[k]
+    } else {
+        bi.pos() - bj.pos()
     }
 }
 
@@ -245,13 +252,14 @@ struct LaneOut {
 /// branches as selects), so the results are bit for bit those of the
 /// scalar loop. The rare large turns get their exact angle from `atan2`.
 #[inline(always)]
-fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
+fn law_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     p: &ContactParams,
     s: &Scratch,
     t: usize,
     sub: &[ListPair],
     meff: &[Real],
     d: &[Body],
+    off: &[Vector],
 ) -> [LaneOut; LANES] {
     let lane = |a: &[Real]| f64x4::new([a[t], a[t + 1], a[t + 2], a[t + 3]]);
     #[inline(always)]
@@ -261,16 +269,24 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool>(
     let slots: [&ListPair; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
     let bi: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
     let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j() as usize]);
-    let (inv, sum, distance) = (lane(&s.inv), lane(&s.sum), lane(&s.dist));
-    let nx = lane(&s.rx) * inv;
-    let ny = lane(&s.ry) * inv;
-    let overlap = sum - distance;
-    let half = f64x4::splat(0.5);
-    // The lanes of the disks' and the pairs' fields, as 4 × 4 transposes.
-    let [_, _, vxi, vyi] = transpose(bi.map(|b| b.lo));
-    let [_, _, vxj, vyj] = transpose(bj.map(|b| b.lo));
+    let (inv, distance) = (lane(&s.inv), lane(&s.dist));
+    // The lanes of the disks' and the pairs' fields, as 4 × 4 transposes;
+    // the separation and the radii sum are recomputed from them (with the
+    // operations of pass 1) rather than kept in the scratch.
+    let [x_i, y_i, vxi, vyi] = transpose(bi.map(|b| b.lo));
+    let [x_j, y_j, vxj, vyj] = transpose(bj.map(|b| b.lo));
     let [ri, wi, dthi, _] = transpose(bi.map(|b| b.hi));
     let [rj, wj, dthj, _] = transpose(bj.map(|b| b.hi));
+    let (mut rx, mut ry) = (x_i - x_j, y_i - y_j);
+    if OFFSET {
+        rx -= gather(|l| off[s.idx[t + l] as usize].x);
+        ry -= gather(|l| off[s.idx[t + l] as usize].y);
+    }
+    let sum = ri + rj;
+    let nx = rx * inv;
+    let ny = ry * inv;
+    let overlap = sum - distance;
+    let half = f64x4::splat(0.5);
     let [was_touching, ax, ay, xi_prev] = transpose(slots.map(ListPair::as_lanes));
     let lever_i = ri - half * overlap;
     let lever_j = rj - half * overlap;
@@ -415,21 +431,14 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
         for (k, slot) in sub.iter().enumerate() {
             let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
-            let r = if OFFSET {
-                bi.pos() - bj.pos() - off[k]
-            } else {
-                bi.pos() - bj.pos()
-            };
+            let r = separation::<OFFSET>(bi, bj, off, k);
             let d2 = r.length_squared();
             let sum = bi.radius() + bj.radius();
             let touch = d2 < sum * sum;
             // m ≤ k < SUB, so the mask only proves the index in bounds.
             let m_ = m & (SUB - 1);
             s.idx[m_] = k as u32;
-            s.rx[m_] = r.x;
-            s.ry[m_] = r.y;
             s.dist[m_] = d2;
-            s.sum[m_] = sum;
             m += touch as usize;
             // The others, compacted too, are reset below (a branch here
             // mispredicts; masked writes of every slot cost more).
@@ -455,7 +464,8 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
         totals.contacts += m;
         let quads = m / LANES * LANES;
         for t in (0..quads).step_by(LANES) {
-            let out = law_lanes::<DAMPED, FRICTION>(p, &s, t, sub, &meff[c * SUB..], d);
+            let out =
+                law_lanes::<DAMPED, FRICTION, OFFSET>(p, &s, t, sub, &meff[c * SUB..], d, off);
             for (l, o) in out.iter().enumerate() {
                 let k = s.idx[t + l] as usize;
                 let slot = &mut sub[k];
@@ -475,20 +485,18 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
         }
         let compact = s.idx[quads..m]
             .iter()
-            .zip(&s.rx[quads..m])
-            .zip(&s.ry[quads..m])
-            .zip(&s.sum[quads..m])
             .zip(&s.dist[quads..m])
             .zip(&s.inv[quads..m]);
-        for (((((&k, &rx), &ry), &sum), &distance), &inv) in compact {
+        for ((&k, &distance), &inv) in compact {
             let k = k as usize;
             let slot = &mut sub[k];
             let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
+            let r = separation::<OFFSET>(bi, bj, off, k);
             let (ri, rj) = (bi.radius(), bj.radius());
-            let overlap = sum - distance;
+            let overlap = (ri + rj) - distance;
             let g = ContactGeometry {
-                normal: Vector::new(rx, ry) * inv,
+                normal: r * inv,
                 distance,
                 overlap,
                 lever_i: ri - 0.5 * overlap,
