@@ -7,8 +7,10 @@
 //! AVX the block is loaded as four vectors and transposed in registers
 //! (eight shuffles), instead of gathering every field lane by lane (four
 //! loads and three inserts per field); the damped step on `pack20k` is 3–4 %
-//! faster on one and on two threads. Both ways only move bits, so every
-//! build gives the same numbers.
+//! faster on one and on two threads. The kernel's first pass also computes
+//! the separations of four pairs at a time and moves the touching ones to
+//! the front of the vector ([`compress`]) to store them compacted. All of
+//! this only moves bits, so every build gives the same numbers.
 
 use wide::f64x4;
 
@@ -79,6 +81,88 @@ fn select_signed_lanes(mask: f64x4, x: f64x4) -> f64x4 {
     f64x4::new(full).blend(x, f64x4::ZERO)
 }
 
+/// For each 4-bit mask, the lanes whose bit is set, in order, then the
+/// others.
+const COMPRESS_LANES: [[u32; 4]; 16] = {
+    let mut table = [[0u32; 4]; 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let mut n = 0;
+        let mut kept = 1;
+        while kept >= 0 {
+            let mut l = 0;
+            while l < 4 {
+                if (mask >> l & 1) as i32 == kept {
+                    table[mask][n] = l as u32;
+                    n += 1;
+                }
+                l += 1;
+            }
+            kept -= 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
+/// The lane numbers that [`compress`] moves to the front for `mask` (bit l
+/// set: lane l kept; only the low four bits count), in order, followed by
+/// the other lanes in order.
+#[inline(always)]
+pub(crate) fn compress_lanes(mask: usize) -> [u32; 4] {
+    COMPRESS_LANES[mask & 15]
+}
+
+/// `x` with its lanes in the order of [`compress_lanes`]: the kept lanes
+/// first, bit for bit. With AVX2 one `vpermps` (each f64 lane moved as two
+/// 32-bit halves), instead of a store and four scalar reloads.
+#[inline(always)]
+pub(crate) fn compress(x: f64x4, mask: usize) -> f64x4 {
+    #[cfg(target_feature = "avx2")]
+    {
+        compress_avx2(x, mask)
+    }
+    #[cfg(not(target_feature = "avx2"))]
+    {
+        compress_lanes_of(x, mask)
+    }
+}
+
+/// [`compress`] as a permutation of the eight 32-bit halves.
+#[cfg(target_feature = "avx2")]
+#[inline(always)]
+fn compress_avx2(x: f64x4, mask: usize) -> f64x4 {
+    use safe_arch::{
+        cast_to_m256_from_m256d, cast_to_m256d_from_m256, m256d, m256i, shuffle_av_i32_all_m256,
+    };
+    const HALVES: [[i32; 8]; 16] = {
+        let mut table = [[0i32; 8]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let mut l = 0;
+            while l < 4 {
+                let from = 2 * COMPRESS_LANES[mask][l] as i32;
+                table[mask][2 * l] = from;
+                table[mask][2 * l + 1] = from + 1;
+                l += 1;
+            }
+            mask += 1;
+        }
+        table
+    };
+    let v = cast_to_m256_from_m256d(m256d::from_array(x.to_array()));
+    let halves = m256i::from(HALVES[mask & 15]);
+    f64x4::new(cast_to_m256d_from_m256(shuffle_av_i32_all_m256(v, halves)).to_array())
+}
+
+/// [`compress`] lane by lane (the portable way).
+#[cfg_attr(target_feature = "avx2", allow(dead_code))]
+#[inline(always)]
+fn compress_lanes_of(x: f64x4, mask: usize) -> f64x4 {
+    let a = x.to_array();
+    f64x4::new(compress_lanes(mask).map(|l| a[l as usize]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -102,6 +186,22 @@ mod tests {
                 }
             }
             prop_assert_eq!(cols.map(bits), transpose_lanes(rows).map(bits));
+        }
+
+        /// The compressed vector holds the kept lanes first, in order, then
+        /// the others, bit for bit, and the build's permute equals the
+        /// portable one; every mask gives a permutation of the lanes.
+        #[test]
+        fn compress_keeps_the_masked_lanes_in_order(raw in prop::array::uniform4(any::<u64>()), mask in 0usize..64) {
+            let x = f64x4::new(raw.map(f64::from_bits));
+            let kept: Vec<u64> = (0..4).filter(|l| mask >> l & 1 == 1).map(|l| raw[l]).collect();
+            let others: Vec<u64> = (0..4).filter(|l| mask >> l & 1 == 0).map(|l| raw[l]).collect();
+            let expect = [kept, others].concat();
+            prop_assert_eq!(bits(compress(x, mask)).to_vec(), expect.clone());
+            prop_assert_eq!(bits(compress_lanes_of(x, mask)).to_vec(), expect);
+            let mut lanes = compress_lanes(mask);
+            lanes.sort_unstable();
+            prop_assert_eq!(lanes, [0, 1, 2, 3]);
         }
 
         /// The select keeps x exactly where the sign bit is set and gives +0
