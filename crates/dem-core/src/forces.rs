@@ -23,18 +23,17 @@
 //!
 //! Before phase 1 the per-disk inputs (position, velocity, radius, ω and the
 //! rotation Δθ since the last evaluation) are packed into one cache line per
-//! disk. The kernel works on sub-chunks of [`SUB`] pairs in three passes: a
-//! branch-free gather of separations that compacts the touching pairs (and,
-//! apart, the others, of which only contacts that just ended are written: a
-//! masked write of every pair cost 4 % on one thread), a vectorisable pass
-//! of square roots and divisions (whose latencies then overlap instead of
-//! chaining per pair), and the contact law on the touching
-//! pairs only, four pairs at a time in SIMD lanes (`wide::f64x4`, safe code;
-//! the four disk and pair records loaded as 4 × 4 transposes, see
-//! `lanes`) with the Coulomb cap and the history reset as lane selects, the last
-//! pairs of a sub-chunk one by one. Both paths perform the IEEE operations of
-//! the public scalar law in the same order, so they agree bit for bit
-//! (tested against `contact_force` and `spring_increment`).
+//! disk. The kernel works on sub-chunks of [`SUB`] pairs in two passes: the
+//! squared separations of four pairs at a time, which compacts the touching
+//! pairs (and, apart, the others, of which only contacts that just ended are
+//! written: a masked write of every pair cost 4 % on one thread), then the
+//! contact law on the touching pairs only, four pairs at a time in SIMD
+//! lanes (`wide::f64x4`, safe code; the four disk and pair records loaded as
+//! 4 × 4 transposes, see `lanes`) with the Coulomb cap and the history reset
+//! as lane selects, the last pairs of a sub-chunk one by one. Both paths
+//! perform the IEEE operations of the public scalar law in the same order,
+//! so they agree bit for bit (tested against `contact_force` and
+//! `spring_increment`).
 
 use dem_box::Cell;
 use glam::DMat2;
@@ -170,15 +169,14 @@ impl ForceTotals {
 }
 
 /// Scratch of one sub-chunk, structure of arrays over its touching pairs
-/// (what pass 3 cannot reload from the disks: the separation and the radii
+/// (what pass 2 cannot reload from the disks: the separation and the radii
 /// are cheaper to recompute there than to store and load, 4 % on the step).
 struct Scratch {
     idx: [u32; SUB],
     /// The pairs that do not touch.
     gone: [u32; SUB],
-    /// |r|² in pass 1, |r| after pass 2.
-    dist: [Real; SUB],
-    inv: [Real; SUB],
+    /// |r|².
+    d2: [Real; SUB],
 }
 
 impl Scratch {
@@ -186,8 +184,7 @@ impl Scratch {
         Scratch {
             idx: [0; SUB],
             gone: [0; SUB],
-            dist: [0.0; SUB],
-            inv: [0.0; SUB],
+            d2: [0.0; SUB],
         }
     }
 }
@@ -269,7 +266,8 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     let slots: [&ListPair; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
     let bi: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
     let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j() as usize]);
-    let (inv, distance) = (lane(&s.inv), lane(&s.dist));
+    let distance = lane(&s.d2).sqrt();
+    let inv = f64x4::ONE / distance;
     // The lanes of the disks' and the pairs' fields, as 4 × 4 transposes;
     // the separation and the radii sum are recomputed from them (with the
     // operations of pass 1) rather than kept in the scratch.
@@ -437,7 +435,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             let n = touch.count_ones() as usize;
             let first = k as u32;
             s.idx[m..m + LANES].copy_from_slice(&compress_lanes(touch).map(|l| first + l));
-            s.dist[m..m + LANES].copy_from_slice(&compress(d2, touch).to_array());
+            s.d2[m..m + LANES].copy_from_slice(&compress(d2, touch).to_array());
             s.gone[g..g + LANES].copy_from_slice(&compress_lanes(!touch).map(|l| first + l));
             m += n;
             g += LANES - n;
@@ -452,7 +450,7 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
             // m ≤ k < SUB, so the mask only proves the index in bounds.
             let m_ = m & (SUB - 1);
             s.idx[m_] = k as u32;
-            s.dist[m_] = d2;
+            s.d2[m_] = d2;
             m += touch as usize;
             // The others, compacted too, are reset below (a branch here
             // mispredicts; masked writes of every slot cost more).
@@ -468,13 +466,9 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
                 sink.ended(c * SUB + k as usize);
             }
         }
-        // Pass 2: square roots and divisions, vectorised.
-        for (d, inv) in s.dist[..m].iter_mut().zip(&mut s.inv[..m]) {
-            *d = d.sqrt();
-            *inv = 1.0 / *d;
-        }
-        // Pass 3: the contact law on the touching pairs, four at a time in
-        // SIMD lanes, the rest one by one (the same arithmetic).
+        // Pass 2: the contact law on the touching pairs, four at a time in
+        // SIMD lanes (square roots and divisions included: 3–4 % faster than
+        // a pass of their own), the rest one by one (the same arithmetic).
         totals.contacts += m;
         let quads = m / LANES * LANES;
         for t in (0..quads).step_by(LANES) {
@@ -497,12 +491,10 @@ fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
                 );
             }
         }
-        let compact = s.idx[quads..m]
-            .iter()
-            .zip(&s.dist[quads..m])
-            .zip(&s.inv[quads..m]);
-        for ((&k, &distance), &inv) in compact {
+        for (&k, &d2) in s.idx[quads..m].iter().zip(&s.d2[quads..m]) {
             let k = k as usize;
+            let distance = d2.sqrt();
+            let inv = 1.0 / distance;
             let slot = &mut sub[k];
             let (i, j) = (slot.i as usize, slot.j() as usize);
             let (bi, bj) = (&d[i], &d[j]);
