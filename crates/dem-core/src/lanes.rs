@@ -10,8 +10,9 @@
 //! faster on one and on two threads. The kernel's first pass also computes
 //! the separations of four pairs at a time from whole rows
 //! ([`difference_xy`], [`sum_first`]) and moves the touching ones to the
-//! front of the vector ([`compress`]) to store them compacted. All of
-//! this only moves bits, so every build gives the same numbers.
+//! front of the vector ([`compress`]) to store them compacted. The
+//! shuffles only move bits and the row arithmetic is the scalar one, lane
+//! by lane, so every build gives the same numbers.
 
 use wide::f64x4;
 
