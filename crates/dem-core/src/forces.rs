@@ -30,10 +30,10 @@
 //! contact law on the touching pairs only, four pairs at a time in SIMD
 //! lanes (`wide::f64x4`, safe code; the four disk and pair records loaded as
 //! 4 × 4 transposes, see `lanes`) with the Coulomb cap and the history reset
-//! as lane selects, the last pairs of a sub-chunk one by one. Both paths
-//! perform the IEEE operations of the public scalar law in the same order,
-//! so they agree bit for bit (tested against `contact_force` and
-//! `spring_increment`).
+//! as lane selects; in both passes the last pairs of a sub-chunk (fewer
+//! than four) are taken one by one. Both paths perform the IEEE operations
+//! of the public scalar law in the same order, so they agree bit for bit
+//! (tested against `contact_force` and `spring_increment`).
 
 use dem_box::Cell;
 use glam::DMat2;
@@ -168,9 +168,10 @@ impl ForceTotals {
     }
 }
 
-/// Scratch of one sub-chunk, structure of arrays over its touching pairs
-/// (what pass 2 cannot reload from the disks: the separation and the radii
-/// are cheaper to recompute there than to store and load, 4 % on the step).
+/// Scratch of one sub-chunk: its touching pairs (slot and |r|², structure
+/// of arrays) and, apart, the slots of the others. Only what pass 2 cannot
+/// reload from the disks is kept: the separation and the radii are cheaper
+/// to recompute there than to store and load (4 % on the step).
 struct Scratch {
     idx: [u32; SUB],
     /// The pairs that do not touch.
@@ -189,12 +190,12 @@ impl Scratch {
     }
 }
 
-/// The separation r_ij = r_i − r_j − h k of slot `k` of a sub-chunk whose
-/// lattice vectors are `off` (k = 0 without `OFFSET`).
+/// The separation r_ij = r_i − r_j − h k of the pair in `slot` of a
+/// sub-chunk whose lattice vectors h k are `off` (k = 0 without `OFFSET`).
 #[inline(always)]
-fn separation<const OFFSET: bool>(bi: &Body, bj: &Body, off: &[Vector], k: usize) -> Vector {
+fn separation<const OFFSET: bool>(bi: &Body, bj: &Body, off: &[Vector], slot: usize) -> Vector {
     if OFFSET {
-        bi.pos() - bj.pos() - off[k]
+        bi.pos() - bj.pos() - off[slot]
     } else {
         bi.pos() - bj.pos()
     }

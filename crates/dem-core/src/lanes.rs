@@ -86,7 +86,7 @@ fn select_signed_lanes(mask: f64x4, x: f64x4) -> f64x4 {
 /// Lane l of the outputs: the first two fields of row a_l − b_l − (c_l, 0, 0)
 /// (without `c`, of a_l − b_l), each field with the IEEE operations of the
 /// scalar (a − b) − c. With AVX the rows are subtracted whole and only the
-/// two columns are then shuffled out (3 % faster on the damped step than
+/// two columns are then shuffled out (1–3 % faster on the damped step than
 /// the compiler's field-by-field gather).
 #[inline(always)]
 pub(crate) fn difference_xy(
@@ -280,7 +280,7 @@ mod tests {
         /// the others, bit for bit, and the build's permute equals the
         /// portable one; every mask gives a permutation of the lanes.
         #[test]
-        fn compress_keeps_the_masked_lanes_in_order(raw in prop::array::uniform4(any::<u64>()), mask in 0usize..64) {
+        fn compress_keeps_the_masked_lanes_in_order(raw in prop::array::uniform4(any::<u64>()), mask in any::<usize>()) {
             let x = f64x4::new(raw.map(f64::from_bits));
             let kept: Vec<u64> = (0..4).filter(|l| mask >> l & 1 == 1).map(|l| raw[l]).collect();
             let others: Vec<u64> = (0..4).filter(|l| mask >> l & 1 == 0).map(|l| raw[l]).collect();
@@ -293,30 +293,32 @@ mod tests {
         }
 
         /// The row differences and sums give, lane by lane, the bits of the
-        /// scalar (a − b) − c and a + b, in the build's way and the portable
-        /// one.
+        /// scalar path's vector arithmetic ((r_i − r_j) − h k and R_i + R_j,
+        /// as `glam` computes them), in the build's way and the portable
+        /// one (NaNs compared as NaNs: their payloads are not specified).
         #[test]
         fn row_arithmetic_is_the_scalar_one(
             a in prop::array::uniform4(prop::array::uniform4(prop::num::f64::ANY)),
             b in prop::array::uniform4(prop::array::uniform4(prop::num::f64::ANY)),
             c in prop::array::uniform4(prop::array::uniform2(prop::num::f64::ANY)),
         ) {
+            let canonical = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+            let lanes = |v: f64x4| v.to_array().map(canonical);
+            let vector = |r: [f64; 4]| glam::DVec2::new(r[0], r[1]);
             for offset in [None, Some(c)] {
+                let r: [glam::DVec2; 4] = std::array::from_fn(|l| {
+                    let d = vector(a[l]) - vector(b[l]);
+                    offset.map_or(d, |c| d - glam::DVec2::from_array(c[l]))
+                });
+                let expect = (r.map(|v| canonical(v.x)), r.map(|v| canonical(v.y)));
                 let (x, y) = difference_xy(a, b, offset);
-                let expect = |k: usize| -> [u64; 4] {
-                    std::array::from_fn(|l| {
-                        let r = a[l][k] - b[l][k];
-                        offset.map_or(r, |c| r - c[l][k]).to_bits()
-                    })
-                };
-                prop_assert_eq!(bits(x), expect(0));
-                prop_assert_eq!(bits(y), expect(1));
+                prop_assert_eq!((lanes(x), lanes(y)), expect);
                 let (px, py) = difference_xy_lanes(a, b, offset);
-                prop_assert_eq!((bits(px), bits(py)), (expect(0), expect(1)));
+                prop_assert_eq!((lanes(px), lanes(py)), expect);
             }
-            let sum: [u64; 4] = std::array::from_fn(|l| (a[l][0] + b[l][0]).to_bits());
-            prop_assert_eq!(bits(sum_first(a, b)), sum);
-            prop_assert_eq!(bits(sum_first_lanes(a, b)), sum);
+            let sum: [u64; 4] = std::array::from_fn(|l| canonical(a[l][0] + b[l][0]));
+            prop_assert_eq!(lanes(sum_first(a, b)), sum);
+            prop_assert_eq!(lanes(sum_first_lanes(a, b)), sum);
         }
 
         /// The select keeps x exactly where the sign bit is set and gives +0

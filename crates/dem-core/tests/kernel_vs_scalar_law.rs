@@ -4,7 +4,9 @@
 //! for bit, what `ContactGeometry::new`, `spring_increment`,
 //! `contact_velocities` and `contact_force` give from the state before it,
 //! with dashpots on and off, for small turns (arcsine series) and for large
-//! ones (atan2).
+//! ones (atan2); and the forces and torques on every disk, and the totals,
+//! equal the scalar law's summed over the pairs (to rounding: the kernel
+//! sums in its own order).
 
 mod common;
 
@@ -15,12 +17,22 @@ use dem_core::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// (ξ, normal) of every pair after the next evaluation, by the scalar law.
-fn scalar_expectation(
-    sys: &System,
-    angles_before: &[f64],
-    dashpots: Dashpots,
-) -> Vec<(u64, [u64; 2])> {
+/// What the scalar law gives for the next evaluation.
+struct Expected {
+    /// (ξ, normal) of every pair, as bits.
+    pairs: Vec<(u64, [u64; 2])>,
+    /// Force and torque on every disk, summed over its contacts.
+    force: Vec<Vector>,
+    torque: Vec<f64>,
+    /// Σ |F| and Σ |T| over every disk's contacts (the scale of rounding).
+    force_scale: Vec<f64>,
+    torque_scale: Vec<f64>,
+    contacts: usize,
+    normal_force_sum: f64,
+}
+
+/// The scalar law's results for the next evaluation.
+fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -> Expected {
     let p = sys.particles();
     let params = match dashpots {
         Dashpots::On => *sys.params(),
@@ -34,7 +46,18 @@ fn scalar_expectation(
         p.radii(),
         p.mass(),
     );
-    sys.neighbors()
+    let n = pos.len();
+    let mut e = Expected {
+        pairs: Vec::new(),
+        force: vec![Vector::ZERO; n],
+        torque: vec![0.0; n],
+        force_scale: vec![0.0; n],
+        torque_scale: vec![0.0; n],
+        contacts: 0,
+        normal_force_sum: 0.0,
+    };
+    e.pairs = sys
+        .neighbors()
         .pairs()
         .map(|s| {
             let (i, j) = (s.i as usize, s.j as usize);
@@ -55,12 +78,25 @@ fn scalar_expectation(
                         }
                         Dashpots::Off => (0.0, 0.0, 0.0),
                     };
-                    contact_force(&params, &g, vn, vt, meff, &mut xi);
+                    let c = contact_force(&params, &g, vn, vt, meff, &mut xi);
+                    let f = c.vector(&g);
+                    let (ti, tj) = (-g.lever_i * c.ft, -g.lever_j * c.ft);
+                    e.force[i] += f;
+                    e.force[j] -= f;
+                    e.torque[i] += ti;
+                    e.torque[j] += tj;
+                    e.force_scale[i] += f.length();
+                    e.force_scale[j] += f.length();
+                    e.torque_scale[i] += ti.abs();
+                    e.torque_scale[j] += tj.abs();
+                    e.contacts += 1;
+                    e.normal_force_sum += c.fn_;
                     (xi.to_bits(), [g.normal.x.to_bits(), g.normal.y.to_bits()])
                 }
             }
         })
-        .collect()
+        .collect();
+    e
 }
 
 #[test]
@@ -89,10 +125,34 @@ fn kernel_updates_every_contact_like_the_scalar_law() {
         // Rebuilds keep the pair order only if none happens: stay below the skin.
         assert!(!sys.neighbors().needs_rebuild(sys.cell(), sys.particles()));
         let expected = scalar_expectation(&sys, &before_angles, dashpots);
-        sys.compute_forces(dashpots).unwrap();
+        let totals = sys.compute_forces(dashpots).unwrap();
+        assert_eq!(
+            totals.contacts, expected.contacts,
+            "round {round}: contacts"
+        );
+        let rel =
+            (totals.normal_force_sum - expected.normal_force_sum).abs() / expected.normal_force_sum;
+        assert!(rel < 1e-12, "round {round}: Σ f_n off by {rel:e}");
+        let p = sys.particles();
+        for i in 0..p.len() {
+            let df = (p.forces()[i] - expected.force[i]).length();
+            let dt = (p.torques()[i] - expected.torque[i]).abs();
+            assert!(
+                df <= 1e-12 * expected.force_scale[i],
+                "round {round}, disk {i}: force {} vs {}",
+                p.forces()[i],
+                expected.force[i]
+            );
+            assert!(
+                dt <= 1e-12 * expected.torque_scale[i],
+                "round {round}, disk {i}: torque {} vs {}",
+                p.torques()[i],
+                expected.torque[i]
+            );
+        }
         let pairs: Vec<_> = sys.neighbors().pairs().collect();
         let mut touching = 0;
-        for (k, (s, e)) in pairs.iter().zip(&expected).enumerate() {
+        for (k, (s, e)) in pairs.iter().zip(&expected.pairs).enumerate() {
             assert_eq!(
                 s.xi.to_bits(),
                 e.0,
