@@ -40,7 +40,7 @@ use glam::DMat2;
 use wide::{CmpGt, CmpLe, CmpLt, f64x4};
 
 use crate::contact_law::{ContactGeometry, ContactParams, contact_velocities, spring_increment};
-use crate::lanes::{compress, compress_lanes, difference_xy, select_signed, sum_first, transpose};
+use crate::lanes::{compress, compress_lanes, select_signed, transpose};
 use crate::math::{Real, Vector, perp};
 use crate::neighbors::{Layout, ListPair, NeighborList, decode_gather, moved_beyond};
 use crate::particles::ParticlesMut;
@@ -542,11 +542,23 @@ fn squared_separations<const OFFSET: bool>(
     let pair: [&ListPair; LANES] = std::array::from_fn(|l| &quad[l]);
     let bi = pair.map(|p| &d[p.i as usize]);
     let bj = pair.map(|p| &d[p.j() as usize]);
-    // Rows (x, y, v_x, v_y)_i − (…)_j − (h k, 0, 0) and (R, ω, Δθ, 0)_i + (…)_j,
-    // of which the first lanes are kept.
-    let offsets = OFFSET.then(|| std::array::from_fn(|l| off[k + l].to_array()));
-    let (rx, ry) = difference_xy(bi.map(|b| b.lo), bj.map(|b| b.lo), offsets);
-    let sum = sum_first(bi.map(|b| b.hi), bj.map(|b| b.hi));
+    // Rows (x, y, v_x, v_y)_i − (…)_j − (h k, 0, 0) and (R, ω, Δθ, 0)_i + (…)_j
+    // computed whole (written field by field, the compiler gathers the
+    // fields one by one: 1–3 % slower), of which the transposes keep the
+    // first lanes.
+    let diff: [[Real; 4]; LANES] = std::array::from_fn(|l| {
+        let r = f64x4::new(bi[l].lo) - f64x4::new(bj[l].lo);
+        if OFFSET {
+            let o = off[k + l];
+            (r - f64x4::new([o.x, o.y, 0.0, 0.0])).to_array()
+        } else {
+            r.to_array()
+        }
+    });
+    let sums: [[Real; 4]; LANES] =
+        std::array::from_fn(|l| (f64x4::new(bi[l].hi) + f64x4::new(bj[l].hi)).to_array());
+    let [rx, ry, _, _] = transpose(diff);
+    let [sum, _, _, _] = transpose(sums);
     let d2 = rx * rx + ry * ry;
     (d2, d2.cmp_lt(sum * sum).move_mask() as usize)
 }

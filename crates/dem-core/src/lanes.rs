@@ -7,12 +7,10 @@
 //! AVX the block is loaded as four vectors and transposed in registers
 //! (eight shuffles), instead of gathering every field lane by lane (four
 //! loads and three inserts per field); the damped step on `pack20k` is 3–4 %
-//! faster on one and on two threads. The kernel's first pass also computes
-//! the separations of four pairs at a time from whole rows
-//! ([`difference_xy`], [`sum_first`]) and moves the touching ones to the
-//! front of the vector ([`compress`]) to store them compacted. The
-//! shuffles only move bits and the row arithmetic is the scalar one, lane
-//! by lane, so every build gives the same numbers.
+//! faster on one and on two threads. The kernel's first pass also moves the
+//! touching pairs of four to the front of a vector ([`compress`]) to store
+//! them compacted. All of this only moves bits, so every build gives the
+//! same numbers.
 
 use wide::f64x4;
 
@@ -81,92 +79,6 @@ fn select_signed_lanes(mask: f64x4, x: f64x4) -> f64x4 {
         .to_array()
         .map(|m| Real::from_bits(((m.to_bits() as i64) >> 63) as u64));
     f64x4::new(full).blend(x, f64x4::ZERO)
-}
-
-/// Lane l of the outputs: the first two fields of row a_l − b_l − (c_l, 0, 0)
-/// (without `c`, of a_l − b_l), each field with the IEEE operations of the
-/// scalar (a − b) − c. With AVX the rows are subtracted whole and only the
-/// two columns are then shuffled out (1–3 % faster on the damped step than
-/// the compiler's field-by-field gather).
-#[inline(always)]
-pub(crate) fn difference_xy(
-    a: [[Real; 4]; 4],
-    b: [[Real; 4]; 4],
-    c: Option<[[Real; 2]; 4]>,
-) -> (f64x4, f64x4) {
-    #[cfg(target_feature = "avx")]
-    {
-        use safe_arch::{m256d, permute2z_m256d, sub_m256d, unpack_hi_m256d, unpack_lo_m256d};
-        let rows: [m256d; 4] = std::array::from_fn(|l| {
-            let r = sub_m256d(m256d::from_array(a[l]), m256d::from_array(b[l]));
-            match c {
-                Some(c) => sub_m256d(r, m256d::from_array([c[l][0], c[l][1], 0.0, 0.0])),
-                None => r,
-            }
-        });
-        let (lo01, lo23) = (
-            unpack_lo_m256d(rows[0], rows[1]),
-            unpack_lo_m256d(rows[2], rows[3]),
-        );
-        let (hi01, hi23) = (
-            unpack_hi_m256d(rows[0], rows[1]),
-            unpack_hi_m256d(rows[2], rows[3]),
-        );
-        let lanes = |m: m256d| f64x4::new(m.to_array());
-        (
-            lanes(permute2z_m256d::<0x20>(lo01, lo23)),
-            lanes(permute2z_m256d::<0x20>(hi01, hi23)),
-        )
-    }
-    #[cfg(not(target_feature = "avx"))]
-    {
-        difference_xy_lanes(a, b, c)
-    }
-}
-
-/// [`difference_xy`] field by field (the portable way).
-#[cfg_attr(target_feature = "avx", allow(dead_code))]
-#[inline(always)]
-fn difference_xy_lanes(
-    a: [[Real; 4]; 4],
-    b: [[Real; 4]; 4],
-    c: Option<[[Real; 2]; 4]>,
-) -> (f64x4, f64x4) {
-    let field = |k: usize| {
-        f64x4::new(std::array::from_fn(|l| {
-            let r = a[l][k] - b[l][k];
-            c.map_or(r, |c| r - c[l][k])
-        }))
-    };
-    (field(0), field(1))
-}
-
-/// Lane l: the first field of row a_l + b_l (rows added whole with AVX, as
-/// in [`difference_xy`]).
-#[inline(always)]
-pub(crate) fn sum_first(a: [[Real; 4]; 4], b: [[Real; 4]; 4]) -> f64x4 {
-    #[cfg(target_feature = "avx")]
-    {
-        use safe_arch::{add_m256d, m256d, permute2z_m256d, unpack_lo_m256d};
-        let rows: [m256d; 4] =
-            std::array::from_fn(|l| add_m256d(m256d::from_array(a[l]), m256d::from_array(b[l])));
-        let (lo01, lo23) = (
-            unpack_lo_m256d(rows[0], rows[1]),
-            unpack_lo_m256d(rows[2], rows[3]),
-        );
-        f64x4::new(permute2z_m256d::<0x20>(lo01, lo23).to_array())
-    }
-    #[cfg(not(target_feature = "avx"))]
-    {
-        sum_first_lanes(a, b)
-    }
-}
-
-/// [`sum_first`] field by field (the portable way).
-#[cfg_attr(target_feature = "avx", allow(dead_code))]
-#[inline(always)]
-fn sum_first_lanes(a: [[Real; 4]; 4], b: [[Real; 4]; 4]) -> f64x4 {
-    f64x4::new(std::array::from_fn(|l| a[l][0] + b[l][0]))
 }
 
 /// For each 4-bit mask, the lanes whose bit is set, in order, then the
@@ -290,35 +202,6 @@ mod tests {
             let mut lanes = compress_lanes(mask);
             lanes.sort_unstable();
             prop_assert_eq!(lanes, [0, 1, 2, 3]);
-        }
-
-        /// The row differences and sums give, lane by lane, the bits of the
-        /// scalar path's vector arithmetic ((r_i − r_j) − h k and R_i + R_j,
-        /// as `glam` computes them), in the build's way and the portable
-        /// one (NaNs compared as NaNs: their payloads are not specified).
-        #[test]
-        fn row_arithmetic_is_the_scalar_one(
-            a in prop::array::uniform4(prop::array::uniform4(prop::num::f64::ANY)),
-            b in prop::array::uniform4(prop::array::uniform4(prop::num::f64::ANY)),
-            c in prop::array::uniform4(prop::array::uniform2(prop::num::f64::ANY)),
-        ) {
-            let canonical = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
-            let lanes = |v: f64x4| v.to_array().map(canonical);
-            let vector = |r: [f64; 4]| glam::DVec2::new(r[0], r[1]);
-            for offset in [None, Some(c)] {
-                let r: [glam::DVec2; 4] = std::array::from_fn(|l| {
-                    let d = vector(a[l]) - vector(b[l]);
-                    offset.map_or(d, |c| d - glam::DVec2::from_array(c[l]))
-                });
-                let expect = (r.map(|v| canonical(v.x)), r.map(|v| canonical(v.y)));
-                let (x, y) = difference_xy(a, b, offset);
-                prop_assert_eq!((lanes(x), lanes(y)), expect);
-                let (px, py) = difference_xy_lanes(a, b, offset);
-                prop_assert_eq!((lanes(px), lanes(py)), expect);
-            }
-            let sum: [u64; 4] = std::array::from_fn(|l| canonical(a[l][0] + b[l][0]));
-            prop_assert_eq!(lanes(sum_first(a, b)), sum);
-            prop_assert_eq!(lanes(sum_first_lanes(a, b)), sum);
         }
 
         /// The select keeps x exactly where the sign bit is set and gives +0
