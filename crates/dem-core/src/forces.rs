@@ -259,7 +259,6 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     d: &[Body],
     off: &[Vector],
 ) -> [LaneOut; LANES] {
-    let lane = |a: &[Real]| f64x4::new([a[t], a[t + 1], a[t + 2], a[t + 3]]);
     #[inline(always)]
     fn gather(f: impl Fn(usize) -> Real) -> f64x4 {
         f64x4::new([f(0), f(1), f(2), f(3)])
@@ -267,7 +266,7 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     let slots: [&ListPair; LANES] = std::array::from_fn(|l| &sub[s.idx[t + l] as usize]);
     let bi: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
     let bj: [&Body; LANES] = std::array::from_fn(|l| &d[slots[l].j() as usize]);
-    let distance = lane(&s.d2).sqrt();
+    let distance = f64x4::new(std::array::from_fn(|l| s.d2[t + l])).sqrt();
     let inv = f64x4::ONE / distance;
     // The lanes of the disks' and the pairs' fields, as 4 × 4 transposes;
     // the separation and the radii sum are recomputed from them (with the
