@@ -269,17 +269,11 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     let distance = f64x4::new(std::array::from_fn(|l| s.d2[t + l])).sqrt();
     let inv = f64x4::ONE / distance;
     // The lanes of the disks' and the pairs' fields, as 4 × 4 transposes;
-    // the separation and the radii sum are recomputed from them (with the
-    // operations of pass 1) rather than kept in the scratch.
-    let [x_i, y_i, vxi, vyi] = transpose(bi.map(|b| b.lo));
-    let [x_j, y_j, vxj, vyj] = transpose(bj.map(|b| b.lo));
+    // the separation and the radii sum are recomputed from them (as in
+    // pass 1) rather than kept in the scratch.
+    let [rx, ry, vx, vy] = differences::<OFFSET>(bi, bj, |l| off[s.idx[t + l] as usize]);
     let [ri, wi, dthi, _] = transpose(bi.map(|b| b.hi));
     let [rj, wj, dthj, _] = transpose(bj.map(|b| b.hi));
-    let (mut rx, mut ry) = (x_i - x_j, y_i - y_j);
-    if OFFSET {
-        rx -= gather(|l| off[s.idx[t + l] as usize].x);
-        ry -= gather(|l| off[s.idx[t + l] as usize].y);
-    }
     let sum = ri + rj;
     let nx = rx * inv;
     let ny = ry * inv;
@@ -309,7 +303,6 @@ fn law_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     let inc = distance * angle - (lever_i * dthi + lever_j * dthj);
     let mut xi = select_signed(was_touching, xi_prev + inc);
     let (vn, vt, m) = if DAMPED {
-        let (vx, vy) = (vxi - vxj, vyi - vyj);
         let vn = vx * nx + vy * ny;
         // v·t with t = (−n_y, n_x): (−v_x n_y) + v_y n_x = v_y n_x − v_x n_y.
         let vt = (vy * nx - vx * ny) - (lever_i * wi + lever_j * wj);
@@ -541,25 +534,36 @@ fn squared_separations<const OFFSET: bool>(
     let pair: [&ListPair; LANES] = std::array::from_fn(|l| &quad[l]);
     let bi = pair.map(|p| &d[p.i as usize]);
     let bj = pair.map(|p| &d[p.j() as usize]);
-    // Rows (x, y, v_x, v_y)_i − (…)_j − (h k, 0, 0) and (R, ω, Δθ, 0)_i + (…)_j
-    // computed whole (written field by field, the compiler gathers the
-    // fields one by one: 1–3 % slower), of which the transposes keep the
-    // first lanes.
-    let diff: [[Real; 4]; LANES] = std::array::from_fn(|l| {
+    let [rx, ry, _, _] = differences::<OFFSET>(bi, bj, |l| off[k + l]);
+    // (R, ω, Δθ, 0)_i + (…)_j added whole, as in `differences`.
+    let sums: [[Real; 4]; LANES] =
+        std::array::from_fn(|l| (f64x4::new(bi[l].hi) + f64x4::new(bj[l].hi)).to_array());
+    let [sum, _, _, _] = transpose(sums);
+    let d2 = rx * rx + ry * ry;
+    (d2, d2.cmp_lt(sum * sum).move_mask() as usize)
+}
+
+/// The lanes (r_x, r_y, v_x, v_y) of four pairs: r_ij = r_i − r_j − h k
+/// with the operations of [`separation`] (lattice vector h k of lane l:
+/// `offset(l)`, used only with `OFFSET`) and v_ij = v_i − v_j. The rows
+/// (x, y, v_x, v_y)_i − (…)_j are subtracted whole, then transposed: written
+/// field by field, the compiler gathered the fields one by one (1–3 % slower).
+#[inline(always)]
+fn differences<const OFFSET: bool>(
+    bi: [&Body; LANES],
+    bj: [&Body; LANES],
+    offset: impl Fn(usize) -> Vector,
+) -> [f64x4; 4] {
+    let rows: [[Real; 4]; LANES] = std::array::from_fn(|l| {
         let r = f64x4::new(bi[l].lo) - f64x4::new(bj[l].lo);
         if OFFSET {
-            let o = off[k + l];
+            let o = offset(l);
             (r - f64x4::new([o.x, o.y, 0.0, 0.0])).to_array()
         } else {
             r.to_array()
         }
     });
-    let sums: [[Real; 4]; LANES] =
-        std::array::from_fn(|l| (f64x4::new(bi[l].hi) + f64x4::new(bj[l].hi)).to_array());
-    let [rx, ry, _, _] = transpose(diff);
-    let [sum, _, _, _] = transpose(sums);
-    let d2 = rx * rx + ry * ry;
-    (d2, d2.cmp_lt(sum * sum).move_mask() as usize)
+    transpose(rows)
 }
 
 /// One independent unit of phase 1.
