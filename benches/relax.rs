@@ -1,7 +1,7 @@
 //! Quasi-static step relaxation: iterations and wall time of FIRE for one
 //! compression step (dφ/φ = 1e-3) and one pure-shear step (x scaled by
 //! 1 + 1e-3, y by 1/(1 + 1e-3)) from a relaxed packing, at N = 2 000 and
-//! N = 20 000 (the LAMMPS packings of `shared/data/lammps`), on one and two
+//! N = 20 000 (the LAMMPS packings shipped in `benches/data` and dem-core's `tests/data`), on one and two
 //! threads.
 //!
 //! Run: `cargo bench --bench relax` (prints a table; not a criterion bench,

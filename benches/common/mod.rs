@@ -5,11 +5,16 @@ use std::path::{Path, PathBuf};
 use dem_core::lammps::read_data_file;
 use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
 
-/// A file of `shared/data/lammps`.
+/// A LAMMPS packing shipped with the repository: `pack20k.data` in
+/// `benches/data`, `pack2k.data` in dem-core's `tests/data`.
 pub fn lammps_file(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/lammps")
-        .join(name)
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bench = root.join("benches/data").join(name);
+    if bench.exists() {
+        bench
+    } else {
+        root.join("crates/dem-core/tests/data").join(name)
+    }
 }
 
 /// `pack20k.data` (20 000 disks, φ = 0.85) with the contact law of the

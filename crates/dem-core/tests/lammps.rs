@@ -5,15 +5,16 @@ use std::path::{Path, PathBuf};
 use dem_core::lammps::{format_data, parse_data, read_data_file, write_data_file};
 use dem_core::{ContactParams, CoreError, Dashpots, System};
 
-fn shared(name: &str) -> PathBuf {
+/// A packing shipped with the tests (`tests/data`, written by LAMMPS).
+fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/lammps")
+        .join("tests/data")
         .join(name)
 }
 
 #[test]
 fn reads_the_lammps_packing() {
-    let d = read_data_file(shared("pack2k.data")).unwrap();
+    let d = read_data_file(data("pack2k.data")).unwrap();
     assert_eq!(d.particles.len(), 2000);
     assert!((d.cell.lx() - 86.5318834924312).abs() < 1e-12);
     let r = d.particles.radii();
@@ -28,7 +29,7 @@ fn reads_the_lammps_packing() {
 
 #[test]
 fn round_trip_is_exact() {
-    let d = read_data_file(shared("pack2k.data")).unwrap();
+    let d = read_data_file(data("pack2k.data")).unwrap();
     let dir = std::env::temp_dir().join(format!("softshear-lammps-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("out.data");

@@ -1,0 +1,199 @@
+//! The repository stands alone: no source file refers to a path outside it.
+//!
+//! A bare clone must build, test and bench, so no test, bench, example or
+//! build file may read the steering directory beside the repository or any
+//! other path above the repository root. The one exception is `.ci/run`,
+//! which may start a test *service* from the tools directory beside the
+//! repository (tests that need the service say why they skip without it).
+
+use std::path::{Component, Path, PathBuf};
+
+/// Directories that hold no sources of the repository.
+const SKIPPED_DIRS: [&str; 4] = ["target", ".git", "out", "node_modules"];
+
+/// Extensions of the files that are checked.
+const CHECKED_EXTENSIONS: [&str; 5] = ["rs", "toml", "sh", "md", "py"];
+
+fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn source_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let mut entries: Vec<_> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("directory entry").path())
+        .collect();
+    entries.sort();
+    for p in entries {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if p.is_dir() {
+            if !SKIPPED_DIRS.contains(&name) {
+                source_files(&p, out);
+            }
+        } else {
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+            let is_ci_script = p.parent().and_then(|d| d.file_name()) == Some(".ci".as_ref());
+            if CHECKED_EXTENSIONS.contains(&ext) || is_ci_script {
+                out.push(p);
+            }
+        }
+    }
+}
+
+/// The package root of `file`: `env!("CARGO_MANIFEST_DIR")`-relative
+/// paths resolve against it (`include_bytes!` and `include_str!` paths
+/// against the file's own directory).
+fn package_dir(file: &Path, root: &Path) -> PathBuf {
+    let mut dir = file.parent().expect("a file has a parent");
+    loop {
+        if dir.join("Cargo.toml").exists() || dir == root {
+            return dir.to_path_buf();
+        }
+        dir = dir.parent().expect("inside the repository");
+    }
+}
+
+/// Lexical normalisation (no file-system access): whether `base/rel` stays
+/// inside `root`.
+fn stays_inside(base: &Path, rel: &str, root: &Path) -> bool {
+    let mut p = base.to_path_buf();
+    for c in Path::new(rel).components() {
+        match c {
+            Component::ParentDir => {
+                p.pop();
+            }
+            Component::Normal(x) => p.push(x),
+            _ => {}
+        }
+    }
+    p.starts_with(root)
+}
+
+/// Every run of parent-directory segments in `line` with what follows it up to a
+/// quote, space or bracket.
+fn parent_paths(line: &str) -> Vec<&str> {
+    let up = ["..", "/"].concat();
+    let up = up.as_str();
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(i) = line[from..].find(up) {
+        let start = from + i;
+        // Only where a path starts: not the tail of `a/../b` already taken.
+        let prev = line[..start].chars().last();
+        let end = line[start..]
+            .find(|c: char| c == '"' || c == '\'' || c == '`' || c.is_whitespace() || c == ')')
+            .map_or(line.len(), |e| start + e);
+        if prev != Some('.') && prev != Some('/') {
+            out.push(&line[start..end]);
+        }
+        from = end.max(start + up.len());
+    }
+    out
+}
+
+/// What is wrong with `file`, as `path:line: reason`.
+fn violations(file: &Path, root: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(file) else {
+        return Vec::new(); // binary
+    };
+    let rel = file.strip_prefix(root).unwrap_or(file);
+    let is_ci = rel.starts_with(".ci");
+    // Spelled in pieces so that this file does not match itself.
+    let steering = ["..", "/shared"].concat();
+    let steering_data = ["shared", "/data/"].concat();
+    let service = [steering.as_str(), "/tools/"].concat();
+    let absolute = [["/wo", "rk/"].concat(), ["/ho", "me/"].concat()];
+    let package = package_dir(file, root);
+    let here = file.parent().expect("a file has a parent");
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let at = format!("{}:{}", rel.display(), k + 1);
+        let mut bad = |why: String| out.push(format!("{at}: {why}: {}", line.trim()));
+        if line.contains(&steering) && !(is_ci && line.contains(&service)) {
+            bad("refers to the steering directory beside the repository".into());
+        } else if line.contains(&steering_data) {
+            bad("refers to the steering data directory".into());
+        }
+        // An absolute path that starts a string or a word.
+        for a in &absolute {
+            if line.contains(&format!("\"{a}")) || line.contains(&format!(" {a}")) {
+                bad(format!("absolute path under {a}"));
+            }
+        }
+        if rel.extension().is_some_and(|e| e == "rs") {
+            let base = if line.contains("include_") {
+                here
+            } else {
+                package.as_path()
+            };
+            for p in parent_paths(line) {
+                if !stays_inside(base, p, root) {
+                    bad(format!("`{p}` leaves the repository"));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn no_source_file_refers_outside_the_repository() {
+    let root = repo_root();
+    let mut files = Vec::new();
+    source_files(&root, &mut files);
+    assert!(
+        files.iter().any(|f| f.ends_with("src/lib.rs")),
+        "the walk found the sources"
+    );
+    let bad: Vec<String> = files.iter().flat_map(|f| violations(f, &root)).collect();
+    assert!(
+        bad.is_empty(),
+        "paths outside the repository:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn the_check_catches_what_it_should() {
+    let root = repo_root();
+    let dir = root.join("target").join("self-contained-check");
+    std::fs::create_dir_all(&dir).unwrap();
+    let probe = dir.join("probe.rs");
+    let steering = ["..", "/shared"].concat();
+    let up = ["..", "/"].concat();
+    let text = format!(
+        "let a = Path::new(env!(\"CARGO_MANIFEST_DIR\")).join(\"{steering}/data/x\");\n\
+         let b = Path::new(env!(\"CARGO_MANIFEST_DIR\")).join(\"{up}{up}{up}elsewhere/y\");\n\
+         let c = Path::new(env!(\"CARGO_MANIFEST_DIR\")).join(\"tests/data/z\");\n\
+         static F: &[u8] = include_bytes!(\"{up}{up}{up}{up}font.ttf\");\n\
+         static G: &[u8] = include_bytes!(\"{up}{up}assets/font.ttf\");\n"
+    );
+    std::fs::write(&probe, text).unwrap();
+    let v = violations(&probe, &root);
+    std::fs::remove_file(&probe).unwrap();
+    assert!(v.iter().any(|m| m.contains(":1:")), "{v:?}");
+    assert!(
+        v.iter().any(|m| m.contains(":2:") && m.contains("leaves")),
+        "{v:?}"
+    );
+    assert!(
+        v.iter().any(|m| m.contains(":4:") && m.contains("leaves")),
+        "{v:?}"
+    );
+    assert!(
+        !v.iter().any(|m| m.contains(":3:") || m.contains(":5:")),
+        "{v:?}"
+    );
+}
+
+#[test]
+fn shipped_packings_are_in_the_repository() {
+    let root = repo_root();
+    for p in [
+        "crates/dem-core/tests/data/pack2k.data",
+        "benches/data/pack20k.data",
+    ] {
+        let meta = std::fs::metadata(root.join(p)).unwrap_or_else(|e| panic!("{p}: {e}"));
+        assert!(meta.len() > 100_000, "{p} is {} bytes", meta.len());
+    }
+}
