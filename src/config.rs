@@ -8,6 +8,7 @@ use crate::{Error, PackingParams, Result};
 
 /// Which relaxer brings every quasi-static step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum RelaxerChoice {
     /// FIRE 2.0 over translations and rotations (default).
     Fire(FireParams),
@@ -36,6 +37,7 @@ impl RelaxerChoice {
 /// Isotropic compression: rescale positions (radii fixed) and relax, with an
 /// adaptive step, until the mean overlap reaches its target.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CompressionParams {
     /// Target mean normal overlap ⟨δ⟩/r̄. Default 1e-2 (so ⟨f_n⟩ ≈ 1e-2 k_n r̄;
     /// the literature uses 1e-4 to 1e-2, the paper does not say). Much
@@ -68,6 +70,7 @@ impl Default for CompressionParams {
 /// Quasi-static pure shear at constant area: γ = k Δγ for k = 0, 1, …, up to
 /// γ_max, with a = L_y/L_x = √(1 + γ²) − γ.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ShearParams {
     /// Largest strain γ_max. Default 0.03 (the saturated regime γ ≳ 0.01 is
     /// covered twice over).
@@ -94,6 +97,7 @@ impl ShearParams {
 
 /// Everything that determines a run: a run is a pure function of it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RunConfig {
     /// The initial random packing (N, seed, radii, starting φ).
     pub packing: PackingParams,
@@ -128,6 +132,40 @@ impl RunConfig {
         let mut c = RunConfig::default();
         c.packing.n = 20_000;
         c
+    }
+
+    /// Reads a configuration file: TOML (`.toml`) or JSON (any other
+    /// extension, e.g. the `config.json` a run writes, which reproduces
+    /// that run bit for bit). Missing keys take their defaults; an unknown
+    /// key or a value of the wrong type is an error naming the key.
+    ///
+    /// ```
+    /// let dir = std::env::temp_dir().join(format!("softshear-doc-config-{}", std::process::id()));
+    /// std::fs::create_dir_all(&dir).unwrap();
+    /// let path = dir.join("run.toml");
+    /// std::fs::write(&path, "[packing]\nn = 500\n[contact]\nmu = 0.3\n").unwrap();
+    /// let c = softshear::RunConfig::from_file(&path).unwrap();
+    /// assert_eq!((c.packing.n, c.contact.mu, c.contact.kt_ratio), (500, 0.3, 0.5));
+    /// std::fs::write(&path, "[packing]\nN = 500\n").unwrap();
+    /// let e = softshear::RunConfig::from_file(&path).unwrap_err().to_string();
+    /// assert!(e.contains("unknown field `N`"), "{e}");
+    /// # std::fs::remove_dir_all(&dir).unwrap();
+    /// ```
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<RunConfig> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let is_toml = path.extension().is_some_and(|e| e == "toml");
+        let parsed = if is_toml {
+            toml::from_str::<RunConfig>(&text).map_err(|e| e.to_string())
+        } else {
+            serde_json::from_str::<RunConfig>(&text).map_err(|e| e.to_string())
+        };
+        let config = parsed.map_err(|message| Error::ConfigFile {
+            path: path.to_path_buf(),
+            message: message.trim_end().to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
     }
 
     /// Checks the values that the lower crates do not check themselves.

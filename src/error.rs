@@ -38,6 +38,53 @@ pub enum Error {
         /// What differs.
         what: String,
     },
+    /// A configuration or sweep-spec file could not be read: the message
+    /// names the key (unknown, missing or of the wrong type) and where.
+    #[error("{path}: {message}")]
+    ConfigFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the key and its position.
+        message: String,
+    },
+    /// A sweep spec is invalid.
+    #[error("{path}: `{field}`: {message}")]
+    SweepSpec {
+        /// The spec file.
+        path: PathBuf,
+        /// The field of the spec (e.g. `axes[1].values`).
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A sweep directory cannot be used as asked.
+    #[error("{dir}: {message}")]
+    Sweep {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A task index outside the sweep.
+    #[error("{dir}: task {index} does not exist (the sweep has tasks 0 to {last})", last = .tasks.saturating_sub(1))]
+    TaskIndex {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// The requested index.
+        index: usize,
+        /// Number of tasks.
+        tasks: usize,
+    },
+    /// Another process holds the output directory.
+    #[error("{dir}: in use by {holder}; if that process is gone, delete {lock}")]
+    Locked {
+        /// The directory.
+        dir: PathBuf,
+        /// Who holds the lock (host, pid, start time, Slurm job).
+        holder: String,
+        /// The lock file.
+        lock: PathBuf,
+    },
     /// A stored file is corrupt or of an unknown format version.
     #[error("{path}: {message}")]
     Store {

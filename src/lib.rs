@@ -23,6 +23,8 @@ pub use dem_relax;
 pub use forcestat;
 
 pub mod analysis;
+#[cfg(feature = "cli")]
+pub mod cli;
 mod config;
 pub mod ensemble;
 mod error;
@@ -31,6 +33,7 @@ mod packing;
 pub mod protocol;
 pub mod report;
 pub mod store;
+pub mod sweep;
 pub mod tables;
 
 pub use analysis::{AnalysisOptions, RunAnalysis, StateAnalysis, analyse_run, analyse_state};

@@ -10,6 +10,7 @@ use crate::{Error, Result};
 
 /// How the initial packing is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PackingParams {
     /// Number of disks. Default 10 000: ≈ 16 000 contacts per state,
     /// ≈ 1 400 per 15° bin, enough for the per-bin fits; the whole protocol

@@ -193,12 +193,23 @@ pub fn run(
 ) -> Result<usize> {
     config.validate()?;
     let store = RunDir::new(dir.as_ref());
+    let _lock = store.lock()?;
+    run_locked(config, &store, obs)
+}
+
+/// [`run`] into a directory this process has locked.
+pub(crate) fn run_locked(
+    config: &RunConfig,
+    store: &RunDir,
+    obs: &mut dyn Observer,
+) -> Result<usize> {
+    config.validate()?;
     store.claim(config)?;
     let total = config.shear.steps() + 1;
     let stored = store.stored_states()?;
     let mut snap = match stored.last() {
         Some(&k) => store.load_state(k)?,
-        None => match compress(config, &store, obs)? {
+        None => match compress(config, store, obs)? {
             Some(s) => s,
             None => return Ok(0),
         },

@@ -260,3 +260,158 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> S
         _ => format!("{}: stored {a}, requested {b}", at.trim_start_matches('.')),
     }
 }
+
+/// Who holds a run directory: written into its `run.lock`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LockHolder {
+    /// Host name of the holding process.
+    pub host: String,
+    /// Its process id.
+    pub pid: u32,
+    /// When it took the lock, seconds since the Unix epoch.
+    pub since: u64,
+    /// `SLURM_JOB_ID` (and `_ARRAY_TASK_ID`) if it ran under Slurm.
+    pub slurm_job: Option<String>,
+}
+
+impl LockHolder {
+    fn this_process() -> LockHolder {
+        let job = std::env::var("SLURM_JOB_ID").ok().map(|j| {
+            match std::env::var("SLURM_ARRAY_TASK_ID") {
+                Ok(t) => format!("{j}_{t}"),
+                Err(_) => j,
+            }
+        });
+        LockHolder {
+            host: host_name(),
+            pid: std::process::id(),
+            since: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+            slurm_job: job,
+        }
+    }
+
+    /// Whether the holder is known to be gone: it ran on this host and its
+    /// process no longer exists (checked through `/proc`, so only on
+    /// Linux; elsewhere, and for other hosts, a holder counts as alive).
+    pub fn is_stale(&self) -> bool {
+        cfg!(target_os = "linux")
+            && self.host == host_name()
+            && !Path::new(&format!("/proc/{}", self.pid)).exists()
+    }
+}
+
+impl std::fmt::Display for LockHolder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "pid {} on {} since {}", self.pid, self.host, self.since)?;
+        if let Some(job) = &self.slurm_job {
+            write!(f, " (Slurm job {job})")?;
+        }
+        Ok(())
+    }
+}
+
+/// The host name (`/proc/sys/kernel/hostname`, `HOSTNAME`, or `unknown`).
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// The state of a run directory's lock.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LockState {
+    /// No process holds it.
+    Free,
+    /// A live (or not checkable) process holds it.
+    Held(LockHolder),
+    /// The holder ran on this host and is gone (killed): the next run
+    /// takes the lock over.
+    Stale(LockHolder),
+}
+
+/// Exclusive use of a run directory; released when dropped.
+#[derive(Debug)]
+pub struct RunLock {
+    path: PathBuf,
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+impl RunDir {
+    /// `run.lock`.
+    pub fn lock_path(&self) -> PathBuf {
+        self.root.join("run.lock")
+    }
+
+    /// Who holds the directory, if anyone.
+    pub fn lock_state(&self) -> LockState {
+        let Ok(text) = std::fs::read_to_string(self.lock_path()) else {
+            return LockState::Free;
+        };
+        match serde_json::from_str::<LockHolder>(&text) {
+            Ok(h) if h.is_stale() => LockState::Stale(h),
+            Ok(h) => LockState::Held(h),
+            // Being written right now (created, not yet filled) or foreign.
+            Err(_) => LockState::Held(LockHolder {
+                host: "unknown".into(),
+                pid: 0,
+                since: 0,
+                slurm_job: None,
+            }),
+        }
+    }
+
+    /// Takes the directory for this process (creating it): fails with
+    /// [`Error::Locked`] while another live process holds it, takes over a
+    /// stale lock (holder gone from this host).
+    pub fn lock(&self) -> Result<RunLock> {
+        use std::io::Write;
+        std::fs::create_dir_all(&self.root).map_err(|e| Error::io(&self.root, e))?;
+        let path = self.lock_path();
+        let text = serde_json::to_string(&LockHolder::this_process()).expect("lock serialises");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    f.write_all(text.as_bytes())
+                        .and_then(|()| f.sync_all())
+                        .map_err(|e| Error::io(&path, e))?;
+                    return Ok(RunLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    match self.lock_state() {
+                        LockState::Stale(_) => {
+                            let _ = std::fs::remove_file(&path);
+                        }
+                        LockState::Held(holder) => {
+                            return Err(Error::Locked {
+                                dir: self.root.clone(),
+                                holder: holder.to_string(),
+                                lock: path,
+                            });
+                        }
+                        LockState::Free => {}
+                    }
+                }
+                Err(e) => return Err(Error::io(&path, e)),
+            }
+        }
+        Err(Error::Locked {
+            dir: self.root.clone(),
+            holder: "a process that keeps retaking it".into(),
+            lock: path,
+        })
+    }
+}

@@ -7,7 +7,7 @@ use crate::analysis::{RunAnalysis, StateAnalysis};
 use crate::{Result, Snapshot};
 
 /// Colours (the usual ten-colour cycle, minus the greys).
-const C: [Rgb; 8] = [
+pub(crate) const C: [Rgb; 8] = [
     [31, 119, 180],
     [214, 39, 40],
     [44, 160, 44],
@@ -28,7 +28,7 @@ pub(crate) const PAPER_STRESS_RATIO: (f64, f64) = (0.167, 0.005);
 /// The paper's a_b fit, m tanh(nγ).
 pub(crate) const PAPER_AB: (f64, f64) = (0.51, 124.5);
 
-fn panel(area: [f64; 4], title: impl Into<String>, x: Axis, y: Axis) -> Panel {
+pub(crate) fn panel(area: [f64; 4], title: impl Into<String>, x: Axis, y: Axis) -> Panel {
     Panel {
         area,
         title: title.into(),

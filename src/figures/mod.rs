@@ -20,6 +20,7 @@
 
 mod build;
 mod render;
+mod sweep;
 
 use std::path::{Path, PathBuf};
 
@@ -32,6 +33,7 @@ pub use build::{
     fig7_ft, force_network,
 };
 pub use render::{render_png, render_svg};
+pub use sweep::sweep_axis;
 
 /// A colour, RGB.
 pub type Rgb = [u8; 3];

@@ -32,6 +32,7 @@ use crate::math::{Real, Vector, perp};
 
 /// Parameters of the contact law. Units: r̄ = 1, k_n = 1, density 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ContactParams {
     /// Normal stiffness k_n. Default 1.
     pub kn: Real,

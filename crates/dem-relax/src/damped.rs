@@ -11,6 +11,7 @@ use crate::{RelaxError, RelaxReport, Residuals, StopReason};
 
 /// Parameters of the damped-dynamics relaxer.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DampedParams {
     /// Convergence tolerance (as FIRE's). Default 1e-8.
     pub tolerance: Real,

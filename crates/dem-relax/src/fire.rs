@@ -59,6 +59,7 @@ pub enum Mixing {
 /// Parameters of FIRE 2.0. Defaults were measured on 2 000- and
 /// 20 000-disk packings with the paper's contact law (see docs/).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FireParams {
     /// Convergence tolerance on both residuals (max |F|/⟨f_n⟩ and
     /// max |T|/R/⟨f_n⟩). Default 1e-8.

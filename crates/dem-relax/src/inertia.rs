@@ -46,6 +46,7 @@ pub const MASS_REFRESH_INTERVAL: usize = 10;
 
 /// Which inertia FIRE integrates with, and the Δt_max rule that goes with it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum FireInertia {
     /// The disks' own mass m and moment of inertia I = m r²/2, with
     /// Δt_max = c √(m_min/k_max), k_max = max(k_n, 2 k_t): the scale of a

@@ -1,0 +1,230 @@
+//! `softshear run` (and `examples/pure_shear.rs`): one run of the protocol,
+//! configured by an optional file and flags that override it.
+
+use std::path::{Path, PathBuf};
+
+use clap::parser::ValueSource;
+use clap::{ArgMatches, Args, ValueEnum};
+
+use super::progress::Bars;
+use crate::dem_relax::{DampedParams, FireInertia, FireParams};
+use crate::{RelaxerChoice, RunConfig};
+
+/// Which relaxer brings every step to force balance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RelaxerKind {
+    /// FIRE 2.0 over translations and rotations.
+    Fire,
+    /// Damped dynamics (for cross-checks; much slower).
+    Damped,
+}
+
+/// FIRE's inertia.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InertiaKind {
+    /// Stiffness-scaled masses (fastest).
+    Stiffness,
+    /// The disks' own masses (α_start 0.25, as the FIRE before the
+    /// stiffness-scaled default).
+    Own,
+}
+
+/// The options of one run. A flag given on the command line overrides the
+/// configuration file; the defaults shown are those of [`RunConfig`].
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    /// Configuration file (TOML, or JSON such as a run's own config.json):
+    /// missing keys take the defaults, unknown keys are an error.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Number of disks [default: 10000, or 20000 with --paper].
+    #[arg(short = 'n', long)]
+    pub n: Option<usize>,
+    /// The paper's size: 20 000 disks.
+    #[arg(long)]
+    pub paper: bool,
+    /// Seed of the random packing.
+    #[arg(long, default_value_t = RunConfig::default().packing.seed)]
+    pub seed: u64,
+    /// Friction coefficient μ.
+    #[arg(long, default_value_t = RunConfig::default().contact.mu)]
+    pub mu: f64,
+    /// Stiffness ratio k_t/k_n.
+    #[arg(long, default_value_t = RunConfig::default().contact.kt_ratio)]
+    pub kt_ratio: f64,
+    /// Normal contact damping γ_n (γ_t = γ_n/2); used by the damped relaxer only.
+    #[arg(long, default_value_t = RunConfig::default().contact.gamma_n)]
+    pub damping: f64,
+    /// Target mean overlap ⟨δ⟩/r̄ of the compression.
+    #[arg(long, default_value_t = RunConfig::default().compression.target_overlap)]
+    pub target_overlap: f64,
+    /// Largest shear strain γ_max.
+    #[arg(long, default_value_t = RunConfig::default().shear.gamma_max)]
+    pub gamma_max: f64,
+    /// Shear strain step Δγ.
+    #[arg(long, default_value_t = RunConfig::default().shear.dgamma)]
+    pub dgamma: f64,
+    /// Force-balance tolerance (max |F| and |T|/R relative to ⟨f_n⟩).
+    #[arg(long, default_value_t = RunConfig::default().relaxer.tolerance())]
+    pub tolerance: f64,
+    /// Relaxer.
+    #[arg(long, value_enum, default_value_t = RelaxerKind::Fire)]
+    pub relaxer: RelaxerKind,
+    /// FIRE's inertia.
+    #[arg(long, value_enum, default_value_t = InertiaKind::Stiffness)]
+    pub fire_inertia: InertiaKind,
+    /// Worker threads (0 = all cores). Results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Output directory [default: out/pure_shear_N<n>_s<seed>].
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    /// Skip the simulation: analyse the states already in the output
+    /// directory (with the configuration stored there).
+    #[arg(long)]
+    pub analyse_only: bool,
+}
+
+/// Whether the user gave argument `id` (not its default).
+fn given(m: &ArgMatches, id: &str) -> bool {
+    matches!(
+        m.value_source(id),
+        Some(ValueSource::CommandLine | ValueSource::EnvVariable)
+    )
+}
+
+impl RunArgs {
+    /// The configuration: the file (or the defaults), `--paper`, then every
+    /// flag given in `m` (the matches these arguments were parsed from).
+    pub fn config(&self, m: &ArgMatches) -> crate::Result<RunConfig> {
+        let mut c = match &self.config {
+            Some(path) => RunConfig::from_file(path)?,
+            None => RunConfig::default(),
+        };
+        if self.paper {
+            c.packing.n = RunConfig::paper().packing.n;
+        }
+        if let Some(n) = self.n {
+            c.packing.n = n;
+        }
+        if given(m, "seed") {
+            c.packing.seed = self.seed;
+        }
+        if given(m, "mu") {
+            c.contact.mu = self.mu;
+        }
+        if given(m, "kt_ratio") {
+            c.contact.kt_ratio = self.kt_ratio;
+        }
+        if given(m, "damping") {
+            c.contact.gamma_n = self.damping;
+            c.contact.gamma_t = 0.5 * self.damping;
+        }
+        if given(m, "target_overlap") {
+            c.compression.target_overlap = self.target_overlap;
+        }
+        if given(m, "gamma_max") {
+            c.shear.gamma_max = self.gamma_max;
+        }
+        if given(m, "dgamma") {
+            c.shear.dgamma = self.dgamma;
+        }
+        if given(m, "relaxer") || given(m, "fire_inertia") {
+            let kind = if given(m, "relaxer") {
+                self.relaxer
+            } else {
+                match c.relaxer {
+                    RelaxerChoice::Fire(_) => RelaxerKind::Fire,
+                    RelaxerChoice::Damped(_) => RelaxerKind::Damped,
+                }
+            };
+            c.relaxer = match (kind, c.relaxer) {
+                (RelaxerKind::Fire, RelaxerChoice::Fire(p)) => RelaxerChoice::Fire(p),
+                (RelaxerKind::Fire, _) => RelaxerChoice::Fire(FireParams::default()),
+                (RelaxerKind::Damped, RelaxerChoice::Damped(p)) => RelaxerChoice::Damped(p),
+                (RelaxerKind::Damped, _) => RelaxerChoice::Damped(DampedParams::default()),
+            };
+            if let (true, RelaxerChoice::Fire(p)) = (given(m, "fire_inertia"), &mut c.relaxer) {
+                let tolerance = p.tolerance;
+                *p = match self.fire_inertia {
+                    InertiaKind::Stiffness => FireParams::default(),
+                    // α_start 0.25 as before the stiffness-scaled default:
+                    // `own` reproduces the runs of that FIRE.
+                    InertiaKind::Own => FireParams {
+                        inertia: FireInertia::PHYSICAL,
+                        alpha_start: 0.25,
+                        ..FireParams::default()
+                    },
+                };
+                p.tolerance = tolerance;
+            }
+        }
+        if given(m, "tolerance") {
+            c.relaxer.set_tolerance(self.tolerance);
+        }
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// The output directory for `config`.
+    pub fn out_dir(&self, config: &RunConfig) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| {
+            PathBuf::from(format!(
+                "out/pure_shear_N{}_s{}",
+                config.packing.n, config.packing.seed
+            ))
+        })
+    }
+}
+
+/// Runs (or resumes) the protocol as `args` say, then analyses it and
+/// writes the tables, figures and report; prints progress.
+pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error::Error>> {
+    let mut config = args.config(m)?;
+    let out = args.out_dir(&config);
+    if args.analyse_only {
+        config = RunConfig::from_file(crate::RunDir::new(&out).config_path())?;
+    }
+    // The run executes on a pool thread, so that parallel loops split or
+    // run inline without waking threads from outside the pool.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()?;
+    println!(
+        "softshear pure shear: {} disks, seed {}, output {}",
+        config.packing.n,
+        config.packing.seed,
+        out.display()
+    );
+    let start = std::time::Instant::now();
+    if !args.analyse_only {
+        let mut bars = Bars::default();
+        let n = pool.install(|| crate::run(&config, &out, &mut bars))?;
+        bars.finish();
+        println!(
+            "{n} states in {} ({:.1} s)",
+            out.display(),
+            start.elapsed().as_secs_f64()
+        );
+    }
+    analyse(&pool, &out)
+}
+
+fn analyse(pool: &rayon::ThreadPool, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let t = std::time::Instant::now();
+    let analysis = pool.install(|| crate::analyse_run(out, &crate::AnalysisOptions::default()))?;
+    let written = crate::write_report(out, &analysis)?;
+    println!(
+        "analysis: {} tables in {} ({:.1} s)",
+        written.tables.len(),
+        out.join("analysis").display(),
+        t.elapsed().as_secs_f64()
+    );
+    println!(
+        "report: {} ({} figures in {})",
+        written.report.display(),
+        written.figures.len(),
+        out.join("figures").display()
+    );
+    Ok(())
+}

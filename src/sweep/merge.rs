@@ -1,0 +1,239 @@
+//! Pooling the finished tasks of a sweep: one row per run, one row per
+//! point with seed-to-seed errors, a summary and one figure per axis.
+//!
+//! The error of a point is the seed-to-seed standard error of the runs' own
+//! fits, σ = √(Σ_s (q_s − q̄)² / (S (S − 1))) over its S finished seeds, not
+//! the error of a fit to pooled curves (which ignores how much packings
+//! differ and understates the scatter).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::numbers::RunNumbers;
+use super::plan::SweepPlan;
+use super::task::{TaskDir, TaskResult, TaskStatus};
+use crate::ensemble::MeanError;
+use crate::store::write_atomic;
+use crate::{Error, Result};
+
+/// Pooled numbers of one point of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointSummary {
+    /// Index of the point.
+    pub point: usize,
+    /// Its axis values, in the spec's order.
+    pub values: Vec<Value>,
+    /// Seeds planned.
+    pub seeds_planned: usize,
+    /// Seeds finished.
+    pub seeds_done: usize,
+    /// Mean and seed-to-seed standard error of every number, in the order of
+    /// [`RunNumbers::COLUMNS`] (NaN as `null`: no finished seed, or one).
+    pub numbers: Vec<PooledNumber>,
+}
+
+/// Mean and seed-to-seed standard error of one number at one point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PooledNumber {
+    /// Which number ([`RunNumbers::COLUMNS`]).
+    pub name: String,
+    /// Mean over the finished seeds (`null`: none).
+    pub mean: Option<f64>,
+    /// Standard error of the mean (`null`: fewer than two seeds).
+    pub error: Option<f64>,
+}
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MergeSummary {
+    /// Tasks planned.
+    pub tasks: usize,
+    /// Tasks finished and pooled.
+    pub done: usize,
+    /// Tasks not finished (not started, interrupted, running or failed).
+    pub missing: Vec<usize>,
+    /// Of those, the ones whose last attempt failed.
+    pub failed: Vec<usize>,
+    /// The swept fields.
+    pub axes: Vec<String>,
+    /// Every point.
+    pub points: Vec<PointSummary>,
+}
+
+/// The files a merge wrote, and what it pooled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergeReport {
+    /// The summary (also in `merged/summary.json`).
+    pub summary: MergeSummary,
+    /// Every file written.
+    pub files: Vec<PathBuf>,
+}
+
+/// A cell of a CSV row: quoted if it holds a comma, quote or newline.
+fn csv_cell(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// An axis value as CSV text: strings bare, anything else as JSON.
+pub fn value_text(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn number_text(v: f64) -> String {
+    // `{:e}` is the shortest text that reads back to the same bits.
+    if v.is_nan() {
+        "NaN".into()
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn runs_csv(plan: &SweepPlan, results: &[TaskResult]) -> String {
+    let mut header = vec!["task".to_string(), "point".into()];
+    header.extend(plan.axis_fields().iter().map(|f| csv_cell(f)));
+    header.push("seed".into());
+    header.extend(RunNumbers::COLUMNS.iter().map(|c| c.to_string()));
+    header.extend(["states".into(), "wall_time_s".into()]);
+    let mut s = header.join(",") + "\n";
+    for r in results {
+        let mut row = vec![r.index.to_string(), r.point.to_string()];
+        row.extend(r.values.iter().map(|v| csv_cell(&value_text(v))));
+        row.push(r.seed.to_string());
+        let values = r.numbers.values();
+        row.extend(values[..values.len() - 1].iter().map(|&v| number_text(v)));
+        row.push(r.numbers.iterations.to_string());
+        row.push(r.states.to_string());
+        row.push(format!("{:.3}", r.wall_time_s));
+        s.push_str(&row.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+fn points_csv(plan: &SweepPlan, points: &[PointSummary]) -> String {
+    let mut header = vec!["point".to_string()];
+    header.extend(plan.axis_fields().iter().map(|f| csv_cell(f)));
+    header.extend(["seeds_planned".into(), "seeds_done".into()]);
+    for c in RunNumbers::COLUMNS {
+        header.push(c.into());
+        header.push(format!("{c}_err"));
+    }
+    let mut s = header.join(",") + "\n";
+    for p in points {
+        let mut row = vec![p.point.to_string()];
+        row.extend(p.values.iter().map(|v| csv_cell(&value_text(v))));
+        row.push(p.seeds_planned.to_string());
+        row.push(p.seeds_done.to_string());
+        for n in &p.numbers {
+            row.push(number_text(n.mean.unwrap_or(f64::NAN)));
+            row.push(number_text(n.error.unwrap_or(f64::NAN)));
+        }
+        s.push_str(&row.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// Pools every finished task of the sweep in `dir` into `dir/merged/`:
+/// `runs.csv` (one row per finished run: task, point, the swept values,
+/// seed, [`RunNumbers`], states, wall time), `points.csv` (per point: means
+/// and seed-to-seed standard errors), `summary.json` ([`MergeSummary`],
+/// listing what is missing) and `figures/sweep_<field>.{svg,png}` (each
+/// number against each swept field, seed error bars). A partly finished
+/// sweep merges what has finished. Everything but the wall-time column is
+/// a pure function of the tasks' configurations.
+pub fn merge_sweep(dir: impl AsRef<Path>) -> Result<MergeReport> {
+    let dir = dir.as_ref();
+    let plan = SweepPlan::load(dir)?;
+    let mut results = Vec::new();
+    let (mut missing, mut failed) = (Vec::new(), Vec::new());
+    for t in &plan.tasks {
+        match TaskDir::new(dir, t).status()? {
+            TaskStatus::Done(r) => {
+                if r.index != t.index || r.seed != t.seed || r.values != t.values {
+                    return Err(Error::Sweep {
+                        dir: dir.to_path_buf(),
+                        message: format!(
+                            "{}: result.json belongs to another task ({} not {})",
+                            t.dir.display(),
+                            r.index,
+                            t.index
+                        ),
+                    });
+                }
+                results.push(r);
+            }
+            TaskStatus::Failed(_) => {
+                missing.push(t.index);
+                failed.push(t.index);
+            }
+            _ => missing.push(t.index),
+        }
+    }
+    let mut points = Vec::with_capacity(plan.points());
+    for point in 0..plan.points() {
+        let planned: Vec<_> = plan.tasks.iter().filter(|t| t.point == point).collect();
+        let done: Vec<&TaskResult> = results.iter().filter(|r| r.point == point).collect();
+        let numbers = RunNumbers::COLUMNS
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let v: Vec<f64> = done.iter().map(|r| r.numbers.values()[k]).collect();
+                let me = MeanError::of(&v);
+                PooledNumber {
+                    name: name.to_string(),
+                    mean: finite(me.mean),
+                    error: finite(me.error),
+                }
+            })
+            .collect();
+        points.push(PointSummary {
+            point,
+            values: planned[0].values.clone(),
+            seeds_planned: planned.len(),
+            seeds_done: done.len(),
+            numbers,
+        });
+    }
+    let summary = MergeSummary {
+        tasks: plan.tasks.len(),
+        done: results.len(),
+        missing,
+        failed,
+        axes: plan.axis_fields().iter().map(|s| s.to_string()).collect(),
+        points,
+    };
+    let out = dir.join("merged");
+    let mut files = Vec::new();
+    let mut write = |name: &str, bytes: &[u8]| -> Result<()> {
+        let p = out.join(name);
+        write_atomic(&p, bytes)?;
+        files.push(p);
+        Ok(())
+    };
+    write("runs.csv", runs_csv(&plan, &results).as_bytes())?;
+    write("points.csv", points_csv(&plan, &summary.points).as_bytes())?;
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    write("summary.json", json.as_bytes())?;
+    let figures: Vec<_> = (0..plan.spec.axes.len())
+        .map(|k| crate::figures::sweep_axis(&plan, &summary.points, k))
+        .collect();
+    for f in crate::figures::write_figures(&figures, &out.join("figures"))? {
+        files.push(f.svg);
+        files.push(f.png);
+    }
+    Ok(MergeReport { summary, files })
+}
