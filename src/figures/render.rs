@@ -197,9 +197,32 @@ fn extent(p: &Panel, k: usize, log: bool) -> [f64; 2] {
     }
 }
 
+/// A range plotters can draw: finite, increasing, and for a log axis
+/// positive and at most 200 decades wide (plotters' tick search counts the
+/// decades, hi/lo, into an integer: an infinite ratio, e.g. from subnormal
+/// data or a range reaching 0, makes it loop forever).
+fn drawable(r: [f64; 2], log: bool) -> [f64; 2] {
+    let [lo, hi] = r;
+    if log {
+        let hi = hi.min(1e300);
+        let lo = lo.max(hi * 1e-200);
+        if lo.is_finite() && hi.is_finite() && hi > lo && lo > 0.0 {
+            [lo, hi]
+        } else {
+            [0.1, 1.0]
+        }
+    } else if lo.is_finite() && hi.is_finite() && hi > lo {
+        r
+    } else if lo.is_finite() {
+        [lo - 0.5, lo + 0.5]
+    } else {
+        [0.0, 1.0]
+    }
+}
+
 fn draw_cartesian<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Res {
-    let xr = p.x.range.unwrap_or_else(|| extent(p, 0, p.x.log));
-    let yr = p.y.range.unwrap_or_else(|| extent(p, 1, p.y.log));
+    let xr = drawable(p.x.range.unwrap_or_else(|| extent(p, 0, p.x.log)), p.x.log);
+    let yr = drawable(p.y.range.unwrap_or_else(|| extent(p, 1, p.y.log)), p.y.log);
     let lin = |r: [f64; 2]| RangedCoordf64::from(r[0]..r[1]);
     let log = |r: [f64; 2]| LogCoord::from((r[0]..r[1]).log_scale());
     match (p.x.log, p.y.log) {
@@ -569,4 +592,41 @@ fn draw_network<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) ->
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::figures::{Axis, Figure, Legend, Panel, PanelKind, Series, Style};
+
+    fn log_figure(points: Vec<[f64; 2]>, range: Option<[f64; 2]>) -> Figure {
+        let mut y = Axis::log("P");
+        y.range = range;
+        Figure {
+            name: "t".into(),
+            title: String::new(),
+            caption: String::new(),
+            size: (300, 200),
+            panels: vec![Panel {
+                area: [0.0, 0.0, 1.0, 1.0],
+                title: String::new(),
+                kind: PanelKind::Cartesian,
+                x: Axis::linear("x"),
+                y,
+                series: vec![Series::new("", Style::Line, [0, 0, 0], points)],
+                legend: Legend::None,
+            }],
+        }
+    }
+
+    #[test]
+    fn log_axes_of_subnormal_or_unbounded_data_render() {
+        // 5e-324 padded by a decade underflows to 0: plotters looped forever.
+        let f = log_figure(vec![[0.0, 5e-324], [1.0, 1e-3]], None);
+        assert!(render_svg(&f).unwrap().contains("<svg"));
+        let f = log_figure(vec![[0.0, 1.0]], Some([0.0, f64::INFINITY]));
+        assert!(render_svg(&f).unwrap().contains("<svg"));
+        assert_eq!(drawable([0.0, 1.0], true), [1e-200, 1.0]);
+        assert_eq!(drawable([2.0, 2.0], false), [1.5, 2.5]);
+    }
 }

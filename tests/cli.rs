@@ -1,0 +1,311 @@
+//! The `softshear` command: config files and flags, help texts, exit codes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use softshear::RunConfig;
+
+fn exe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_softshear"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softshear-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(out: Output) -> String {
+    assert!(
+        out.status.success(),
+        "exit {}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn failed(out: Output) -> String {
+    assert!(!out.status.success(), "expected a failure");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn states(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir.join("states"))
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn config_json_fed_back_reproduces_the_run_bit_for_bit() {
+    let d = tmp("feedback");
+    let a = d.join("a");
+    ok(exe()
+        .args(["run", "-n", "300", "--gamma-max", "0.0015", "--mu", "0.3"])
+        .args(["--seed", "4", "--threads", "2", "-o"])
+        .arg(&a)
+        .output()
+        .unwrap());
+    let b = d.join("b");
+    ok(exe()
+        .args(["run", "--threads", "1", "--config"])
+        .arg(a.join("config.json"))
+        .arg("-o")
+        .arg(&b)
+        .output()
+        .unwrap());
+    assert_eq!(
+        std::fs::read(a.join("config.json")).unwrap(),
+        std::fs::read(b.join("config.json")).unwrap()
+    );
+    let (sa, sb) = (states(&a), states(&b));
+    assert_eq!(sa.len(), 4);
+    assert!(sa == sb, "the states differ");
+    assert!(b.join("report.md").exists());
+}
+
+#[test]
+fn flags_override_the_file_and_the_rest_of_the_file_holds() {
+    let d = tmp("override");
+    let file = d.join("run.toml");
+    std::fs::write(
+        &file,
+        "[packing]\nn = 250\nseed = 9\n[contact]\nmu = 0.3\nkt_ratio = 0.25\n\
+         [shear]\ngamma_max = 0.0005\n",
+    )
+    .unwrap();
+    let out = d.join("run");
+    ok(exe()
+        .args(["run", "--mu", "0.4", "--tolerance", "1e-7", "--config"])
+        .arg(&file)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap());
+    let c = RunConfig::from_file(out.join("config.json")).unwrap();
+    let mut expect = RunConfig::default();
+    expect.packing.n = 250;
+    expect.packing.seed = 9;
+    expect.contact.mu = 0.4;
+    expect.contact.kt_ratio = 0.25;
+    expect.shear.gamma_max = 0.0005;
+    expect.relaxer.set_tolerance(1e-7);
+    assert_eq!(c, expect);
+}
+
+#[test]
+fn unknown_keys_and_wrong_types_in_a_config_file_are_named() {
+    let d = tmp("badconfig");
+    let file = d.join("run.toml");
+    std::fs::write(&file, "[contact]\nmu = 0.3\nfriction = 2\n").unwrap();
+    let e = failed(exe().args(["run", "--config"]).arg(&file).output().unwrap());
+    assert!(
+        e.contains("run.toml") && e.contains("unknown field `friction`"),
+        "{e}"
+    );
+    std::fs::write(&file, "[packing]\nn = \"lots\"\n").unwrap();
+    let e = failed(exe().args(["run", "--config"]).arg(&file).output().unwrap());
+    assert!(e.contains("run.toml") && e.contains("n"), "{e}");
+    let json = d.join("run.json");
+    std::fs::write(&json, "{\"shear\": {\"gamma_maxx\": 0.1}}").unwrap();
+    let e = failed(exe().args(["run", "--config"]).arg(&json).output().unwrap());
+    assert!(e.contains("gamma_maxx"), "{e}");
+    let e = failed(exe().args(["run", "--relaxer", "newton"]).output().unwrap());
+    assert!(e.contains("fire") && e.contains("damped"), "{e}");
+}
+
+#[test]
+fn help_lists_every_option_with_its_default() {
+    let run = ok(exe().args(["run", "--help"]).output().unwrap());
+    let d = RunConfig::default();
+    for (flag, default) in [
+        ("--seed", d.packing.seed.to_string()),
+        ("--mu", d.contact.mu.to_string()),
+        ("--kt-ratio", d.contact.kt_ratio.to_string()),
+        ("--damping", d.contact.gamma_n.to_string()),
+        ("--target-overlap", d.compression.target_overlap.to_string()),
+        ("--gamma-max", d.shear.gamma_max.to_string()),
+        ("--dgamma", d.shear.dgamma.to_string()),
+        ("--tolerance", d.relaxer.tolerance().to_string()),
+        ("--relaxer", "fire".into()),
+        ("--fire-inertia", "stiffness".into()),
+        ("--threads", "0".into()),
+    ] {
+        let at = run
+            .find(&format!("{flag} <"))
+            .unwrap_or_else(|| panic!("{flag}\n{run}"));
+        let tail = &run[at..];
+        let end = tail[2..].find("\n  -").map_or(tail.len(), |e| e + 2);
+        assert!(
+            tail[..end].contains(&format!("[default: {default}]")),
+            "{flag} shows default {default}:\n{}",
+            &tail[..end]
+        );
+    }
+    for flag in ["--config", "-n", "--paper", "--out", "--analyse-only"] {
+        assert!(run.contains(flag), "{flag}");
+    }
+    let slurm = ok(exe().args(["sweep", "slurm", "--help"]).output().unwrap());
+    for flag in [
+        "--max-parallel",
+        "--time",
+        "--cpus-per-task",
+        "--mem",
+        "--partition",
+        "--submit",
+        "--unfinished",
+        "--exe",
+    ] {
+        assert!(slurm.contains(flag), "{flag}");
+    }
+    assert!(slurm.contains("[default: 2]"));
+    let local = ok(exe().args(["sweep", "local", "--help"]).output().unwrap());
+    assert!(local.contains("-j, --jobs") && local.contains("[default: 1]"));
+    let top = ok(exe().arg("--help").output().unwrap());
+    assert!(top.contains("run") && top.contains("sweep"));
+}
+
+#[test]
+fn no_flags_give_the_default_configuration() {
+    let d = tmp("defaults");
+    let out = d.join("run");
+    // γ_max = 0: the compressed state only; every other field default but n.
+    ok(exe()
+        .args(["run", "-n", "200", "--gamma-max", "0", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap());
+    let c = RunConfig::from_file(out.join("config.json")).unwrap();
+    let mut expect = RunConfig::default();
+    expect.packing.n = 200;
+    expect.shear.gamma_max = 0.0;
+    assert_eq!(c, expect);
+    // The same flags, each given as its default, change nothing.
+    let out2 = d.join("run2");
+    let t = expect.relaxer.tolerance().to_string();
+    ok(exe()
+        .args([
+            "run",
+            "-n",
+            "200",
+            "--gamma-max",
+            "0",
+            "--mu",
+            "0.5",
+            "--kt-ratio",
+            "0.5",
+        ])
+        .args([
+            "--relaxer",
+            "fire",
+            "--fire-inertia",
+            "stiffness",
+            "--tolerance",
+            &t,
+        ])
+        .arg("-o")
+        .arg(&out2)
+        .output()
+        .unwrap());
+    assert_eq!(
+        RunConfig::from_file(out2.join("config.json")).unwrap(),
+        expect
+    );
+}
+
+#[test]
+fn a_second_process_on_a_locked_run_directory_is_refused() {
+    let d = tmp("locked");
+    let out = d.join("run");
+    let lock = softshear::RunDir::new(&out).lock().unwrap();
+    let e = failed(
+        exe()
+            .args(["run", "-n", "200", "--gamma-max", "0", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("in use by") && e.contains("run.lock"), "{e}");
+    assert!(!out.join("config.json").exists());
+    drop(lock);
+}
+
+#[test]
+fn sweep_command_end_to_end() {
+    let d = tmp("sweepcmd");
+    let spec = d.join("spec.toml");
+    std::fs::write(
+        &spec,
+        "seeds = [1, 2]\n[base]\npacking.n = 250\nshear.gamma_max = 0.001\n",
+    )
+    .unwrap();
+    let dir = d.join("sweep");
+    let s = ok(exe()
+        .args(["sweep", "plan"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap());
+    assert!(s.contains("2 tasks"), "{s}");
+    let s = ok(exe().args(["sweep", "status"]).arg(&dir).output().unwrap());
+    assert!(s.contains("2 tasks: 2 not-started"), "{s}");
+    let e = failed(
+        exe()
+            .args(["sweep", "run"])
+            .arg(&dir)
+            .args(["--task", "2"])
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("task 2 does not exist"), "{e}");
+    ok(exe()
+        .args(["sweep", "run"])
+        .arg(&dir)
+        .args(["--task", "1"])
+        .output()
+        .unwrap());
+    let s = ok(exe().args(["sweep", "status"]).arg(&dir).output().unwrap());
+    assert!(s.contains("1 done") && s.contains("1 not-started"), "{s}");
+    let s = ok(exe().args(["sweep", "merge"]).arg(&dir).output().unwrap());
+    assert!(
+        s.contains("merged 1 of 2") && s.contains("missing tasks: 0"),
+        "{s}"
+    );
+    let s = ok(exe()
+        .args(["sweep", "local"])
+        .arg(&dir)
+        .args(["-j", "2"])
+        .output()
+        .unwrap());
+    assert!(s.contains("1 ran, 1 skipped, 0 failed"), "{s}");
+    let s = ok(exe()
+        .args(["sweep", "slurm"])
+        .arg(&dir)
+        .args(["--max-parallel", "3", "--time", "00:10:00"])
+        .output()
+        .unwrap());
+    assert!(s.contains("tasks 0-1"), "{s}");
+    let script = std::fs::read_to_string(dir.join("sweep.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=0-1%3"), "{script}");
+    assert!(script.contains("#SBATCH --time=00:10:00"), "{script}");
+    assert!(script.contains("logs/task_%a.log"), "{script}");
+    let s = ok(exe()
+        .args(["sweep", "slurm"])
+        .arg(&dir)
+        .arg("--unfinished")
+        .output()
+        .unwrap());
+    assert!(s.contains("nothing to submit"), "{s}");
+}

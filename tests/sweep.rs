@@ -1,0 +1,349 @@
+//! Sweeps: spec expansion and task order, bad input, task assignment, and
+//! the merged tables against numbers recomputed from the tasks' results.
+
+use std::path::{Path, PathBuf};
+
+use proptest::prelude::*;
+use softshear::sweep::{
+    LocalOptions, SweepPlan, SweepSpec, TaskDir, TaskOutcome, TaskStatus, assignment, merge_sweep,
+    plan_sweep, run_local, run_task,
+};
+use softshear::{Error, RunConfig, RunDir, Silent};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softshear-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const SMALL: &str = "seeds = [1, 2]\n\n[base]\npacking.n = 300\nshear.gamma_max = 0.002\n\n\
+                     [[axes]]\nfield = \"contact.mu\"\nvalues = [0.3, 0.5]\n";
+
+fn spec_error(text: &str) -> String {
+    let d = tmp("bad");
+    let spec = write(&d, "spec.toml", text);
+    let e = plan_sweep(&spec, d.join("out")).unwrap_err().to_string();
+    assert!(e.contains("spec.toml"), "the error names the file: {e}");
+    assert!(!d.join("out").exists(), "nothing written for a bad spec");
+    e
+}
+
+#[test]
+fn grid_and_zip_orders_are_stable() {
+    let grid: SweepSpec = toml::from_str(
+        "seeds = [5, 6]\n[[axes]]\nfield = \"contact.mu\"\nvalues = [0.1, 0.2]\n\
+         [[axes]]\nfield = \"contact.kt_ratio\"\nvalues = [0.25, 0.5, 1.0]\n",
+    )
+    .unwrap();
+    let runs = grid.expand("g.toml".as_ref()).unwrap();
+    let got: Vec<(f64, f64, u64)> = runs
+        .iter()
+        .map(|r| (r.config.contact.mu, r.config.contact.kt_ratio, r.seed))
+        .collect();
+    let mut want = Vec::new();
+    for mu in [0.1, 0.2] {
+        for kt in [0.25, 0.5, 1.0] {
+            for s in [5, 6] {
+                want.push((mu, kt, s));
+            }
+        }
+    }
+    assert_eq!(got, want);
+    assert!(runs.iter().all(|r| r.config.packing.seed == r.seed));
+    assert_eq!(runs.iter().map(|r| r.point).max(), Some(5));
+    let mut zip = grid.clone();
+    zip.mode = softshear::sweep::Combine::Zip;
+    zip.axes[1].values.pop();
+    let runs = zip.expand("z.toml".as_ref()).unwrap();
+    let got: Vec<(f64, f64)> = runs
+        .iter()
+        .map(|r| (r.config.contact.mu, r.config.contact.kt_ratio))
+        .collect();
+    assert_eq!(got, [(0.1, 0.25), (0.1, 0.25), (0.2, 0.5), (0.2, 0.5)]);
+    // Everything not swept is the base (here: the defaults).
+    let mut expect = RunConfig::default();
+    expect.contact.mu = 0.2;
+    expect.contact.kt_ratio = 0.5;
+    expect.packing.seed = 6;
+    assert_eq!(runs[3].config, expect);
+}
+
+#[test]
+fn bad_specs_name_the_file_and_the_field() {
+    let e = spec_error("seeds = [1]\ncolour = \"red\"\n");
+    assert!(e.contains("unknown field `colour`"), "{e}");
+    let e = spec_error("[base]\npacking.radius = 2\n");
+    assert!(e.contains("base") && e.contains("radius"), "{e}");
+    let e = spec_error("[[axes]]\nfield = \"contact.muu\"\nvalues = [0.1]\n");
+    assert!(e.contains("axes[0].field") && e.contains("muu"), "{e}");
+    assert!(e.contains("kt_ratio"), "lists the fields that exist: {e}");
+    let e = spec_error("[[axes]]\nfield = \"contact.mu\"\nvalues = []\n");
+    assert!(
+        e.contains("axes[0].values") && e.contains("no values"),
+        "{e}"
+    );
+    let e = spec_error("[[axes]]\nfield = \"packing.n\"\nvalues = [300, \"many\"]\n");
+    assert!(e.contains("axes[0].values[1]"), "{e}");
+    let e = spec_error("[[axes]]\nfield = \"contact.mu\"\nvalues = [0.1, -1.0]\n");
+    assert!(e.contains("axes[0].values[1]") && e.contains("mu"), "{e}");
+    let e = spec_error("seeds = []\n");
+    assert!(e.contains("`seeds`"), "{e}");
+    let e = spec_error("seeds = [1, 1]\n");
+    assert!(e.contains("twice"), "{e}");
+    let e = spec_error(
+        "mode = \"zip\"\n[[axes]]\nfield = \"contact.mu\"\nvalues = [0.1, 0.2]\n\
+         [[axes]]\nfield = \"contact.kt_ratio\"\nvalues = [0.5]\n",
+    );
+    assert!(e.contains("`axes`") && e.contains("equally many"), "{e}");
+    let e = spec_error("seeds = [1]\nmode = \"diagonal\"\n");
+    assert!(e.contains("diagonal"), "{e}");
+}
+
+#[test]
+fn a_directory_of_another_sweep_is_refused_untouched() {
+    let d = tmp("refuse");
+    let spec = write(&d, "a.toml", SMALL);
+    let out = d.join("sweep");
+    let plan = plan_sweep(&spec, &out).unwrap();
+    assert_eq!(plan.tasks.len(), 4);
+    let before = std::fs::read(out.join("sweep.json")).unwrap();
+    // The same spec again: accepted, nothing changes.
+    assert_eq!(plan_sweep(&spec, &out).unwrap(), plan);
+    let other = write(&d, "b.toml", &SMALL.replace("0.5]", "0.6]"));
+    let e = plan_sweep(&other, &out).unwrap_err();
+    assert!(matches!(e, Error::Sweep { .. }), "{e}");
+    assert!(e.to_string().contains("another sweep"), "{e}");
+    assert_eq!(std::fs::read(out.join("sweep.json")).unwrap(), before);
+    // A directory with other files in it.
+    let busy = d.join("busy");
+    std::fs::create_dir_all(&busy).unwrap();
+    write(&busy, "notes.txt", "mine");
+    let e = plan_sweep(&spec, &busy).unwrap_err().to_string();
+    assert!(e.contains("not empty"), "{e}");
+    assert!(!busy.join("sweep.json").exists());
+}
+
+#[test]
+fn bad_task_indices_and_foreign_task_directories_are_errors() {
+    let d = tmp("tasks");
+    let spec = write(&d, "a.toml", SMALL);
+    let out = d.join("sweep");
+    let plan = plan_sweep(&spec, &out).unwrap();
+    let e = run_task(&out, &plan, 4, "--task", &mut Silent).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::TaskIndex {
+                index: 4,
+                tasks: 4,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("0 to 3"), "{e}");
+    let e = assignment(&out, 4, Some(9), |_| None).unwrap_err();
+    assert!(matches!(e, Error::TaskIndex { index: 9, .. }), "{e}");
+    let env = |k: &str| (k == "SLURM_ARRAY_TASK_ID").then(|| "7".to_string());
+    assert!(matches!(
+        assignment(&out, 4, None, env),
+        Err(Error::TaskIndex { index: 7, .. })
+    ));
+    let env = |k: &str| (k == "SLURM_ARRAY_TASK_ID").then(|| "x".to_string());
+    let e = assignment(&out, 4, None, env).unwrap_err().to_string();
+    assert!(e.contains("SLURM_ARRAY_TASK_ID"), "{e}");
+    let e = assignment(&out, 4, None, |_| None).unwrap_err().to_string();
+    assert!(e.contains("--task"), "{e}");
+    // Task 1's directory written by a run of another configuration.
+    let task = &plan.tasks[1];
+    let mut foreign = task.config;
+    foreign.contact.mu = 0.9;
+    let run_dir = RunDir::new(out.join(&task.dir));
+    run_dir.claim(&foreign).unwrap();
+    let before = std::fs::read(run_dir.config_path()).unwrap();
+    let e = run_task(&out, &plan, 1, "--task", &mut Silent).unwrap_err();
+    assert!(matches!(e, Error::ConfigMismatch { .. }), "{e}");
+    assert!(e.to_string().contains("mu"), "{e}");
+    assert_eq!(std::fs::read(run_dir.config_path()).unwrap(), before);
+    assert!(!run_dir.root().join("result.json").exists());
+    assert!(!run_dir.lock_path().exists(), "the lock is released");
+}
+
+#[test]
+fn a_task_held_by_a_live_process_is_not_run_and_a_stale_lock_is_taken_over() {
+    let d = tmp("locks");
+    let spec = write(&d, "a.toml", SMALL);
+    let out = d.join("sweep");
+    let plan = plan_sweep(&spec, &out).unwrap();
+    let dir = TaskDir::new(&out, &plan.tasks[0]);
+    let lock = dir.run_dir().lock().unwrap();
+    assert!(matches!(dir.status().unwrap(), TaskStatus::Running(_)));
+    // Another lock on the same directory fails (same host, live pid).
+    let e = dir.run_dir().lock().unwrap_err();
+    assert!(matches!(e, Error::Locked { .. }), "{e}");
+    drop(lock);
+    assert_eq!(dir.status().unwrap(), TaskStatus::NotStarted);
+    // A lock left by a process that is gone (pid beyond pid_max).
+    let host = softshear::store::host_name();
+    let stale =
+        format!("{{\"host\":\"{host}\",\"pid\":4294967295,\"since\":0,\"slurm_job\":null}}");
+    std::fs::write(dir.run_dir().lock_path(), stale).unwrap();
+    assert!(matches!(dir.status().unwrap(), TaskStatus::StaleLock(_)));
+    let relock = dir.run_dir().lock().unwrap();
+    drop(relock);
+    assert!(!dir.run_dir().lock_path().exists());
+}
+
+proptest! {
+    /// The ranks of a launcher take disjoint tasks that cover the sweep.
+    #[test]
+    fn ranks_partition_the_tasks(tasks in 0usize..50, size in 1usize..9) {
+        let mut seen = vec![0; tasks];
+        for rank in 0..size {
+            let env = |k: &str| match k {
+                "PMI_RANK" => Some(rank.to_string()),
+                "PMI_SIZE" => Some(size.to_string()),
+                _ => None,
+            };
+            let a = assignment(Path::new("d"), tasks, None, env).unwrap();
+            prop_assert_eq!(&a.launcher, &format!("pmi rank {rank}/{size}"));
+            for t in a.tasks {
+                prop_assert_eq!(t % size, rank);
+                seen[t] += 1;
+            }
+        }
+        prop_assert!(seen.iter().all(|&c| c == 1));
+    }
+}
+
+#[test]
+fn mpi_ranks_come_before_the_batch_steps_slurm_rank() {
+    let env = |k: &str| match k {
+        "SLURM_PROCID" => Some("0".to_string()),
+        "SLURM_NTASKS" => Some("1".to_string()),
+        "OMPI_COMM_WORLD_RANK" => Some("1".to_string()),
+        "OMPI_COMM_WORLD_SIZE" => Some("3".to_string()),
+        _ => None,
+    };
+    let a = assignment(Path::new("d"), 7, None, env).unwrap();
+    assert_eq!(a.tasks, [1, 4]);
+    let bad = |k: &str| match k {
+        "SLURM_PROCID" => Some("2".to_string()),
+        "SLURM_NTASKS" => Some("2".to_string()),
+        _ => None,
+    };
+    let e = assignment(Path::new("d"), 7, None, bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("SLURM_PROCID=2"), "{e}");
+}
+
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn local_sweep_merges_into_seed_to_seed_errors_and_resumes() {
+    let d = tmp("local");
+    let spec = write(&d, "a.toml", SMALL);
+    let out = d.join("sweep");
+    let plan = plan_sweep(&spec, &out).unwrap();
+    // Half finished: the merge says what is missing.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let first = pool
+        .install(|| run_task(&out, &plan, 0, "--task", &mut Silent))
+        .unwrap();
+    assert!(matches!(first, TaskOutcome::Ran(_)));
+    let partial = merge_sweep(&out).unwrap();
+    assert_eq!(partial.summary.done, 1);
+    assert_eq!(partial.summary.missing, [1, 2, 3]);
+    assert_eq!(partial.summary.points[0].seeds_done, 1);
+    assert_eq!(partial.summary.points[0].numbers[0].error, None);
+    let report = run_local(
+        &out,
+        LocalOptions {
+            jobs: 2,
+            threads: 2,
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(report.skipped, [0]);
+    assert_eq!(report.ran, [1, 2, 3]);
+    assert!(report.failed.is_empty());
+    let merged = merge_sweep(&out).unwrap();
+    assert_eq!(merged.summary.done, 4);
+    assert!(merged.summary.missing.is_empty());
+    // points.csv from runs.csv, recomputed here: mean and
+    // √(Σ(q − q̄)²/(S(S − 1))) of every number over the seeds of a point.
+    let (rh, rows) = parse_csv(&std::fs::read_to_string(out.join("merged/runs.csv")).unwrap());
+    let (ph, points) = parse_csv(&std::fs::read_to_string(out.join("merged/points.csv")).unwrap());
+    assert_eq!(rows.len(), 4);
+    assert_eq!(points.len(), 2);
+    assert_eq!(rh[2], "contact.mu");
+    for (col, name) in softshear::sweep::RunNumbers::COLUMNS.iter().enumerate() {
+        let rc = rh.iter().position(|h| h == name).unwrap();
+        let pc = ph.iter().position(|h| h == name).unwrap();
+        assert_eq!(ph[pc + 1], format!("{name}_err"));
+        for (p, prow) in points.iter().enumerate() {
+            let v: Vec<f64> = rows
+                .iter()
+                .filter(|r| r[1] == p.to_string())
+                .map(|r| r[rc].parse().unwrap())
+                .collect();
+            assert_eq!(v.len(), 2, "{name}");
+            let mean: f64 = prow[pc].parse().unwrap();
+            let err: f64 = prow[pc + 1].parse().unwrap();
+            if v.iter().any(|x| x.is_nan()) {
+                continue;
+            }
+            let m = (v[0] + v[1]) / 2.0;
+            let e = (((v[0] - m).powi(2) + (v[1] - m).powi(2)) / 2.0).sqrt();
+            assert!(
+                (mean - m).abs() <= 1e-12 * m.abs().max(1e-300),
+                "{name} {col}: {mean} vs {m}"
+            );
+            assert!(
+                (err - e).abs() <= 1e-9 * e.abs().max(1e-300),
+                "{name}: {err} vs {e}"
+            );
+        }
+    }
+    // The seeds of one point differ: the errors are not zero.
+    let m_err: f64 = points[0][ph.iter().position(|h| h == "m_err").unwrap()]
+        .parse()
+        .unwrap();
+    assert!(m_err > 0.0);
+    // Each task's result is that of a plain run of its configuration.
+    let task = &plan.tasks[3];
+    let solo = d.join("solo");
+    pool.install(|| softshear::run(&task.config, &solo, &mut Silent))
+        .unwrap();
+    let last = task.config.shear.steps();
+    assert_eq!(
+        std::fs::read(solo.join(format!("states/state_{last:04}.bin"))).unwrap(),
+        std::fs::read(
+            out.join(&task.dir)
+                .join(format!("states/state_{last:04}.bin"))
+        )
+        .unwrap()
+    );
+    assert!(out.join("merged/figures/sweep_contact_mu.svg").exists());
+    let loaded = SweepPlan::load(&out).unwrap();
+    assert_eq!(loaded, plan);
+}
