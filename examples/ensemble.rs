@@ -1,14 +1,16 @@
-//! Ensemble mode: the pure-shear protocol for several seeds, analysed and
-//! pooled with seed-to-seed error bars.
+//! Ensemble mode: the pure-shear protocol for several seeds, as a sweep
+//! over seeds, pooled with seed-to-seed error bars.
 //!
-//! `cargo run --release --example ensemble -- --seeds 1,2,3 -n 2000` writes
-//! each run to `<out>/seed_<s>` (resumable, like `pure_shear`) and the pooled
-//! tables to `<out>/ensemble.csv` and `<out>/ensemble.json`.
+//! `cargo run --release --example ensemble -- --seeds 1,2,3 -n 2000` plans
+//! the sweep into `<out>` (default `out/ensemble`), runs its tasks here
+//! (resumable, like `pure_shear`) and merges them into `<out>/merged/`. The
+//! same with the command: `softshear sweep plan`, `sweep local`, `sweep
+//! merge` (see docs/cluster.md for clusters).
 
 use std::path::PathBuf;
 
 use clap::Parser;
-use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, ensemble};
+use softshear::sweep::{LocalOptions, SweepPlan, SweepSpec, merge_sweep, run_local};
 
 /// Several seeds of the pure-shear protocol, pooled.
 #[derive(Parser, Debug)]
@@ -26,7 +28,10 @@ struct Args {
     /// Strain step.
     #[arg(long, default_value_t = 5e-4)]
     dgamma: f64,
-    /// Output directory.
+    /// Runs at a time (the cores are split between them).
+    #[arg(short = 'j', long, default_value_t = 1)]
+    jobs: usize,
+    /// Output directory (the sweep directory).
     #[arg(short, long, default_value = "out/ensemble")]
     out: PathBuf,
 }
@@ -43,40 +48,62 @@ fn main() -> std::process::ExitCode {
 
 fn main_inner() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
-    let pool = rayon::ThreadPoolBuilder::new().build()?;
-    let mut runs = Vec::new();
-    for &seed in &a.seeds {
-        let mut config = RunConfig::default();
-        config.packing.n = a.n;
-        config.packing.seed = seed;
-        config.shear.gamma_max = a.gamma_max;
-        config.shear.dgamma = a.dgamma;
-        let dir = a.out.join(format!("seed_{seed}"));
-        let t = std::time::Instant::now();
-        let states = pool.install(|| softshear::run(&config, &dir, &mut Silent))?;
-        let analysis = pool.install(|| analyse_run(&dir, &AnalysisOptions::default()))?;
-        softshear::tables::write_tables(&analysis, &dir.join("analysis"))?;
-        println!(
-            "seed {seed}: {states} states, τ/p fit m = {:.4}, {:.1} s",
-            analysis.stress_ratio_fit.as_ref().map_or(f64::NAN, |f| f.m),
-            t.elapsed().as_secs_f64()
-        );
-        runs.push(analysis);
+    let base = serde_json::json!({
+        "packing": { "n": a.n },
+        "shear": { "gamma_max": a.gamma_max, "dgamma": a.dgamma },
+    });
+    let spec = SweepSpec {
+        base: base.as_object().cloned().unwrap_or_default(),
+        seeds: a.seeds.clone(),
+        ..SweepSpec::default()
+    };
+    let plan = SweepPlan::new(spec, "the ensemble's options".as_ref())?;
+    plan.write(&a.out)?;
+    let opt = LocalOptions {
+        jobs: a.jobs,
+        threads: 0,
+    };
+    let report = run_local(&a.out, opt, &|i, out| match out {
+        Ok(o) => println!(
+            "seed {}: τ/p fit m = {:.4}, {:.1} s",
+            plan.tasks[i].seed,
+            o.result().numbers.m,
+            o.result().wall_time_s
+        ),
+        Err(e) => eprintln!("seed {}: error: {e}", plan.tasks[i].seed),
+    })?;
+    if !report.failed.is_empty() {
+        return Err(format!("{} runs failed", report.failed.len()).into());
     }
-    let e = ensemble::pool(&runs)?;
-    ensemble::write_ensemble(&e, &a.out)?;
-    if let Some(f) = &e.stress_ratio_fit {
-        println!(
-            "ensemble of {}: τ/p = ({:.4} ± {:.4}) tanh(γ/({:.5} ± {:.5}))",
-            e.seeds, f.m, f.m_err, f.gamma0, f.gamma0_err
-        );
-    }
-    if let Some(f) = &e.ab_fit {
-        println!(
-            "ensemble of {}: a_b = ({:.4} ± {:.4}) tanh(({:.1} ± {:.1}) γ)",
-            e.seeds, f.m, f.m_err, f.rate, f.rate_err
-        );
-    }
-    println!("pooled tables in {}", a.out.display());
+    let merged = merge_sweep(&a.out)?;
+    let p = &merged.summary.points[0];
+    let show = |name: &str| {
+        let n = p
+            .numbers
+            .iter()
+            .find(|n| n.name == name)
+            .expect("a pooled number");
+        format!(
+            "{:.5} ± {:.5}",
+            n.mean.unwrap_or(f64::NAN),
+            n.error.unwrap_or(f64::NAN)
+        )
+    };
+    println!(
+        "ensemble of {} seeds (means ± seed-to-seed standard errors of each run's fits):",
+        p.seeds_done
+    );
+    println!(
+        "  τ/p = m tanh(γ/γ₀): m = {}, γ₀ = {}",
+        show("m"),
+        show("gamma0")
+    );
+    println!(
+        "  a_b = m tanh(nγ):   m = {}, n = {}",
+        show("ab_m"),
+        show("ab_n")
+    );
+    println!("  a_t/a_n = {}, δ = {}", show("at_over_an"), show("delta"));
+    println!("pooled tables in {}", a.out.join("merged").display());
     Ok(())
 }

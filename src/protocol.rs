@@ -180,6 +180,8 @@ fn shear_record(sys: &System, step: usize, report: Option<&RelaxReport>) -> Shea
 
 /// Runs (or resumes) the whole protocol into `dir`. Returns the number of
 /// stored shear states (0 if the observer stopped it during compression).
+/// The directory is locked for the duration ([`RunDir::lock`]): a second
+/// process on it gets [`Error::Locked`].
 ///
 /// ```no_run
 /// let config = softshear::RunConfig::default();

@@ -9,6 +9,7 @@
 //! | `compression.csv` | one line per compression step |
 //! | `states/state_NNNN.bin` | the relaxed state at γ = N Δγ (N = 0 is the compressed state) |
 //! | `shear.csv` | one line per stored state |
+//! | `run.lock` | while a process uses the directory: its host, pid and Slurm job ([`RunDir::lock`]) |
 //!
 //! Each `.bin` is a [`Snapshot`] encoded with serde + bincode 2 (standard
 //! configuration), with a format version. Files are written to a temporary

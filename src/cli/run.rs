@@ -76,8 +76,12 @@ pub struct RunArgs {
     /// Worker threads (0 = all cores). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Output directory [default: out/pure_shear_N<n>_s<seed>].
-    #[arg(short, long)]
+    /// Output directory (default `out/pure_shear_N{n}_s{seed}`).
+    #[arg(
+        short,
+        long,
+        help = "Output directory [default: out/pure_shear_N<n>_s<seed>]"
+    )]
     pub out: Option<PathBuf>,
     /// Skip the simulation: analyse the states already in the output
     /// directory (with the configuration stored there).

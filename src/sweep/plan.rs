@@ -108,46 +108,56 @@ impl SweepPlan {
     }
 }
 
-/// Plans the sweep of the spec file `spec_path` into `out`: writes
-/// `out/sweep.json` (every task with its full configuration and run
-/// directory) and a copy of the spec as `out/spec.<ext>`. Planning the same
-/// spec again changes nothing; a directory that holds another sweep, or
-/// other files, is refused and left untouched.
+/// Plans the sweep of the spec file `spec_path` into `out` ([`SweepPlan::write`])
+/// and keeps a copy of the spec file as `out/spec.<ext>`.
 pub fn plan_sweep(spec_path: impl AsRef<Path>, out: impl AsRef<Path>) -> Result<SweepPlan> {
     let (spec_path, out) = (spec_path.as_ref(), out.as_ref());
     let spec = SweepSpec::load(spec_path)?;
     let plan = SweepPlan::new(spec, spec_path)?;
-    let existing = out.join("sweep.json");
-    if existing.exists() {
-        let old = SweepPlan::load(out)?;
-        if old == plan {
-            return Ok(old);
-        }
-        return Err(Error::Sweep {
-            dir: out.to_path_buf(),
-            message: format!(
-                "holds another sweep ({}); plan into a new directory",
-                plan_difference(&old, &plan)
-            ),
-        });
+    if plan.write(out)? {
+        let ext = spec_path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("toml");
+        let spec_text = std::fs::read(spec_path).map_err(|e| Error::io(spec_path, e))?;
+        write_atomic(&out.join(format!("spec.{ext}")), &spec_text)?;
     }
-    if let Ok(mut entries) = std::fs::read_dir(out)
-        && entries.next().is_some()
-    {
-        return Err(Error::Sweep {
-            dir: out.to_path_buf(),
-            message: "is not empty and holds no sweep; plan into a new directory".into(),
-        });
-    }
-    let ext = spec_path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("toml");
-    let spec_text = std::fs::read(spec_path).map_err(|e| Error::io(spec_path, e))?;
-    write_atomic(&out.join(format!("spec.{ext}")), &spec_text)?;
-    let json = serde_json::to_string_pretty(&plan).expect("plan serialises");
-    write_atomic(&existing, json.as_bytes())?;
     Ok(plan)
+}
+
+impl SweepPlan {
+    /// Writes the plan into `out/sweep.json`; returns whether it wrote (false:
+    /// `out` already holds this very plan, nothing changes). A directory
+    /// that holds another sweep, or other files, is refused and left
+    /// untouched.
+    pub fn write(&self, out: impl AsRef<Path>) -> Result<bool> {
+        let out = out.as_ref();
+        let existing = out.join("sweep.json");
+        if existing.exists() {
+            let old = SweepPlan::load(out)?;
+            if old == *self {
+                return Ok(false);
+            }
+            return Err(Error::Sweep {
+                dir: out.to_path_buf(),
+                message: format!(
+                    "holds another sweep ({}); plan into a new directory",
+                    plan_difference(&old, self)
+                ),
+            });
+        }
+        if let Ok(mut entries) = std::fs::read_dir(out)
+            && entries.next().is_some()
+        {
+            return Err(Error::Sweep {
+                dir: out.to_path_buf(),
+                message: "is not empty and holds no sweep; plan into a new directory".into(),
+            });
+        }
+        let json = serde_json::to_string_pretty(self).expect("plan serialises");
+        write_atomic(&existing, json.as_bytes())?;
+        Ok(true)
+    }
 }
 
 fn plan_difference(old: &SweepPlan, new: &SweepPlan) -> String {

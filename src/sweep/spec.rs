@@ -81,6 +81,18 @@ fn default_seeds() -> Vec<u64> {
     vec![1]
 }
 
+impl Default for SweepSpec {
+    /// The base configuration once, seed 1.
+    fn default() -> Self {
+        SweepSpec {
+            base: serde_json::Map::new(),
+            mode: Combine::Grid,
+            seeds: default_seeds(),
+            axes: Vec::new(),
+        }
+    }
+}
+
 /// One run of a sweep, before it is placed in a directory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
