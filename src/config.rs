@@ -152,18 +152,7 @@ impl RunConfig {
     /// # std::fs::remove_dir_all(&dir).unwrap();
     /// ```
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<RunConfig> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let is_toml = path.extension().is_some_and(|e| e == "toml");
-        let parsed = if is_toml {
-            toml::from_str::<RunConfig>(&text).map_err(|e| e.to_string())
-        } else {
-            serde_json::from_str::<RunConfig>(&text).map_err(|e| e.to_string())
-        };
-        let config = parsed.map_err(|message| Error::ConfigFile {
-            path: path.to_path_buf(),
-            message: message.trim_end().to_string(),
-        })?;
+        let config: RunConfig = read_toml_or_json(path.as_ref())?;
         config.validate()?;
         Ok(config)
     }
@@ -216,4 +205,21 @@ impl RunConfig {
         }
         Ok(())
     }
+}
+
+/// Reads `path` as TOML (`.toml`) or JSON (any other extension) into `T`;
+/// an error names the file and, through serde, the key and its position.
+pub(crate) fn read_toml_or_json<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let parsed = if path.extension().is_some_and(|e| e == "toml") {
+        toml::from_str::<T>(&text).map_err(|e| e.to_string())
+    } else {
+        serde_json::from_str::<T>(&text).map_err(|e| e.to_string())
+    };
+    parsed.map_err(|message| Error::ConfigFile {
+        path: path.to_path_buf(),
+        message: message.trim_end().to_string(),
+    })
 }

@@ -109,17 +109,7 @@ pub struct SweepPoint {
 impl SweepSpec {
     /// Reads a spec from TOML (`.toml`) or JSON (any other extension).
     pub fn load(path: impl AsRef<Path>) -> Result<SweepSpec> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let parsed = if path.extension().is_some_and(|e| e == "toml") {
-            toml::from_str::<SweepSpec>(&text).map_err(|e| e.to_string())
-        } else {
-            serde_json::from_str::<SweepSpec>(&text).map_err(|e| e.to_string())
-        };
-        parsed.map_err(|message| Error::ConfigFile {
-            path: path.to_path_buf(),
-            message: message.trim_end().to_string(),
-        })
+        crate::config::read_toml_or_json(path.as_ref())
     }
 
     /// Every run of the sweep, in task order; `path` names the spec in
