@@ -21,6 +21,7 @@ use forcestat::{
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::jamming::is_jammed;
 use crate::{Error, Result, RunDir, Snapshot};
 
 /// Options of the per-state analysis.
@@ -101,6 +102,80 @@ pub struct StateAnalysis {
     pub bessel: Option<BesselCurves>,
     /// Fits that failed, with the reason.
     pub failures: Vec<String>,
+    /// Whether the state is jammed ([`crate::jamming::is_jammed`] against
+    /// the first state's pressure); set by [`analyse_run`], true for a state
+    /// analysed alone.
+    pub jammed: bool,
+}
+
+/// The tanh fits across the states of one strain range.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CrossStateFits {
+    /// The largest γ of the states fitted.
+    pub gamma_max: f64,
+    /// τ/p(γ) = m tanh(γ/γ₀).
+    pub stress_ratio: Option<TanhFit>,
+    /// a_b(γ) = m tanh(nγ) from the joint fits.
+    pub ab: Option<TanhFit>,
+    /// a_b(γ) = m tanh(nγ) from the Fourier fits of the per-bin b.
+    pub ab_bins: Option<TanhFit>,
+}
+
+/// Why each fit of a [`CrossStateFits`] that is `None` failed.
+pub type FitFailures = Vec<String>;
+
+impl CrossStateFits {
+    /// Fits the jammed states before the first unjammed one, with
+    /// γ ≤ `gamma_max` (a fit that fails or whose parameters the data do
+    /// not determine, [`TanhFit::is_determined`], is `None`).
+    pub fn of(states: &[StateAnalysis], gamma_max: f64) -> CrossStateFits {
+        Self::with_failures(states, gamma_max).0
+    }
+
+    /// [`CrossStateFits::of`] and the reason of every fit that is `None`.
+    pub fn with_failures(
+        states: &[StateAnalysis],
+        gamma_max: f64,
+    ) -> (CrossStateFits, FitFailures) {
+        let used: Vec<&StateAnalysis> = states
+            .iter()
+            .take_while(|s| s.jammed)
+            .filter(|s| s.gamma <= gamma_max * (1.0 + 1e-9))
+            .collect();
+        let mut failures = FitFailures::new();
+        let mut fit = |what: &str, pts: Vec<(f64, f64)>| {
+            let (x, y): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+            let verdict = fit_tanh(&x, &y, None)
+                .map_err(|e| e.to_string())
+                .and_then(|f| f.determined().map(|_| f));
+            verdict
+                .map_err(|reason| failures.push(format!("{what} tanh fit: {reason}")))
+                .ok()
+        };
+        let stress_ratio = fit(
+            "τ/p",
+            used.iter().map(|s| (s.gamma, s.stress_ratio)).collect(),
+        );
+        let ab = fit(
+            "a_b",
+            used.iter()
+                .filter_map(|s| s.joint.as_ref().map(|j| (s.gamma, j.params.a_b)))
+                .collect(),
+        );
+        let ab_bins = fit(
+            "a_b (per-bin b)",
+            used.iter()
+                .filter_map(|s| s.b_fourier.map(|b| (s.gamma, b.harmonic.amplitude)))
+                .collect(),
+        );
+        let fits = CrossStateFits {
+            gamma_max,
+            stress_ratio,
+            ab,
+            ab_bins,
+        };
+        (fits, failures)
+    }
 }
 
 /// The fits across states.
@@ -108,7 +183,13 @@ pub struct StateAnalysis {
 pub struct RunAnalysis {
     /// Per-state results, by state number.
     pub states: Vec<StateAnalysis>,
-    /// τ/p(γ) = m tanh(γ/γ₀).
+    /// γ of the first unjammed state, if any: no state from it on enters a
+    /// fit across states.
+    pub unjammed_at: Option<f64>,
+    /// Why each fit across states that is `None` failed.
+    pub fit_failures: FitFailures,
+    /// τ/p(γ) = m tanh(γ/γ₀) over every jammed state
+    /// ([`CrossStateFits::of`]).
     pub stress_ratio_fit: Option<TanhFit>,
     /// a_b(γ) = m tanh(nγ) from the joint fits.
     pub ab_fit: Option<TanhFit>,
@@ -246,6 +327,7 @@ pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnal
         integrated,
         bessel,
         failures,
+        jammed: true,
     })
 }
 
@@ -259,29 +341,24 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
             message: "no stored states to analyse (run the protocol first)".into(),
         });
     }
-    let states: Vec<StateAnalysis> = steps
+    let mut states: Vec<StateAnalysis> = steps
         .par_iter()
         .map(|&k| analyse_state(&store.load_state(k)?, opt))
         .collect::<Result<_>>()?;
     let disks = store.load_state(steps[0])?.particles.len();
-    let gamma: Vec<f64> = states.iter().map(|s| s.gamma).collect();
-    let ratio: Vec<f64> = states.iter().map(|s| s.stress_ratio).collect();
-    let stress_ratio_fit = fit_tanh(&gamma, &ratio, None).ok();
-    let (g_ab, ab): (Vec<f64>, Vec<f64>) = states
-        .iter()
-        .filter_map(|s| s.joint.as_ref().map(|j| (s.gamma, j.params.a_b)))
-        .unzip();
-    let ab_fit = fit_tanh(&g_ab, &ab, None).ok();
-    let (g_bb, bb): (Vec<f64>, Vec<f64>) = states
-        .iter()
-        .filter_map(|s| s.b_fourier.map(|b| (s.gamma, b.harmonic.amplitude)))
-        .unzip();
-    let ab_bins_fit = fit_tanh(&g_bb, &bb, None).ok();
+    let p0 = states[0].pressure;
+    for s in &mut states {
+        s.jammed = is_jammed(s.pressure, p0, s.z_without_rattlers);
+    }
+    let unjammed_at = states.iter().find(|s| !s.jammed).map(|s| s.gamma);
+    let (all, fit_failures) = CrossStateFits::with_failures(&states, f64::INFINITY);
     Ok(RunAnalysis {
         states,
-        stress_ratio_fit,
-        ab_fit,
-        ab_bins_fit,
+        unjammed_at,
+        fit_failures,
+        stress_ratio_fit: all.stress_ratio,
+        ab_fit: all.ab,
+        ab_bins_fit: all.ab_bins,
         options: *opt,
         disks,
     })

@@ -53,6 +53,14 @@ pub struct CompressionParams {
     pub max_step: f64,
     /// Smallest relative step before giving up. Default 1e-7.
     pub min_step: f64,
+    /// Friction coefficient μ during compression; `None` (default) keeps the
+    /// contact law's μ. With 0 the packing is compressed frictionless (the
+    /// usual way to make dense, isotropic packings: no contact can hold a
+    /// tangential force, so the springs end at ξ = 0) and friction is
+    /// switched on before the first shear step; any other value caps the
+    /// springs at μ_c f_n while compressing, and the first evaluation with
+    /// the shear μ caps them again if μ < μ_c.
+    pub mu: Option<f64>,
 }
 
 impl Default for CompressionParams {
@@ -63,8 +71,44 @@ impl Default for CompressionParams {
             initial_step: 0.01,
             max_step: 0.02,
             min_step: 1e-7,
+            mu: None,
         }
     }
+}
+
+/// What loads the tangential springs when the cell takes a strain step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum SpringLoading {
+    /// The affine map turns every branch vector by Δφ and the spring takes
+    /// the arc d Δφ at the next evaluation, as if the disks had been carried
+    /// along by the strain (default; the quasi-static limit of a homogeneous
+    /// deformation rate).
+    #[default]
+    Affine,
+    /// Only the relaxation after the step loads the springs: each stored
+    /// normal is re-referenced to the mapped branch vector
+    /// ([`dem_core::System::rereference_springs`]). This is what a
+    /// LAMMPS-style protocol does (`fix deform … remap x` moves positions,
+    /// not velocities, and `gran/hooke/history` integrates ξ from relative
+    /// velocities).
+    RelaxationOnly,
+}
+
+/// What a run does when a shear state is no longer jammed
+/// ([`crate::jamming::is_jammed`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum OnUnjam {
+    /// Store the unjammed state and stop (default): the run is complete, and
+    /// every fit uses the jammed states before it.
+    #[default]
+    Stop,
+    /// Go on to γ_max (the unjammed states are stored and flagged, and still
+    /// excluded from every fit).
+    Continue,
 }
 
 /// Quasi-static pure shear at constant area: γ = k Δγ for k = 0, 1, …, up to
@@ -77,6 +121,10 @@ pub struct ShearParams {
     pub gamma_max: f64,
     /// Strain step Δγ. Default 5e-4 (10 states below γ₀ ≈ 0.005; 61 states).
     pub dgamma: f64,
+    /// What loads the tangential springs at a strain step. Default affine.
+    pub spring_loading: SpringLoading,
+    /// What to do when a state unjams. Default stop.
+    pub on_unjam: OnUnjam,
 }
 
 impl Default for ShearParams {
@@ -84,6 +132,8 @@ impl Default for ShearParams {
         ShearParams {
             gamma_max: 0.03,
             dgamma: 5e-4,
+            spring_loading: SpringLoading::Affine,
+            on_unjam: OnUnjam::Stop,
         }
     }
 }
@@ -127,6 +177,15 @@ impl Default for RunConfig {
 }
 
 impl RunConfig {
+    /// The contact law while compressing: the law with μ replaced by
+    /// [`CompressionParams::mu`] when that is set.
+    pub fn compression_contact(&self) -> ContactParams {
+        ContactParams {
+            mu: self.compression.mu.unwrap_or(self.contact.mu),
+            ..self.contact
+        }
+    }
+
     /// The paper's size: 20 000 disks, otherwise the defaults.
     pub fn paper() -> RunConfig {
         let mut c = RunConfig::default();
@@ -188,6 +247,11 @@ impl RunConfig {
                 c.initial_step,
                 "need 0 < min_step ≤ initial_step ≤ max_step < 0.2",
             );
+        }
+        if let Some(mu) = c.mu
+            && !(mu >= 0.0 && mu.is_finite())
+        {
+            return bad("compression.mu", mu, "must be finite and ≥ 0");
         }
         let s = &self.shear;
         if !(s.dgamma > 0.0 && s.dgamma.is_finite()) {

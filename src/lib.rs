@@ -29,7 +29,9 @@ mod config;
 pub mod ensemble;
 mod error;
 pub mod figures;
+pub mod jamming;
 mod packing;
+pub mod paper;
 pub mod protocol;
 pub mod report;
 pub mod store;
@@ -37,7 +39,9 @@ pub mod sweep;
 pub mod tables;
 
 pub use analysis::{AnalysisOptions, RunAnalysis, StateAnalysis, analyse_run, analyse_state};
-pub use config::{CompressionParams, RelaxerChoice, RunConfig, ShearParams};
+pub use config::{
+    CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearParams, SpringLoading,
+};
 pub use error::{Error, Result};
 pub use packing::{PackingParams, random_packing};
 pub use protocol::{

@@ -13,8 +13,9 @@ use dem_core::System;
 use dem_relax::{DampedDynamics, Fire, RelaxReport};
 use serde::{Deserialize, Serialize};
 
+use crate::jamming::is_jammed;
 use crate::store::{RunDir, Snapshot, Stage, write_atomic};
-use crate::{Error, RelaxerChoice, Result, RunConfig, random_packing};
+use crate::{Error, OnUnjam, RelaxerChoice, Result, RunConfig, SpringLoading, random_packing};
 
 /// Whether to go on after a stored state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,6 +95,9 @@ pub struct ShearRecord {
     pub residual_force: f64,
     /// Final torque residual max|T|/R/⟨f_n⟩.
     pub residual_torque: f64,
+    /// Whether the state is jammed ([`crate::jamming::is_jammed`], against
+    /// the pressure of state 0).
+    pub jammed: bool,
 }
 
 /// Receives progress of a run (all methods have no-op defaults).
@@ -152,10 +156,18 @@ fn write_csv<T: Serialize>(path: &std::path::Path, rows: &[T], header: &str) -> 
 }
 
 const COMPRESSION_HEADER: &str = "step,packing_fraction,relative_step,pressure,z,z_without_rattlers,mean_overlap,iterations,accepted";
-const SHEAR_HEADER: &str = "step,gamma,aspect,pressure,shear_stress,stress_ratio,major_axis_deg,z,z_without_rattlers,mean_overlap,sliding_fraction,iterations,residual_force,residual_torque";
+const SHEAR_HEADER: &str = "step,gamma,aspect,pressure,shear_stress,stress_ratio,major_axis_deg,z,z_without_rattlers,mean_overlap,sliding_fraction,iterations,residual_force,residual_torque,jammed";
 
-fn shear_record(sys: &System, step: usize, report: Option<&RelaxReport>) -> ShearRecord {
+/// The record of a shear state; `p0` is the pressure of state 0 (`None`
+/// for state 0 itself).
+fn shear_record(
+    sys: &System,
+    step: usize,
+    report: Option<&RelaxReport>,
+    p0: Option<f64>,
+) -> ShearRecord {
     let s = sys.summary();
+    let p = s.stress.pressure;
     ShearRecord {
         step,
         gamma: sys.cell().pure_shear_strain(),
@@ -175,11 +187,15 @@ fn shear_record(sys: &System, step: usize, report: Option<&RelaxReport>) -> Shea
         iterations: report.map_or(0, |r| r.iterations),
         residual_force: report.map_or(0.0, |r| r.residuals.force),
         residual_torque: report.map_or(0.0, |r| r.residuals.torque),
+        jammed: is_jammed(p, p0.unwrap_or(p), s.coordination.z_without_rattlers),
     }
 }
 
 /// Runs (or resumes) the whole protocol into `dir`. Returns the number of
 /// stored shear states (0 if the observer stopped it during compression).
+/// With [`OnUnjam::Stop`] a run is complete at its first unjammed state
+/// (stored, with `jammed = false` in its record), so it may return fewer
+/// than `config.shear.steps() + 1`.
 /// The directory is locked for the duration ([`RunDir::lock`]): a second
 /// process on it gets [`Error::Locked`].
 ///
@@ -222,17 +238,24 @@ pub(crate) fn run_locked(
             message: format!("a stored shear state is labelled {:?}", snap.stage),
         });
     };
+    let p0 = snap.shear_log.first().map(|r| r.pressure);
+    let stops_unjammed = |log: &[ShearRecord]| {
+        config.shear.on_unjam == OnUnjam::Stop && log.last().is_some_and(|r| !r.jammed)
+    };
     obs.shear_start(step + 1, total);
-    while step + 1 < total {
+    while step + 1 < total && !stops_unjammed(&snap.shear_log) {
         step += 1;
         let mut sys = snap.system()?;
         let gamma = step as f64 * config.shear.dgamma;
         sys.deform(|c| c.pure_shear_to_aspect(aspect_from_strain(gamma)))?;
+        if config.shear.spring_loading == SpringLoading::RelaxationOnly {
+            sys.rereference_springs();
+        }
         let report = relax(&mut sys, &config.relaxer, || {
             format!("shear state {step} (γ = {gamma})")
         })?;
         let mut log = snap.shear_log.clone();
-        let record = shear_record(&sys, step, Some(&report));
+        let record = shear_record(&sys, step, Some(&report), p0);
         log.push(record);
         snap = Snapshot::of(
             &sys,
@@ -264,7 +287,7 @@ fn compress(
         Snapshot::load(&ckpt)?
     } else {
         let (cell, particles) = random_packing(&config.packing)?;
-        let mut sys = System::new(cell, particles, config.contact, config.skin)?;
+        let mut sys = System::new(cell, particles, config.compression_contact(), config.skin)?;
         let report = relax(&mut sys, &config.relaxer, || "the random packing".into())?;
         let state = CompressionState {
             next_step: c.initial_step,
@@ -365,9 +388,13 @@ fn compress(
             return Ok(None);
         }
     }
-    // The compressed state is shear state 0.
-    let sys = snap.system()?;
-    let record = shear_record(&sys, 0, snap.relax.as_ref());
+    // The compressed state is shear state 0, with the shear's friction.
+    let sys = Snapshot {
+        stage: Stage::Shear { step: 0 },
+        ..snap.clone()
+    }
+    .system()?;
+    let record = shear_record(&sys, 0, snap.relax.as_ref(), None);
     let state0 = Snapshot::of(
         &sys,
         config,

@@ -457,6 +457,25 @@ pub fn report_markdown(a: &RunAnalysis, figures: &[FigureFiles], run_dir: &Path)
 fn write_comparison(md: &mut String, a: &RunAnalysis, sm: &Summary) {
     let _ = writeln!(md, "### Reading the comparison");
     let _ = writeln!(md);
+    if let Some(gamma) = sm.unjammed_at {
+        let _ = writeln!(
+            md,
+            "- **The packing unjammed at γ = {}** (p < 10⁻³ p₀ or Z without rattlers < 3): every fit and saturation mean below uses the {} jammed states before it.",
+            format_value(gamma),
+            sm.jammed_states
+        );
+    }
+    for reason in &sm.fit_failures {
+        let _ = writeln!(md, "- **No value:** {reason}.");
+    }
+    if sm.delta_at_bound > 0 {
+        let _ = writeln!(
+            md,
+            "- {} saturated states have δ at its lower bound (δ < 1 + {}) and are left out of the δ mean.",
+            sm.delta_at_bound,
+            forcestat::DELTA_BOUND_MARGIN
+        );
+    }
     if let Some(f) = &sm.stress_ratio_fit {
         let _ = writeln!(
             md,

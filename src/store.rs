@@ -27,7 +27,7 @@ use crate::{Error, Result, RunConfig};
 
 /// Version of the snapshot format; bumped on incompatible changes
 /// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`]).
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Which part of the protocol a snapshot belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,12 +93,18 @@ impl Snapshot {
         }
     }
 
-    /// Rebuilds the system (neighbour list and history) from the snapshot.
+    /// Rebuilds the system (neighbour list and history) from the snapshot,
+    /// with the contact law of its stage ([`RunConfig::compression_contact`]
+    /// while compressing).
     pub fn system(&self) -> Result<System> {
+        let contact = match self.stage {
+            Stage::Compression { .. } => self.config.compression_contact(),
+            Stage::Shear { .. } => self.config.contact,
+        };
         Ok(System::from_parts(
             self.cell.clone(),
             self.particles.clone(),
-            self.config.contact,
+            contact,
             self.config.skin,
             &self.history,
         )?)

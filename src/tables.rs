@@ -29,16 +29,27 @@ pub struct Summary {
     pub ab_fit: Option<forcestat::TanhFit>,
     /// a_b = m tanh(nγ), Fourier fits of the per-bin b.
     pub ab_bins_fit: Option<forcestat::TanhFit>,
-    /// Largest |principal-axis rotation| over states with γ ≥ 0.005, degrees.
+    /// Largest |principal-axis rotation| over jammed states with γ ≥ 0.005,
+    /// degrees.
     pub max_axis_rotation_deg: f64,
     /// Largest |τ/p − (a + a_n + a_t)/2| over states with γ > 0.
     pub max_stress_ratio_deviation: f64,
-    /// Mean a_t/a_n over saturated states (γ ≥ 0.01).
+    /// Mean a_t/a_n over jammed saturated states (γ ≥ 0.01).
     pub at_over_an_saturated: f64,
     /// Joint-fit δ at saturation (mean over γ ≥ 0.01).
     pub delta_saturated: f64,
     /// Per-bin fits that failed, over all states.
     pub failed_fits: usize,
+    /// γ of the first unjammed state, if any (no state from it on is fitted
+    /// or averaged).
+    pub unjammed_at: Option<f64>,
+    /// Jammed states before the first unjammed one.
+    pub jammed_states: usize,
+    /// Saturated states whose joint fit put δ at its lower bound (left out
+    /// of `delta_saturated`).
+    pub delta_at_bound: usize,
+    /// Why each fit across states that is missing failed.
+    pub fit_failures: Vec<String>,
 }
 
 fn row(s: &mut String, vals: &[f64]) {
@@ -65,7 +76,11 @@ pub const TABLES: [&str; 10] = [
 pub fn summary(a: &RunAnalysis) -> Summary {
     let sel = a.selected();
     let st = &a.states;
-    let sat: Vec<_> = st.iter().filter(|s| s.gamma >= 0.01 - 1e-12).collect();
+    let jammed = st.iter().take_while(|s| s.jammed).count();
+    let sat: Vec<_> = st[..jammed]
+        .iter()
+        .filter(|s| s.gamma >= 0.01 - 1e-12)
+        .collect();
     let mean = |v: Vec<f64>| {
         if v.is_empty() {
             f64::NAN
@@ -87,12 +102,12 @@ pub fn summary(a: &RunAnalysis) -> Summary {
         stress_ratio_fit: a.stress_ratio_fit,
         ab_fit: a.ab_fit,
         ab_bins_fit: a.ab_bins_fit,
-        max_axis_rotation_deg: st
+        max_axis_rotation_deg: st[..jammed]
             .iter()
             .filter(|s| s.gamma >= 0.005 - 1e-12)
             .map(|s| s.axis_rotation_deg.abs())
             .fold(0.0, f64::max),
-        max_stress_ratio_deviation: st
+        max_stress_ratio_deviation: st[..jammed]
             .iter()
             .filter(|s| s.gamma > 0.0)
             .map(|s| s.check.deviation.abs())
@@ -100,10 +115,19 @@ pub fn summary(a: &RunAnalysis) -> Summary {
         at_over_an_saturated: mean(sat.iter().map(|s| s.tensor.a_t / s.tensor.a_n).collect()),
         delta_saturated: mean(
             sat.iter()
-                .filter_map(|s| s.joint.as_ref().map(|j| j.params.delta))
+                .filter_map(|s| s.joint.as_ref())
+                .filter(|j| !j.delta_at_bound())
+                .map(|j| j.params.delta)
                 .collect(),
         ),
         failed_fits: st.iter().map(|s| s.failures.len()).sum(),
+        unjammed_at: a.unjammed_at,
+        jammed_states: jammed,
+        delta_at_bound: sat
+            .iter()
+            .filter(|s| s.joint.as_ref().is_some_and(|j| j.delta_at_bound()))
+            .count(),
+        fit_failures: a.fit_failures.clone(),
     }
 }
 

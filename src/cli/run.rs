@@ -8,7 +8,7 @@ use clap::{ArgMatches, Args, ValueEnum};
 
 use super::progress::Bars;
 use crate::dem_relax::{DampedParams, FireInertia, FireParams};
-use crate::{RelaxerChoice, RunConfig};
+use crate::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
 
 /// Which relaxer brings every step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -58,6 +58,17 @@ pub struct RunArgs {
     /// Target mean overlap ⟨δ⟩/r̄ of the compression.
     #[arg(long, default_value_t = RunConfig::default().compression.target_overlap)]
     pub target_overlap: f64,
+    /// Friction coefficient during compression (0: compress frictionless,
+    /// switch friction on before shearing) [default: μ].
+    #[arg(long, value_name = "MU")]
+    pub mu_compression: Option<f64>,
+    /// What loads the tangential springs at a strain step.
+    #[arg(long, value_enum, default_value_t = RunConfig::default().shear.spring_loading)]
+    pub spring_loading: SpringLoading,
+    /// What to do when a shear state unjams (p < 1e-3 p₀ or Z without
+    /// rattlers < 3).
+    #[arg(long, value_enum, default_value_t = RunConfig::default().shear.on_unjam)]
+    pub on_unjam: OnUnjam,
     /// Largest shear strain γ_max.
     #[arg(long, default_value_t = RunConfig::default().shear.gamma_max)]
     pub gamma_max: f64,
@@ -126,6 +137,15 @@ impl RunArgs {
         }
         if given(m, "target_overlap") {
             c.compression.target_overlap = self.target_overlap;
+        }
+        if let Some(mu) = self.mu_compression {
+            c.compression.mu = Some(mu);
+        }
+        if given(m, "spring_loading") {
+            c.shear.spring_loading = self.spring_loading;
+        }
+        if given(m, "on_unjam") {
+            c.shear.on_unjam = self.on_unjam;
         }
         if given(m, "gamma_max") {
             c.shear.gamma_max = self.gamma_max;
@@ -217,6 +237,13 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
 fn analyse(pool: &rayon::ThreadPool, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let t = std::time::Instant::now();
     let analysis = pool.install(|| crate::analyse_run(out, &crate::AnalysisOptions::default()))?;
+    if let Some(gamma) = analysis.unjammed_at {
+        println!(
+            "the packing unjammed at γ = {gamma} (p < 1e-3 p₀ or Z without rattlers < 3): \
+             the fits use the {} jammed states before it",
+            analysis.states.iter().take_while(|s| s.jammed).count()
+        );
+    }
     let written = crate::write_report(out, &analysis)?;
     println!(
         "analysis: {} tables in {} ({:.1} s)",

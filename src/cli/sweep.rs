@@ -110,8 +110,12 @@ pub fn execute(cmd: &SweepCommand) -> CliResult {
     match cmd {
         SweepCommand::Plan { spec, out } => {
             let plan = plan_sweep(spec, out)?;
+            let order = match plan.spec.mode {
+                crate::sweep::Combine::Grid => "axes as nested loops",
+                crate::sweep::Combine::Zip => "the axes' k-th values form point k",
+            };
             println!(
-                "{}: {} tasks ({} points × {} seeds), task order: axes as nested loops, seeds innermost",
+                "{}: {} tasks ({} points × {} seeds), task order: {order}, seeds innermost",
                 out.join("sweep.json").display(),
                 plan.tasks.len(),
                 plan.points(),

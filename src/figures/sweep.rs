@@ -5,7 +5,7 @@ use super::{Axis, Figure, Legend, Series, Style};
 use crate::sweep::{PointSummary, SweepPlan, value_text};
 
 /// The numbers drawn, as (index in [`crate::sweep::RunNumbers::COLUMNS`], label).
-const PANELS: [(usize, &str); 8] = [
+const PANELS: [(usize, &str); 9] = [
     (0, "m of τ/p = m tanh(γ/γ₀)"),
     (1, "γ₀ of τ/p"),
     (2, "m of a_b = m tanh(nγ)"),
@@ -14,6 +14,7 @@ const PANELS: [(usize, &str); 8] = [
     (5, "δ at saturation"),
     (6, "max principal-axis rotation (°)"),
     (9, "jammed up to γ"),
+    (10, "distance from the paper"),
 ];
 
 /// One figure for axis `k` of the sweep: a panel per number, the points'

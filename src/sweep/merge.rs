@@ -143,6 +143,62 @@ fn points_csv(plan: &SweepPlan, points: &[PointSummary]) -> String {
     s
 }
 
+/// The numbers of `points.md`, as (column of [`RunNumbers::COLUMNS`], header).
+const MARKDOWN_COLUMNS: [(&str, &str); 13] = [
+    ("m", "m (τ/p)"),
+    ("gamma0", "γ₀"),
+    ("gamma0_g015", "γ₀ (γ ≤ 0.015)"),
+    ("gamma0_g020", "γ₀ (γ ≤ 0.02)"),
+    ("ab_m", "m (a_b)"),
+    ("ab_n", "n (a_b)"),
+    ("ab_n_g015", "n (γ ≤ 0.015)"),
+    ("at_over_an", "a_t/a_n"),
+    ("delta", "δ"),
+    ("axis_rotation_deg", "rotation (°)"),
+    ("jammed_to_gamma", "jammed to γ"),
+    ("paper_distance", "distance"),
+    ("iterations", "iterations"),
+];
+
+/// "mean ± error" with three significant digits (`–` without a value).
+fn mean_error_text(n: &PooledNumber) -> String {
+    let fmt = |v: f64| {
+        if v == 0.0 {
+            "0".into()
+        } else if (1e-2..1e4).contains(&v.abs()) {
+            let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
+            format!("{v:.digits$}")
+        } else {
+            format!("{v:.2e}")
+        }
+    };
+    match (n.mean, n.error) {
+        (Some(m), Some(e)) => format!("{} ± {}", fmt(m), fmt(e)),
+        (Some(m), None) => fmt(m),
+        _ => "–".into(),
+    }
+}
+
+fn points_markdown(plan: &SweepPlan, points: &[PointSummary]) -> String {
+    let mut header = vec!["point".to_string()];
+    header.extend(plan.axis_fields().iter().map(|f| format!("`{f}`")));
+    header.push("seeds".into());
+    header.extend(MARKDOWN_COLUMNS.iter().map(|(_, h)| h.to_string()));
+    let mut s = format!("| {} |\n", header.join(" | "));
+    s.push_str(&format!("|{}\n", "---|".repeat(header.len())));
+    for p in points {
+        let mut row = vec![p.point.to_string()];
+        row.extend(p.values.iter().map(value_text));
+        row.push(format!("{}/{}", p.seeds_done, p.seeds_planned));
+        for (name, _) in MARKDOWN_COLUMNS {
+            let n = p.numbers.iter().find(|n| n.name == name);
+            row.push(n.map_or("–".into(), mean_error_text));
+        }
+        s.push_str(&format!("| {} |\n", row.join(" | ")));
+    }
+    s
+}
+
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
@@ -150,7 +206,8 @@ fn finite(v: f64) -> Option<f64> {
 /// Pools every finished task of the sweep in `dir` into `dir/merged/`:
 /// `runs.csv` (one row per finished run: task, point, the swept values,
 /// seed, [`RunNumbers`], states, wall time), `points.csv` (per point: means
-/// and seed-to-seed standard errors), `summary.json` ([`MergeSummary`],
+/// and seed-to-seed standard errors; `points.md` the same as a Markdown
+/// table of the headline numbers, mean ± error), `summary.json` ([`MergeSummary`],
 /// listing what is missing) and `figures/sweep_<field>.{svg,png}` (each
 /// number against each swept field, seed error bars). A partly finished
 /// sweep merges what has finished. Everything but the wall-time column is
@@ -174,7 +231,7 @@ pub fn merge_sweep(dir: impl AsRef<Path>) -> Result<MergeReport> {
                         ),
                     });
                 }
-                results.push(r);
+                results.push(*r);
             }
             TaskStatus::Failed(_) => {
                 missing.push(t.index);
@@ -226,6 +283,10 @@ pub fn merge_sweep(dir: impl AsRef<Path>) -> Result<MergeReport> {
     };
     write("runs.csv", runs_csv(&plan, &results).as_bytes())?;
     write("points.csv", points_csv(&plan, &summary.points).as_bytes())?;
+    write(
+        "points.md",
+        points_markdown(&plan, &summary.points).as_bytes(),
+    )?;
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     write("summary.json", json.as_bytes())?;
     let figures: Vec<_> = (0..plan.spec.axes.len())

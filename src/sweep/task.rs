@@ -69,8 +69,8 @@ pub enum TaskStatus {
     StaleLock(LockHolder),
     /// The last attempt failed.
     Failed(TaskFailure),
-    /// Finished.
-    Done(TaskResult),
+    /// Finished (boxed: a result holds every fitted number).
+    Done(Box<TaskResult>),
 }
 
 impl TaskStatus {
@@ -125,7 +125,7 @@ impl TaskDir {
     /// The state of the task.
     pub fn status(&self) -> Result<TaskStatus> {
         if let Some(r) = self.result()? {
-            return Ok(TaskStatus::Done(r));
+            return Ok(TaskStatus::Done(Box::new(r)));
         }
         match self.run.lock_state() {
             LockState::Held(h) => return Ok(TaskStatus::Running(h)),

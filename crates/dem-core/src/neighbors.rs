@@ -369,6 +369,31 @@ impl NeighborList {
             .extend(cross.iter().map(|&k| cell.lattice_vector(k)));
     }
 
+    /// Points every touching pair's stored normal along its current branch
+    /// vector r_i − r_j − h k, so that the displacement since the last
+    /// evaluation does not enter the next spring increment (the offsets must
+    /// be current: call after [`NeighborList::refresh_offsets`]).
+    pub(crate) fn rereference_normals(&mut self, positions: &[Vector]) {
+        let cross_start = self.cross_start();
+        for (k, p) in self.pairs.iter_mut().enumerate() {
+            if !p.touching() {
+                continue;
+            }
+            let offset = k
+                .checked_sub(cross_start)
+                .and_then(|c| self.cross_offsets.get(c))
+                .copied()
+                .unwrap_or(Vector::ZERO);
+            // The force kernel's arithmetic for the normal, so that the next
+            // evaluation sees a turn of exactly zero.
+            let r = positions[p.i as usize] - positions[p.j() as usize] - offset;
+            let d = r.length_squared().sqrt();
+            if d > 0.0 {
+                p.n_prev = r * (1.0 / d);
+            }
+        }
+    }
+
     /// Relabels images after a Lees–Edwards flip and schedules a rebuild.
     pub(crate) fn apply_flip(&mut self, flip: &FlipEvent, particles: &mut Particles) {
         for k in &mut self.images {

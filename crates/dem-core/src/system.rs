@@ -211,6 +211,38 @@ impl System {
         Ok(map)
     }
 
+    /// Re-references every touching contact's spring to its current branch
+    /// vector: the stored normal n_prev becomes (r_i − r_j − h k)/d, so the
+    /// motion since the last force evaluation (e.g. the affine map of a
+    /// [`System::deform`]) never loads the tangential springs, which then
+    /// grow only from the relaxation that follows. This is what a
+    /// LAMMPS-style protocol does: `fix deform … remap x` moves positions but
+    /// not velocities, and `gran/hooke/history` integrates ξ from relative
+    /// velocities, so the affine turn of a branch vector never reaches ξ.
+    /// The springs ξ themselves are kept.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Dashpots, Particles, System, Vector};
+    /// // Two touching disks on a diagonal: pure shear turns their branch vector.
+    /// let p = Particles::new(
+    ///     vec![Vector::new(5.0, 5.0), Vector::new(6.3, 6.3)],
+    ///     vec![1.0, 1.0],
+    /// )
+    /// .unwrap();
+    /// let mut sys = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// sys.compute_forces(Dashpots::Off).unwrap();
+    /// sys.deform(|c| c.pure_shear_to_aspect(0.99)).unwrap();
+    /// sys.rereference_springs();
+    /// sys.compute_forces(Dashpots::Off).unwrap();
+    /// assert_eq!(sys.history()[0].xi, 0.0);
+    /// ```
+    pub fn rereference_springs(&mut self) {
+        self.neighbors.refresh_offsets(&self.cell);
+        self.neighbors
+            .rereference_normals(self.particles.positions());
+    }
+
     /// The history of every touching contact (for snapshots).
     pub fn history(&self) -> Vec<ContactHistory> {
         self.neighbors.history(&self.particles)

@@ -107,6 +107,18 @@ pub struct JointFit {
     pub implied: ImpliedAnisotropies,
 }
 
+/// A fitted δ below 1 + this margin is at the lower bound of the
+/// parametrisation δ = 1 + e^d: the likelihood wants δ ≤ 1, the stretched
+/// exponential does not describe the data, and δ is not a measurement.
+pub const DELTA_BOUND_MARGIN: f64 = 1e-2;
+
+impl JointFit {
+    /// Whether δ ended at its lower bound ([`DELTA_BOUND_MARGIN`]).
+    pub fn delta_at_bound(&self) -> bool {
+        self.params.delta < 1.0 + DELTA_BOUND_MARGIN
+    }
+}
+
 /// Reused quadrature nodes and log-integrand values.
 type Scratch = RefCell<(Vec<(f64, f64)>, Vec<f64>)>;
 

@@ -103,7 +103,9 @@ pub use fit_bin::{
     AngularBinFit, AngularFitOptions, BinFitOptions, StretchedExpErrors, StretchedExpFit,
     fit_angular_bins, fit_angular_bins_slices, fit_stretched_exp,
 };
-pub use fit_joint::{JointErrors, JointFit, JointFitOptions, fit_joint, fit_joint_slices};
+pub use fit_joint::{
+    DELTA_BOUND_MARGIN, JointErrors, JointFit, JointFitOptions, fit_joint, fit_joint_slices,
+};
 pub use fourier_fit::{BinParameter, HarmonicFit, fit_bin_parameter, fit_harmonic};
 pub use goodness::GoodnessOfFit;
 pub use histogram::{

@@ -33,8 +33,74 @@ pub struct TanhFit {
     pub residual_rms: f64,
     /// LM iterations.
     pub iterations: usize,
-    /// True if the relative step fell below 1e-12.
+    /// True if the relative step fell below 1e-12 or no step lowers χ².
     pub converged: bool,
+    /// Smallest nonzero |x| of the data (the first strain step).
+    pub x_first: f64,
+    /// Largest |x| of the data.
+    pub x_last: f64,
+}
+
+impl TanhFit {
+    /// Whether the data determine both parameters, and if not, why:
+    ///
+    /// - m and γ₀ are numbers (not NaN), and their errors finite;
+    /// - γ₀ ≤ x_last: the data reach tanh(1) ≈ 76 % of the saturation m
+    ///   (otherwise they are nearly linear, y ≈ (m/γ₀) x, and only m/γ₀ is
+    ///   determined: m runs off to absurd values);
+    /// - γ₀ ≥ x_first: the rise is resolved by at least one point below
+    ///   saturation (otherwise the data are a step and γ₀ is any value
+    ///   below the first strain);
+    /// - the fit converged.
+    ///
+    /// ```
+    /// // Data that stop long before saturating: only the slope is known.
+    /// let x: Vec<f64> = (0..11).map(|i| i as f64 * 5e-4).collect();
+    /// let y: Vec<f64> = x.iter().map(|g| 0.2 * (g / 0.5).tanh()).collect();
+    /// let fit = forcestat::fit_tanh(&x, &y, None).unwrap();
+    /// assert!(fit.determined().unwrap_err().contains("does not saturate"));
+    /// ```
+    pub fn determined(&self) -> std::result::Result<(), String> {
+        if self.m.is_nan() || self.gamma0.is_nan() {
+            return Err(format!(
+                "parameters not defined (m = {}, γ₀ = {})",
+                self.m, self.gamma0
+            ));
+        }
+        if self.gamma0 > self.x_last {
+            return Err(format!(
+                "does not saturate within the data: γ₀ = {:.4e} exceeds the largest x = {:.4e} \
+                 (only m/γ₀ = {:.4e} is determined)",
+                self.gamma0,
+                self.x_last,
+                self.m / self.gamma0
+            ));
+        }
+        if self.gamma0 < self.x_first {
+            return Err(format!(
+                "the rise is not resolved: γ₀ = {:.4e} is below the first nonzero x = {:.4e}",
+                self.gamma0, self.x_first
+            ));
+        }
+        if !(self.m_err.is_finite() && self.gamma0_err.is_finite()) {
+            return Err(format!(
+                "parameters not determined (σ(m) = {}, σ(γ₀) = {})",
+                self.m_err, self.gamma0_err
+            ));
+        }
+        if !self.converged {
+            return Err(format!(
+                "did not converge in {} iterations",
+                self.iterations
+            ));
+        }
+        Ok(())
+    }
+
+    /// [`TanhFit::determined`] as a bool.
+    pub fn is_determined(&self) -> bool {
+        self.determined().is_ok()
+    }
 }
 
 /// Fits `y = m tanh(x/γ₀)` to points `(x, y)` with optional standard errors.
@@ -227,6 +293,12 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
         residual_rms: rms,
         iterations,
         converged,
+        x_first: x
+            .iter()
+            .map(|v| v.abs())
+            .filter(|&v| v > 0.0)
+            .fold(f64::INFINITY, f64::min),
+        x_last: xmax,
     })
 }
 
@@ -275,6 +347,34 @@ mod tests {
                 "scatter {sd} vs reported {rep}"
             );
         }
+    }
+
+    /// Synthetic series with known γ₀ on the paper's strain grid
+    /// (Δγ = 5e-4 up to 0.03): only those that resolve the rise and reach
+    /// saturation are determined.
+    #[test]
+    fn a_fit_is_determined_only_when_the_data_resolve_the_rise_and_saturate() {
+        let x: Vec<f64> = (0..=60).map(|i| i as f64 * 5e-4).collect();
+        let series = |g0: f64| -> Vec<f64> { x.iter().map(|g| 0.16 * (g / g0).tanh()).collect() };
+        for g0 in [0.002, 0.005, 0.01, 0.02] {
+            let fit = fit_tanh(&x, &series(g0), None).unwrap();
+            assert!(fit.is_determined(), "γ₀ = {g0}: {:?}", fit.determined());
+            assert!((fit.gamma0 - g0).abs() < 1e-8 * g0, "{fit:?}");
+        }
+        // Far from saturating: τ/p ≈ (m/γ₀) γ, m is not measured.
+        for g0 in [0.1, 1.0, 10.0] {
+            let fit = fit_tanh(&x, &series(g0), None).unwrap();
+            let reason = fit.determined().unwrap_err();
+            assert!(reason.contains("does not saturate"), "γ₀ = {g0}: {reason}");
+        }
+        // A step: saturated from the first nonzero strain on.
+        let step: Vec<f64> = x
+            .iter()
+            .map(|&g| if g > 0.0 { 0.16 } else { 0.0 })
+            .collect();
+        let fit = fit_tanh(&x, &step, None).unwrap();
+        let reason = fit.determined().unwrap_err();
+        assert!(reason.contains("not resolved"), "{reason}: {fit:?}");
     }
 
     #[test]

@@ -1,0 +1,160 @@
+//! The protocol's open choices (friction during compression, what loads
+//! the springs at a strain step) and the unjamming guard, on small runs.
+
+use std::path::{Path, PathBuf};
+
+use softshear::{OnUnjam, RunConfig, RunDir, Silent, SpringLoading, analyse_run, run};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softshear-knobs-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn small_config() -> RunConfig {
+    let mut c = RunConfig::default();
+    c.packing.n = 300;
+    c.packing.seed = 3;
+    c.shear.gamma_max = 0.004;
+    c.shear.dgamma = 1e-3;
+    c
+}
+
+fn run_in(config: &RunConfig, dir: &Path) -> usize {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| run(config, dir, &mut Silent)).unwrap()
+}
+
+/// The physics of every stored state (cell, disks, springs, log), without
+/// the configuration the snapshot also carries.
+fn states(dir: &Path) -> Vec<String> {
+    let store = RunDir::new(dir);
+    store
+        .stored_states()
+        .unwrap()
+        .into_iter()
+        .map(|k| {
+            let s = store.load_state(k).unwrap();
+            format!("{:?}", (s.cell, s.particles, s.history, s.shear_log))
+        })
+        .collect()
+}
+
+#[test]
+fn compression_friction_equal_to_the_shear_friction_changes_nothing() {
+    let base = small_config();
+    let explicit = RunConfig {
+        compression: softshear::CompressionParams {
+            mu: Some(base.contact.mu),
+            ..base.compression
+        },
+        ..base
+    };
+    let (a, b) = (tmp("mu-none"), tmp("mu-same"));
+    run_in(&base, &a);
+    run_in(&explicit, &b);
+    assert_eq!(states(&a), states(&b));
+}
+
+#[test]
+fn frictionless_compression_shears_from_unloaded_springs_with_friction_on() {
+    let mut c = small_config();
+    c.compression.mu = Some(0.0);
+    let dir = tmp("mu-zero");
+    run_in(&c, &dir);
+    let store = RunDir::new(&dir);
+    let s0 = store.load_state(0).unwrap();
+    assert!(!s0.history.is_empty());
+    assert!(
+        s0.history.iter().all(|h| h.xi == 0.0),
+        "a frictionless packing holds no tangential spring"
+    );
+    assert_eq!(s0.system().unwrap().params().mu, c.contact.mu);
+    // Friction is on from the first shear step: springs load, some held
+    // below the Coulomb cap.
+    let s1 = store.load_state(1).unwrap();
+    assert!(s1.history.iter().any(|h| h.xi != 0.0));
+    // And the shear differs from a run compressed with friction.
+    let with = tmp("mu-with");
+    run_in(&small_config(), &with);
+    assert_ne!(states(&dir)[1], states(&with)[1]);
+}
+
+#[test]
+fn relaxation_only_loading_changes_the_path_but_not_the_compressed_state() {
+    let affine = small_config();
+    let mut relaxed = small_config();
+    relaxed.shear.spring_loading = SpringLoading::RelaxationOnly;
+    let (a, b) = (tmp("affine"), tmp("relax-only"));
+    run_in(&affine, &a);
+    run_in(&relaxed, &b);
+    let (sa, sb) = (states(&a), states(&b));
+    assert_eq!(sa[0], sb[0], "the loading acts only at shear steps");
+    assert_ne!(sa[1], sb[1]);
+    // Both relax every state to the tolerance.
+    for dir in [&a, &b] {
+        let last = RunDir::new(dir).load_state(4).unwrap();
+        for r in &last.shear_log[1..] {
+            assert!(
+                r.residual_force <= 1e-8 && r.residual_torque <= 1e-8,
+                "{r:?}"
+            );
+        }
+    }
+}
+
+/// A packing compressed barely past jamming unjams under pure shear at
+/// constant area within a few steps.
+fn fragile() -> RunConfig {
+    let mut c = small_config();
+    c.compression.target_overlap = 1e-4;
+    c.shear.gamma_max = 0.02;
+    c.shear.dgamma = 5e-4;
+    c
+}
+
+#[test]
+fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
+    let c = fragile();
+    let dir = tmp("unjam-stop");
+    let stored = run_in(&c, &dir);
+    let total = c.shear.steps() + 1;
+    assert!(
+        stored < total,
+        "the fragile packing must unjam ({stored} of {total} states)"
+    );
+    let store = RunDir::new(&dir);
+    let last = store.load_state(stored - 1).unwrap();
+    let log = &last.shear_log;
+    assert!(!log.last().unwrap().jammed);
+    assert!(log[..log.len() - 1].iter().all(|r| r.jammed));
+    // Resuming a run that stopped unjammed adds nothing.
+    assert_eq!(run_in(&c, &dir), stored);
+    assert_eq!(store.stored_states().unwrap().len(), stored);
+    let shear_csv = std::fs::read_to_string(dir.join("shear.csv")).unwrap();
+    assert!(shear_csv.lines().next().unwrap().ends_with(",jammed"));
+    assert!(shear_csv.lines().last().unwrap().ends_with(",false"));
+
+    let a = analyse_run(&dir, &Default::default()).unwrap();
+    let gamma = log.last().unwrap().gamma;
+    assert_eq!(a.unjammed_at, Some(a.states[stored - 1].gamma));
+    assert!((a.unjammed_at.unwrap() - gamma).abs() < 1e-12);
+    let s = softshear::tables::summary(&a);
+    assert_eq!(s.jammed_states, stored - 1);
+
+    // With `continue` the run goes on to γ_max, and the analysis still
+    // stops its fits at the first unjammed state.
+    let mut go_on = c;
+    go_on.shear.on_unjam = OnUnjam::Continue;
+    let dir2 = tmp("unjam-continue");
+    assert_eq!(run_in(&go_on, &dir2), total);
+    let a2 = analyse_run(&dir2, &Default::default()).unwrap();
+    assert_eq!(a2.unjammed_at, a.unjammed_at);
+    assert_eq!(
+        softshear::tables::summary(&a2).jammed_states,
+        s.jammed_states
+    );
+}
