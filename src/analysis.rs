@@ -6,7 +6,7 @@
 //! is binned or fitted, so bin 0 is centred on the compression direction and
 //! phases near 0 mean "along the compression". Fourier anisotropies keep free
 //! phases on the raw α; tensor anisotropies are signed in the principal frame
-//! of each state's stress tensor (physics.md §5.2).
+//! of each state's stress tensor (docs/physics.md §5.2).
 
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::Path;

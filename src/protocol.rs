@@ -215,6 +215,18 @@ pub fn run(
     run_locked(config, &store, obs)
 }
 
+/// Whether a run whose last stored state is `last` is complete: every
+/// state of `config` is stored, or the run stopped at its first unjammed
+/// state under [`OnUnjam::Stop`].
+pub fn is_complete(config: &RunConfig, last: &Snapshot) -> bool {
+    let Stage::Shear { step } = last.stage else {
+        return false;
+    };
+    step + 1 == config.shear.steps() + 1
+        || (config.shear.on_unjam == OnUnjam::Stop
+            && last.shear_log.last().is_some_and(|r| !r.jammed))
+}
+
 /// [`run`] into a directory this process has locked.
 pub(crate) fn run_locked(
     config: &RunConfig,

@@ -524,7 +524,7 @@ fn write_conventions(md: &mut String, a: &RunAnalysis) {
         md,
         "1. **Orientation origin and signs (Eqs. 1 and 5 conflict).** Eq. (1) puts the maxima of P(α) and f̄_n(α) at α = 0 with positive a, a_n, while Eq. (5) writes b(α) = b[1 − a_b cos 2α] with a_b > 0 peaked along the compression. \
          softshear measures α′ from the compression axis (y) for all binning and fits, fits with free phases, and reports magnitudes with phases: b(α′) = b[1 + a_b cos 2(α′ − θ_b)], a_b ≥ 0. \
-         The anisotropies a, a_n, a_t of Fig. 1 are signed tensor anisotropies in the principal stress frame of each state (physics.md §5.2)."
+         The anisotropies a, a_n, a_t of Fig. 1 are signed tensor anisotropies in the principal stress frame of each state (docs/physics.md §5.2)."
     );
     let _ = writeln!(
         md,

@@ -81,6 +81,12 @@ fn table_value(analysis_dir: &Path, summary: &serde_json::Value, key: &str) -> f
     match ValueSource::parse(key).unwrap() {
         ValueSource::Summary(path) => {
             let pointer = format!("/{}", path.replace('.', "/"));
+            // A fit that has no value is `null` in summary.json: its fields
+            // read as NaN.
+            let fit = path.split('.').next().unwrap();
+            if summary.get(fit).is_some_and(|v| v.is_null()) {
+                return f64::NAN;
+            }
             let v = summary
                 .pointer(&pointer)
                 .unwrap_or_else(|| panic!("{key} not in summary.json"));
@@ -245,8 +251,29 @@ fn pipeline_writes_every_table_and_figure_and_the_report_matches_the_tables() {
             .iter()
             .any(|l| l.starts_with("b₀[1 + a_b"))
     );
+    // A fit across states is drawn exactly when the data determine it; at
+    // 400 disks a_b jumps within the first strain step, and the report says
+    // why it has no value.
     let fig5 = labels("fig5_params_vs_gamma");
-    assert!(fig5.iter().any(|l| l.starts_with("fit m tanh(nγ)")));
+    assert_eq!(
+        fig5.iter().any(|l| l.starts_with("fit m tanh(nγ)")),
+        a.ab_fit.is_some() || a.ab_bins_fit.is_some()
+    );
+    let report = std::fs::read_to_string(&files.report).unwrap();
+    for (fit, what) in [
+        (&a.ab_fit, "a_b tanh fit"),
+        (&a.stress_ratio_fit, "τ/p tanh fit"),
+    ] {
+        assert_eq!(
+            fit.is_none(),
+            report.contains(&format!("**No value:** {what}")),
+            "{what}"
+        );
+    }
+    assert!(
+        a.stress_ratio_fit.is_some(),
+        "τ/p saturates within γ ≤ 0.02"
+    );
     assert!(labels("fig6_an").iter().any(|l| l == "identity"));
     assert_eq!(figs[6].panels.len(), 2, "fig7 has its inset");
 

@@ -347,3 +347,30 @@ fn local_sweep_merges_into_seed_to_seed_errors_and_resumes() {
     let loaded = SweepPlan::load(&out).unwrap();
     assert_eq!(loaded, plan);
 }
+
+#[test]
+fn a_task_that_unjams_is_done_with_the_states_before_it() {
+    let d = tmp("unjam");
+    // Compressed barely past jamming: pure shear unjams it within a few
+    // steps (tests/protocol_knobs.rs checks the run itself).
+    let spec = write(
+        &d,
+        "fragile.toml",
+        "seeds = [3]\n\n[base]\npacking.n = 300\ncompression.target_overlap = 1e-4\n\
+         shear.gamma_max = 0.02\n\n[[axes]]\nfield = \"contact.mu\"\nvalues = [0.5]\n",
+    );
+    let out = d.join("sweep");
+    let plan = plan_sweep(&spec, &out).unwrap();
+    let r = run_task(&out, &plan, 0, "--task", &mut Silent)
+        .unwrap()
+        .result()
+        .clone();
+    let total = plan.tasks[0].config.shear.steps() + 1;
+    assert!(r.states < total, "{} of {total} states", r.states);
+    assert!(r.numbers.jammed_to_gamma < 0.02, "{:?}", r.numbers);
+    // Done: a second attempt skips it.
+    assert!(matches!(
+        run_task(&out, &plan, 0, "--task", &mut Silent).unwrap(),
+        softshear::sweep::TaskOutcome::Skipped(_)
+    ));
+}

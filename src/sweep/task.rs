@@ -221,15 +221,18 @@ fn finish_task(
 ) -> Result<TaskResult> {
     let states = crate::protocol::run_locked(&task.config, &dir.run, obs)?;
     let total = task.config.shear.steps() + 1;
-    if states < total {
+    let last = match states {
+        0 => None,
+        k => Some(dir.run.load_state(k - 1)?),
+    };
+    let Some(last) = last.filter(|l| crate::protocol::is_complete(&task.config, l)) else {
         return Err(Error::Sweep {
             dir: dir.run.root().to_path_buf(),
             message: format!("stopped after {states} of {total} states"),
         });
-    }
+    };
     let analysis = crate::analyse_run(dir.run.root(), &AnalysisOptions::default())?;
     crate::write_report(dir.run.root(), &analysis)?;
-    let last = dir.run.load_state(total - 1)?;
     let result = TaskResult {
         index: task.index,
         point: task.point,

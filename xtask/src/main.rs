@@ -4,7 +4,11 @@
 //!   denied, the test suite).
 //! - `paper [args…]`: the paper-size run (20 000 disks) in release mode into
 //!   `out/paper`, then its analysis and report; prints the wall time.
+//! - `reproduction`: the paper run, then `docs/reproduction.md` from its
+//!   report (commit, CPU, wall time) with the figures in `docs/reproduction/`.
 //! - `bench`: every benchmark (criterion benches and the relaxation table).
+
+mod reproduction;
 
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -74,9 +78,10 @@ fn main() -> ExitCode {
     let ok = match args.first().map(String::as_str) {
         Some("ci") => ci(),
         Some("paper") => paper(&args[1..]),
+        Some("reproduction") => reproduction::reproduction(),
         Some("bench") => bench(),
         _ => {
-            eprintln!("usage: cargo xtask <ci | paper [pure_shear args…] | bench>");
+            eprintln!("usage: cargo xtask <ci | paper [pure_shear args…] | reproduction | bench>");
             false
         }
     };

@@ -21,7 +21,7 @@
 //! the major principal stress (compression positive):
 //! `a = 2(F₁₁ − F₂₂)`, `a + a_n = 2(χⁿ₁₁ − χⁿ₂₂)/(χⁿ₁₁ + χⁿ₂₂)`,
 //! `a + a_n + a_t = 2(ξ₁₁ − ξ₂₂)/(ξ₁₁ + ξ₂₂)`.
-//! Then `τ/p ≈ (a + a_n + a_t)/2` (physics.md §5.2).
+//! Then `τ/p ≈ (a + a_n + a_t)/2` (docs/physics.md §5.2).
 
 use crate::error::{ForcestatError, Result};
 use crate::linalg::weighted_lsq;
@@ -372,7 +372,7 @@ mod tests {
 
     #[test]
     fn tensor_method_matches_fourier_when_phases_coincide() {
-        // Aligned phases: signed tensor values and the τ/p relation of physics.md §5.2.
+        // Aligned phases: signed tensor values and the τ/p relation of docs/physics.md §5.2.
         let (a, an, at, th) = (0.08, 0.30, 0.04, 0.2);
         let s = noiseless(a, th, an, th, at, th, 1.0);
         // Stress with branch length 1: σ ∝ Σ F ⊗ n.

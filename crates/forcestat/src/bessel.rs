@@ -1,5 +1,5 @@
 //! The paper's Bessel-I₀ form of `P(f_n)` for `δ = 2` (Eq. 7) and the exact
-//! series it approximates (physics.md §6.5).
+//! series it approximates (docs/physics.md §6.5).
 //!
 //! With `δ = 2`, `b(α) = b[1 − a_b cos 2α]` and `u = f − b + a_b b cos 2α`:
 //! `u²/(4w²) = (f − b)²/(4w²) − z cos 2α + C cos² 2α`,
@@ -240,7 +240,7 @@ pub struct BesselCurves {
     pub paper_renormalised: Vec<f64>,
     /// Exact `δ = 2` marginal (series).
     pub exact: Vec<f64>,
-    /// `∫ paper / N` (1.18 for the physics.md example).
+    /// `∫ paper / N` (1.18 for the docs/physics.md example).
     pub paper_integral_over_norm: f64,
     /// `C = a_b² b²/(4w²)`.
     pub dropped_coefficient: f64,
@@ -285,7 +285,7 @@ mod tests {
                 prev = r;
             }
         }
-        // physics.md §6.5: 1.23 at f = 2, 1.28 at f = 3, 1.31 at f = 4; integral 1.18 N.
+        // docs/physics.md §6.5: 1.23 at f = 2, 1.28 at f = 3, 1.31 at f = 4; integral 1.18 N.
         for (f, want) in [(2.0, 1.23), (3.0, 1.28), (4.0, 1.31)] {
             let r = p.paper_unnormalised(f) / p.series_unnormalised(f);
             assert!((r - want).abs() < 0.005, "f={f}: {r}");

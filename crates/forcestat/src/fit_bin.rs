@@ -15,7 +15,7 @@
 //! Jacobian of the reparametrisation.
 //!
 //! The first moment is not constrained here: for a conditional bin it is
-//! the bin's own mean `f̄_n(α)`, not 1 (physics.md §8.4). For `δ = 2` the
+//! the bin's own mean `f̄_n(α)`, not 1 (docs/physics.md §8.4). For `δ = 2` the
 //! MLE reproduces the sample mean exactly; the fit reports `model_mean`
 //! beside `sample_mean` so the difference is visible for `δ ≠ 2`.
 

@@ -54,7 +54,7 @@ pub struct ImpliedAnisotropies {
     /// `P(α)`-weighted least squares that [`crate::fourier_anisotropies`] uses on data.
     pub normal: Harmonic,
     /// Signed tensor-method fabric anisotropy `2(F₁₁ − F₂₂)` in the frame of
-    /// `θ_b` (physics.md §5.2), comparable with [`crate::TensorAnisotropies::a`].
+    /// `θ_b` (docs/physics.md §5.2), comparable with [`crate::TensorAnisotropies::a`].
     pub tensor_a: f64,
     /// Signed tensor-method `a_n` in the frame of `θ_b`:
     /// `2(χⁿ₁₁ − χⁿ₂₂)/(χⁿ₁₁ + χⁿ₂₂) − a`, i.e. `(a + a_n)/(1 + a a_n/2) − a` in
@@ -125,7 +125,7 @@ impl JointParams {
     ///
     /// ```
     /// use forcestat::JointParams;
-    /// // physics.md §6.5 reference value.
+    /// // docs/physics.md §6.5 reference value.
     /// let p = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 2.0, a_b: 0.5, theta_b: 0.0 };
     /// assert!((p.norm() - 6.632604006).abs() < 1e-8);
     /// ```
@@ -172,7 +172,7 @@ impl JointParams {
     /// use forcestat::JointParams;
     /// let p = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 1.8, a_b: 0.5, theta_b: 1.0 };
     /// let n = p.norm();
-    /// assert!((p.marginal_f(1.0, n) - 0.7509769975).abs() < 1e-8); // physics.md §6.5
+    /// assert!((p.marginal_f(1.0, n) - 0.7509769975).abs() < 1e-8); // docs/physics.md §6.5
     /// ```
     pub fn marginal_f(&self, f: f64, norm: f64) -> f64 {
         self.alpha_integral_unnormalised(f) / norm
@@ -187,7 +187,7 @@ impl JointParams {
     ///
     /// ```
     /// use forcestat::JointParams;
-    /// // physics.md §6.4: implied a ≈ −0.23, a_n ≈ −0.30 about the axis of smallest b,
+    /// // docs/physics.md §6.4: implied a ≈ −0.23, a_n ≈ −0.30 about the axis of smallest b,
     /// // i.e. amplitudes 0.23 and 0.30 with phase θ_b.
     /// let p = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 2.0, a_b: 0.5, theta_b: 0.0 };
     /// let imp = p.implied_anisotropies().unwrap();
@@ -240,7 +240,7 @@ impl JointParams {
 pub(crate) mod tests {
     use super::*;
 
-    /// physics.md §6.5: the α-integrated unnormalised density at δ = 2 of
+    /// docs/physics.md §6.5: the α-integrated unnormalised density at δ = 2 of
     /// ν = 0.3, b = 0.8, w = 0.35, a_b = 0.5, as (f, value); also the
     /// reference of the Bessel form's tests.
     pub(crate) const REFERENCE_UNNORMALISED: [(f64, f64); 7] = [
@@ -324,7 +324,7 @@ pub(crate) mod tests {
         }
         assert!((s0 - 1.0).abs() < 1e-7, "{s0}");
         assert!((s1 - p.mean()).abs() < 1e-7);
-        // physics.md §6.4: δ = 1.8 unconstrained mean 1.007.
+        // docs/physics.md §6.4: δ = 1.8 unconstrained mean 1.007.
         assert!((reference(1.8).mean() - 1.007).abs() < 5e-4);
     }
 }

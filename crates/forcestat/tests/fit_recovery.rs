@@ -65,7 +65,7 @@ fn per_bin_fit_recovers_parameters_within_shrinking_tolerance() {
 }
 
 /// For δ = 2 the family is exponential with statistics (ln f, f, f²), so
-/// the MLE reproduces the sample mean exactly (physics.md §6.3).
+/// the MLE reproduces the sample mean exactly (docs/physics.md §6.3).
 #[test]
 fn delta_two_mle_reproduces_sample_mean() {
     let truth = StretchedExp::new(0.5, 1.0, 0.3, 2.0).unwrap();

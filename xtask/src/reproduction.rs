@@ -1,0 +1,135 @@
+//! `cargo xtask reproduction`: the paper-size run, then `docs/reproduction.md`
+//! written from its report (with the commit, CPU and wall time of the run)
+//! and its SVG figures copied into `docs/reproduction/`.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+use crate::cargo;
+
+const RUN: &str = "out/paper";
+
+fn output_of(program: &str, args: &[&str]) -> String {
+    Command::new(program)
+        .args(args)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn cpu_model() -> String {
+    output_of("lscpu", &[])
+        .lines()
+        .find_map(|l| l.strip_prefix("Model name:"))
+        .map_or("unknown".into(), |m| m.trim().to_string())
+}
+
+/// Sum of the `iterations` column of a run log, its row count and its largest value.
+fn iterations(csv: &Path) -> Result<(u64, usize, u64), String> {
+    let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
+    let mut lines = text.lines();
+    let header = lines.next().ok_or(format!("{}: empty", csv.display()))?;
+    let col = header
+        .split(',')
+        .position(|c| c == "iterations")
+        .ok_or(format!("{}: no iterations column", csv.display()))?;
+    let values: Vec<u64> = lines
+        .filter_map(|l| l.split(',').nth(col)?.parse().ok())
+        .collect();
+    Ok((
+        values.iter().sum(),
+        values.len(),
+        values.iter().copied().max().unwrap_or(0),
+    ))
+}
+
+fn write_doc(seconds: f64) -> Result<(), String> {
+    let run = Path::new(RUN);
+    let report = std::fs::read_to_string(run.join("report.md"))
+        .map_err(|e| format!("{RUN}/report.md: {e}"))?;
+    let body = report
+        .split_once("\n## ")
+        .map(|(_, rest)| format!("## {rest}"))
+        .ok_or("report.md has no sections")?
+        .replace("](figures/", "](reproduction/");
+    let (compression, c_steps, _) = iterations(&run.join("compression.csv"))?;
+    let (shear, rows, shear_max) = iterations(&run.join("shear.csv"))?;
+    let shear_steps = rows.saturating_sub(1).max(1);
+    let commit = output_of("git", &["rev-parse", "--short", "HEAD"]);
+    let dirty = !output_of("git", &["status", "--porcelain", "--untracked-files=no"]).is_empty();
+    let figures = Path::new("docs/reproduction");
+    std::fs::create_dir_all(figures).map_err(|e| e.to_string())?;
+    for entry in std::fs::read_dir(run.join("figures")).map_err(|e| e.to_string())? {
+        let p = entry.map_err(|e| e.to_string())?.path();
+        if p.extension().is_some_and(|e| e == "svg") {
+            std::fs::copy(&p, figures.join(p.file_name().unwrap())).map_err(|e| e.to_string())?;
+        }
+    }
+    let doc = format!(
+        "# Reproduction of Boberski, Shaebani & Wolf at the paper's size\n\n\
+         This page is the full-size result of softshear: 20 000 frictional disks \
+         (radii uniform in [0.8, 1.2] r̄, k_t/k_n = 0.5, μ = 0.5), compressed \
+         isotropically to a mean overlap ⟨δ⟩ = 0.01 r̄ and sheared quasi-statically at \
+         constant area from γ = 0 to 0.03 in steps of 5·10⁻⁴, every state relaxed with \
+         FIRE to max|F|, max|T|/R ≤ 10⁻⁸ ⟨f_n⟩: the protocol of arXiv:1409.7804 with the \
+         parameters it states (`--paper`). Which unstated choices move the numbers is \
+         in [sensitivity.md](sensitivity.md).\n\n\
+         ## How it was made\n\n\
+         ```sh\ncargo xtask reproduction   # = cargo run --release --example pure_shear -- --paper --out out/paper,\n\
+         \x20                          #   then this page from out/paper/report.md\n```\n\n\
+         - Code: commit `{commit}`{dirty}.\n\
+         - CPU: {cpu}, two threads.\n\
+         - Wall time of the run (packing, compression, shear, analysis, report): **{seconds:.1} s**.\n\
+         - Relaxation: {compression} FIRE iterations over {c_steps} compression steps; \
+         {shear} over {shear_steps} shear steps ({mean:.0} per step on average, {shear_max} at most).\n\
+         - The run is a pure function of its configuration (`out/paper/config.json`): \
+         rerunning gives bit-identical states on any thread count, and an interrupted \
+         run resumes to the same result.\n\n{body}",
+        dirty = if dirty {
+            " with uncommitted changes"
+        } else {
+            ""
+        },
+        cpu = cpu_model(),
+        mean = shear as f64 / shear_steps as f64,
+    );
+    std::fs::write("docs/reproduction.md", doc).map_err(|e| e.to_string())
+}
+
+/// Runs the paper-size protocol and regenerates `docs/reproduction.md`.
+pub fn reproduction() -> bool {
+    if !cargo(&["build", "--release", "--example", "pure_shear"], &[]) {
+        return false;
+    }
+    let start = Instant::now();
+    let ok = cargo(
+        &[
+            "run",
+            "--release",
+            "--example",
+            "pure_shear",
+            "--",
+            "--paper",
+            "--out",
+            RUN,
+        ],
+        &[],
+    );
+    let seconds = start.elapsed().as_secs_f64();
+    if !ok {
+        return false;
+    }
+    match write_doc(seconds) {
+        Ok(()) => {
+            eprintln!("docs/reproduction.md written ({seconds:.1} s run)");
+            true
+        }
+        Err(e) => {
+            eprintln!("docs/reproduction.md: {e}");
+            false
+        }
+    }
+}
