@@ -186,10 +186,23 @@ impl RunConfig {
         }
     }
 
-    /// The paper's size: 20 000 disks, otherwise the defaults.
+    /// The paper's size: 20 000 disks, otherwise the defaults (the
+    /// parameters the paper states).
     pub fn paper() -> RunConfig {
         let mut c = RunConfig::default();
         c.packing.n = 20_000;
+        c
+    }
+
+    /// The protocol closest to the paper's numbers found by the sensitivity
+    /// study (`docs/sensitivity.md`): [`RunConfig::paper`] with the springs
+    /// loaded by the relaxation only ([`SpringLoading::RelaxationOnly`], as a
+    /// LAMMPS `fix deform remap x` protocol does). At 20 000 disks it moves
+    /// a_t/a_n from 0.26 to 0.12 (paper ≈ 0.1) and a_b's saturation from
+    /// 0.36 to 0.5 (paper 0.51); τ/p keeps its saturation.
+    pub fn paper_match() -> RunConfig {
+        let mut c = RunConfig::paper();
+        c.shear.spring_loading = SpringLoading::RelaxationOnly;
         c
     }
 

@@ -140,6 +140,8 @@ fn help_lists_every_option_with_its_default() {
         ("--tolerance", d.relaxer.tolerance().to_string()),
         ("--relaxer", "fire".into()),
         ("--fire-inertia", "stiffness".into()),
+        ("--spring-loading", "affine".into()),
+        ("--on-unjam", "stop".into()),
         ("--threads", "0".into()),
     ] {
         let at = run
@@ -153,7 +155,18 @@ fn help_lists_every_option_with_its_default() {
             &tail[..end]
         );
     }
-    for flag in ["--config", "-n", "--paper", "--out", "--analyse-only"] {
+    for flag in [
+        "--config",
+        "-n",
+        "--paper",
+        "--preset",
+        "paper-match",
+        "--mu-compression",
+        "relaxation-only",
+        "continue",
+        "--out",
+        "--analyse-only",
+    ] {
         assert!(run.contains(flag), "{flag}");
     }
     let slurm = ok(exe().args(["sweep", "slurm", "--help"]).output().unwrap());
@@ -222,6 +235,46 @@ fn no_flags_give_the_default_configuration() {
         RunConfig::from_file(out2.join("config.json")).unwrap(),
         expect
     );
+}
+
+#[test]
+fn the_protocol_knobs_and_the_preset_reach_the_configuration() {
+    let d = tmp("knobs");
+    let out = d.join("run");
+    // -n after the preset wins: flags override the preset.
+    ok(exe()
+        .args([
+            "run",
+            "--preset",
+            "paper-match",
+            "-n",
+            "150",
+            "--gamma-max",
+            "0",
+        ])
+        .args(["--mu-compression", "0", "--on-unjam", "continue", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap());
+    let c = RunConfig::from_file(out.join("config.json")).unwrap();
+    let mut expect = softshear::RunConfig::paper_match();
+    expect.packing.n = 150;
+    expect.shear.gamma_max = 0.0;
+    expect.compression.mu = Some(0.0);
+    expect.shear.on_unjam = softshear::OnUnjam::Continue;
+    assert_eq!(c, expect);
+    assert_eq!(
+        c.shear.spring_loading,
+        softshear::SpringLoading::RelaxationOnly
+    );
+    let e = failed(
+        exe()
+            .args(["run", "--spring-loading", "sideways", "-o"])
+            .arg(d.join("bad"))
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("affine") && e.contains("relaxation-only"), "{e}");
 }
 
 #[test]

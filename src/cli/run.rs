@@ -19,6 +19,14 @@ pub enum RelaxerKind {
     Damped,
 }
 
+/// A named protocol ([`RunConfig`]'s constructors).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// The paper's size with the springs loaded by the relaxation only
+    /// ([`RunConfig::paper_match`]).
+    PaperMatch,
+}
+
 /// FIRE's inertia.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum InertiaKind {
@@ -43,6 +51,11 @@ pub struct RunArgs {
     /// The paper's size: 20 000 disks.
     #[arg(long)]
     pub paper: bool,
+    /// A named protocol: `paper-match` is `--paper` with the springs loaded
+    /// by the relaxation only, the protocol closest to the paper's numbers
+    /// (docs/sensitivity.md). Applied after the file, before the flags.
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
     /// Seed of the random packing.
     #[arg(long, default_value_t = RunConfig::default().packing.seed)]
     pub seed: u64,
@@ -118,6 +131,11 @@ impl RunArgs {
         };
         if self.paper {
             c.packing.n = RunConfig::paper().packing.n;
+        }
+        if let Some(Preset::PaperMatch) = self.preset {
+            let preset = RunConfig::paper_match();
+            c.packing.n = preset.packing.n;
+            c.shear.spring_loading = preset.shear.spring_loading;
         }
         if let Some(n) = self.n {
             c.packing.n = n;

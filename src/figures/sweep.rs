@@ -61,7 +61,7 @@ pub fn sweep_axis(plan: &SweepPlan, points: &[PointSummary], k: usize) -> Figure
             groups.push(g);
         }
     }
-    let (cols, rows) = (4, 2);
+    let (cols, rows) = (5, 2);
     let panels = PANELS
         .iter()
         .enumerate()
@@ -116,7 +116,7 @@ pub fn sweep_axis(plan: &SweepPlan, points: &[PointSummary], k: usize) -> Figure
             "Each run's fitted numbers against `{}`, mean over seeds with standard errors.",
             axis.field
         ),
-        size: (1600, 900),
+        size: (2000, 900),
         panels,
     }
 }
