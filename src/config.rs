@@ -197,12 +197,13 @@ impl RunConfig {
     /// The protocol closest to the paper's numbers found by the sensitivity
     /// study (`docs/sensitivity.md`): [`RunConfig::paper`] with the springs
     /// loaded by the relaxation only ([`SpringLoading::RelaxationOnly`], as a
-    /// LAMMPS `fix deform remap x` protocol does). At 20 000 disks it moves
-    /// a_t/a_n from 0.26 to 0.12 (paper ≈ 0.1) and a_b's saturation from
-    /// 0.36 to 0.5 (paper 0.51); τ/p keeps its saturation.
+    /// LAMMPS `fix deform remap x` protocol does) and compressed to
+    /// ⟨δ⟩ = 0.0075 instead of 0.01. The loading brings a_t/a_n down to the
+    /// paper's ≈ 0.1; the smaller overlap brings γ₀ toward the paper's 0.005.
     pub fn paper_match() -> RunConfig {
         let mut c = RunConfig::paper();
         c.shear.spring_loading = SpringLoading::RelaxationOnly;
+        c.compression.target_overlap = 0.0075;
         c
     }
 

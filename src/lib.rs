@@ -28,6 +28,7 @@ pub mod cli;
 mod config;
 pub mod ensemble;
 mod error;
+pub mod export;
 pub mod figures;
 pub mod jamming;
 mod packing;

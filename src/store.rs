@@ -11,9 +11,26 @@
 //! | `shear.csv` | one line per stored state |
 //! | `run.lock` | while a process uses the directory: its host, pid and Slurm job ([`RunDir::lock`]) |
 //!
-//! Each `.bin` is a [`Snapshot`] encoded with serde + bincode 2 (standard
-//! configuration), with a format version. Files are written to a temporary
-//! name and renamed, so a file is either complete or absent.
+//! Files are written to a temporary name and renamed, so a file is either
+//! complete or absent.
+//!
+//! ## The snapshot format
+//!
+//! Each `.bin` is the 8-byte magic [`SNAPSHOT_MAGIC`] (`b"SOFTSHR\n"`)
+//! followed by a [`Snapshot`] encoded with serde + bincode 2 in its
+//! standard configuration: little-endian, integers as variable-length
+//! (varint) encodings, `f64` as 8 little-endian IEEE-754 bytes, sequences
+//! prefixed by their length, enums by their variant index, fields in
+//! declaration order. The first field is [`Snapshot::format_version`]
+//! ([`FORMAT_VERSION`]); then the run's [`RunConfig`], the [`Stage`], γ, the
+//! cell (h = [[L_x, χ], [0, L_y]] and its cached inverse and reduced basis),
+//! the disks (structure of arrays: positions, velocities, angles, angular
+//! velocities, radii, masses, wrap counters, …), the contact history
+//! ([`ContactHistory`]: i, j, image key, ξ, n_prev), the compression state,
+//! the shear log and the relaxation report. A file without the magic is
+//! rejected as not a snapshot; one of another version is rejected naming
+//! both versions. Reading needs the types of the same version: from Python,
+//! export the states instead (`softshear export`, [`crate::export`]).
 
 use std::path::{Path, PathBuf};
 
@@ -26,8 +43,13 @@ use crate::protocol::{CompressionState, ShearRecord};
 use crate::{Error, Result, RunConfig};
 
 /// Version of the snapshot format; bumped on incompatible changes
-/// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`]).
+/// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`];
+/// 3: the magic header, the protocol's open choices in the configuration
+/// and the jammed flag in the shear log).
 pub const FORMAT_VERSION: u32 = 3;
+
+/// The first 8 bytes of every snapshot file.
+pub const SNAPSHOT_MAGIC: &[u8; 8] = b"SOFTSHR\n";
 
 /// Which part of the protocol a snapshot belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -110,14 +132,22 @@ impl Snapshot {
         )?)
     }
 
-    /// Encodes with bincode 2.
+    /// Encodes: [`SNAPSHOT_MAGIC`], then bincode 2 (see the module docs).
     pub fn to_bytes(&self) -> Vec<u8> {
-        bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .expect("snapshot types serialise infallibly")
+        let mut bytes = SNAPSHOT_MAGIC.to_vec();
+        bincode::serde::encode_into_std_write(self, &mut bytes, bincode::config::standard())
+            .expect("snapshot types serialise infallibly");
+        bytes
     }
 
     /// Decodes, checking the format version; `path` names the source in errors.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Snapshot> {
+        let Some(bytes) = bytes.strip_prefix(SNAPSHOT_MAGIC.as_slice()) else {
+            return Err(Error::Store {
+                path: path.to_path_buf(),
+                message: "not a softshear snapshot (no SOFTSHR magic header)".into(),
+            });
+        };
         let (snap, _): (Snapshot, usize) =
             bincode::serde::decode_from_slice(bytes, bincode::config::standard()).map_err(|e| {
                 Error::Store {

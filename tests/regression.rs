@@ -9,7 +9,7 @@ use std::path::Path;
 use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run, tables};
 
 /// FNV-1a of the run's states (in order) and tables (by name).
-const PINNED: u64 = 0xcbd0_a889_9437_ab99;
+const PINNED: u64 = 0x7a07_b792_ee55_de11;
 
 fn fnv1a(hash: &mut u64, bytes: &[u8]) {
     for &b in bytes {

@@ -3,6 +3,7 @@
 //! `examples/pure_shear.rs` is [`pure_shear_main`], the same options as
 //! `softshear run`.
 
+mod export;
 mod progress;
 mod run;
 mod sweep;
@@ -11,6 +12,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
+pub use export::ExportArgs;
 pub use progress::Bars;
 pub use run::{InertiaKind, RelaxerKind, RunArgs};
 pub use sweep::{SlurmArgs, SweepCommand};
@@ -34,6 +36,9 @@ pub enum Command {
     /// Sweeps and ensembles over seeds and configuration fields.
     #[command(subcommand)]
     Sweep(SweepCommand),
+    /// Write stored states as LAMMPS dumps (OVITO), VTU (ParaView), CSV or
+    /// LAMMPS data files with their tangential history.
+    Export(ExportArgs),
 }
 
 /// Quasi-static pure shear of soft frictional disks (Boberski et al. protocol).
@@ -69,6 +74,7 @@ pub fn main() -> ExitCode {
             run::execute(a, m)
         }
         Command::Sweep(s) => sweep::execute(s),
+        Command::Export(a) => export::execute(a),
     })
 }
 

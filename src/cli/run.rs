@@ -22,8 +22,8 @@ pub enum RelaxerKind {
 /// A named protocol ([`RunConfig`]'s constructors).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// The paper's size with the springs loaded by the relaxation only
-    /// ([`RunConfig::paper_match`]).
+    /// The paper's size with the springs loaded by the relaxation only and
+    /// ⟨δ⟩ = 0.0075 ([`RunConfig::paper_match`]).
     PaperMatch,
 }
 
@@ -52,8 +52,9 @@ pub struct RunArgs {
     #[arg(long)]
     pub paper: bool,
     /// A named protocol: `paper-match` is `--paper` with the springs loaded
-    /// by the relaxation only, the protocol closest to the paper's numbers
-    /// (docs/sensitivity.md). Applied after the file, before the flags.
+    /// by the relaxation only and ⟨δ⟩ = 0.0075, the protocol closest to the
+    /// paper's numbers (docs/sensitivity.md). Applied after the file, before
+    /// the flags.
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
     /// Seed of the random packing.
@@ -136,6 +137,7 @@ impl RunArgs {
             let preset = RunConfig::paper_match();
             c.packing.n = preset.packing.n;
             c.shear.spring_loading = preset.shear.spring_loading;
+            c.compression.target_overlap = preset.compression.target_overlap;
         }
         if let Some(n) = self.n {
             c.packing.n = n;

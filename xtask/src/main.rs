@@ -6,9 +6,12 @@
 //!   `out/paper`, then its analysis and report; prints the wall time.
 //! - `reproduction`: the paper run, then `docs/reproduction.md` from its
 //!   report (commit, CPU, wall time) with the figures in `docs/reproduction/`.
+//! - `sensitivity`: the sweeps of the sensitivity study (resumable), then
+//!   `docs/sensitivity.md` from their merged tables and figures.
 //! - `bench`: every benchmark (criterion benches and the relaxation table).
 
 mod reproduction;
+mod sensitivity;
 
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -79,9 +82,12 @@ fn main() -> ExitCode {
         Some("ci") => ci(),
         Some("paper") => paper(&args[1..]),
         Some("reproduction") => reproduction::reproduction(),
+        Some("sensitivity") => sensitivity::sensitivity(),
         Some("bench") => bench(),
         _ => {
-            eprintln!("usage: cargo xtask <ci | paper [pure_shear args…] | reproduction | bench>");
+            eprintln!(
+                "usage: cargo xtask <ci | paper [pure_shear args…] | reproduction | sensitivity | bench>"
+            );
             false
         }
     };
