@@ -3,25 +3,30 @@
 //!
 //! # Format
 //!
-//! * Lines starting with `#` and blank lines are ignored.
-//! * The first other line is a header of comma-separated column names, in
-//!   any order. Required: `f_n`, `f_t` and exactly one of `alpha` (radians)
-//!   or `alpha_deg` (degrees). Optional: `l_x` and `l_y` (branch vector,
-//!   both or neither). Other columns are ignored (e.g. particle ids).
+//! * What spreadsheets, pandas (`to_csv`) and R (`write.csv`) write: a
+//!   header line of column names, then one row per contact. Fields and
+//!   names may be quoted (`"f_n"`), a UTF-8 byte-order mark is skipped, and
+//!   the delimiter is `,`, `;` or a tab (the most frequent of them in the
+//!   header line). Lines starting with `#` and blank lines are ignored.
+//! * Columns in any order. Required: `f_n`, `f_t` and exactly one of
+//!   `alpha` (radians) or `alpha_deg` (degrees). Optional: `l_x` and `l_y`
+//!   (branch vector, both or neither; it need not be parallel to the normal).
+//!   Other columns are ignored (e.g. particle ids, R's unnamed row-name
+//!   column), or read by [`read_csv_with`].
 //! * Each data row has exactly as many fields as the header. Fields are
 //!   trimmed of surrounding whitespace and parsed as `f64`.
 //!
-//! ```text
-//! # photoelastic run 3
-//! f_n,f_t,alpha,l_x,l_y
-//! 1.25,-0.1,0.5,1.755,0.959
+//! ```
+//! let text = "# photoelastic run 3\nf_n,f_t,alpha,l_x,l_y\n1.25,-0.1,0.5,1.755,0.959\n";
+//! let set = forcestat::read_csv(text.as_bytes()).unwrap();
+//! assert_eq!(set.branch().unwrap()[0], [1.755, 0.959]);
 //! ```
 //!
 //! Errors name the one-based line and the column.
 
 use crate::error::{ForcestatError, Result};
 use crate::sample::ContactSet;
-use std::io::{BufRead, Write};
+use std::io::{Read, Write};
 use std::path::Path;
 
 struct Columns {
@@ -30,7 +35,6 @@ struct Columns {
     alpha: usize,
     alpha_deg: bool,
     branch: Option<(usize, usize)>,
-    width: usize,
 }
 
 fn csv_err(line: usize, field: &str, message: impl Into<String>) -> ForcestatError {
@@ -41,21 +45,22 @@ fn csv_err(line: usize, field: &str, message: impl Into<String>) -> ForcestatErr
     }
 }
 
-fn parse_header(line_no: usize, line: &str) -> Result<Columns> {
-    let names: Vec<&str> = line.split(',').map(str::trim).collect();
-    let find = |name: &str| -> Result<Option<usize>> {
-        let hits: Vec<usize> = names
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n == name)
-            .map(|(i, _)| i)
-            .collect();
-        match hits.len() {
-            0 => Ok(None),
-            1 => Ok(Some(hits[0])),
-            _ => Err(csv_err(line_no, name, "column appears more than once")),
-        }
-    };
+fn find(line_no: usize, names: &[String], name: &str) -> Result<Option<usize>> {
+    let hits: Vec<usize> = names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| *n == name)
+        .map(|(i, _)| i)
+        .collect();
+    match hits.len() {
+        0 => Ok(None),
+        1 => Ok(Some(hits[0])),
+        _ => Err(csv_err(line_no, name, "column appears more than once")),
+    }
+}
+
+fn parse_header(line_no: usize, names: &[String]) -> Result<Columns> {
+    let find = |name: &str| find(line_no, names, name);
     let required = |name: &str| -> Result<usize> {
         find(name)?.ok_or_else(|| csv_err(line_no, name, "required column missing from header"))
     };
@@ -91,7 +96,6 @@ fn parse_header(line_no: usize, line: &str) -> Result<Columns> {
         alpha,
         alpha_deg,
         branch,
-        width: names.len(),
     })
 }
 
@@ -109,6 +113,31 @@ fn parse_field(line_no: usize, name: &str, raw: &str) -> Result<f64> {
     Ok(v)
 }
 
+/// The delimiter of the header line: the most frequent of `,`, `;` and tab
+/// outside quotes (`,` when none occurs).
+fn sniff_delimiter(text: &str) -> u8 {
+    let header = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    let mut quoted = false;
+    let mut counts = [0usize; 3];
+    for c in header.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => counts[0] += 1,
+            ';' if !quoted => counts[1] += 1,
+            '\t' if !quoted => counts[2] += 1,
+            _ => {}
+        }
+    }
+    let best = (0..3)
+        .max_by_key(|&k| (counts[k], usize::from(k == 0)))
+        .unwrap_or(0);
+    [b',', b';', b'\t'][best]
+}
+
 /// Reads contacts from CSV text (see the module docs for the format).
 ///
 /// ```
@@ -118,32 +147,88 @@ fn parse_field(line_no: usize, name: &str, raw: &str) -> Result<f64> {
 /// assert!((set.alpha()[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
 /// assert_eq!(set.alpha()[1], 0.0); // 180° folds to 0
 /// ```
-pub fn read_csv<R: BufRead>(reader: R) -> Result<ContactSet> {
-    let mut cols: Option<Columns> = None;
-    let (mut f_n, mut f_t, mut alpha, mut branch) = (vec![], vec![], vec![], vec![]);
-    for (idx, line) in reader.lines().enumerate() {
-        let line_no = idx + 1;
-        let line = line.map_err(|source| ForcestatError::Io {
-            path: format!("<reader>, line {line_no}"),
+pub fn read_csv<R: Read>(reader: R) -> Result<ContactSet> {
+    Ok(read_csv_with(reader, &[])?.0)
+}
+
+/// [`read_csv`], and the values of the optional numeric columns `extra`
+/// (`None` for a column the file does not have), e.g. a state's strain:
+///
+/// ```
+/// let text = "\u{feff}\"gamma\";\"f_n\";\"f_t\";\"alpha\"\n0.01;1;0;0\n0.01;2;0.5;1\n";
+/// let (set, extra) = forcestat::read_csv_with(text.as_bytes(), &["gamma", "overlap"]).unwrap();
+/// assert_eq!(set.f_n(), &[1.0, 2.0]);
+/// assert_eq!(extra, vec![Some(vec![0.01, 0.01]), None]);
+/// ```
+pub fn read_csv_with<R: Read>(
+    mut reader: R,
+    extra: &[&str],
+) -> Result<(ContactSet, Vec<Option<Vec<f64>>>)> {
+    let mut text = String::new();
+    reader
+        .read_to_string(&mut text)
+        .map_err(|source| ForcestatError::Io {
+            path: "<reader>".into(),
             source,
         })?;
-        let trimmed = line.trim();
-        if trimmed.is_empty() || trimmed.starts_with('#') {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    // Comment lines become empty lines, so that line numbers stay the file's.
+    let text: String = text
+        .split_inclusive('\n')
+        .map(|l| {
+            if l.trim_start().starts_with('#') {
+                "\n"
+            } else {
+                l
+            }
+        })
+        .collect();
+    let text = text.as_str();
+    let mut rows = csv::ReaderBuilder::new()
+        .delimiter(sniff_delimiter(text))
+        .trim(csv::Trim::All)
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let mut cols: Option<(Columns, usize, Vec<Option<usize>>)> = None;
+    let (mut f_n, mut f_t, mut alpha, mut branch) = (vec![], vec![], vec![], vec![]);
+    let mut extras: Vec<Vec<f64>> = vec![Vec::new(); extra.len()];
+    for record in rows.records() {
+        // The line of a byte offset, counted in the text itself (the csv
+        // crate does not count skipped blank lines).
+        let line_of = |p: Option<&csv::Position>| {
+            p.map_or(0, |p| {
+                let bytes = text.as_bytes();
+                let mut at = (p.byte() as usize).min(bytes.len());
+                // A record's start may sit before the blank lines it skipped.
+                while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
+                    at += 1;
+                }
+                1 + bytes[..at].iter().filter(|&&b| b == b'\n').count()
+            })
+        };
+        let record = record.map_err(|e| csv_err(line_of(e.position()), "row", e.to_string()))?;
+        let line_no = line_of(record.position());
+        if record.iter().all(str::is_empty) {
             continue;
         }
-        let Some(c) = &cols else {
-            cols = Some(parse_header(line_no, trimmed)?);
+        let Some((c, width, extra_at)) = &cols else {
+            let names: Vec<String> = record.iter().map(String::from).collect();
+            let at = extra
+                .iter()
+                .map(|e| find(line_no, &names, e))
+                .collect::<Result<_>>()?;
+            cols = Some((parse_header(line_no, &names)?, names.len(), at));
             continue;
         };
-        let fields: Vec<&str> = trimmed.split(',').collect();
-        if fields.len() != c.width {
+        if record.len() != *width {
             return Err(csv_err(
                 line_no,
                 "row",
-                format!("expected {} fields, found {}", c.width, fields.len()),
+                format!("expected {width} fields, found {}", record.len()),
             ));
         }
-        let fnv = parse_field(line_no, "f_n", fields[c.f_n])?;
+        let fnv = parse_field(line_no, "f_n", &record[c.f_n])?;
         if fnv < 0.0 {
             return Err(csv_err(
                 line_no,
@@ -152,38 +237,39 @@ pub fn read_csv<R: BufRead>(reader: R) -> Result<ContactSet> {
             ));
         }
         f_n.push(fnv);
-        f_t.push(parse_field(line_no, "f_t", fields[c.f_t])?);
+        f_t.push(parse_field(line_no, "f_t", &record[c.f_t])?);
         let a_name = if c.alpha_deg { "alpha_deg" } else { "alpha" };
-        let a = parse_field(line_no, a_name, fields[c.alpha])?;
+        let a = parse_field(line_no, a_name, &record[c.alpha])?;
         alpha.push(if c.alpha_deg { a.to_radians() } else { a });
         if let Some((x, y)) = c.branch {
             let l = [
-                parse_field(line_no, "l_x", fields[x])?,
-                parse_field(line_no, "l_y", fields[y])?,
+                parse_field(line_no, "l_x", &record[x])?,
+                parse_field(line_no, "l_y", &record[y])?,
             ];
             if l == [0.0, 0.0] {
                 return Err(csv_err(line_no, "l_x", "branch vector has zero length"));
             }
-            branch.push((line_no, l));
+            branch.push(l);
+        }
+        for (k, at) in extra_at.iter().enumerate() {
+            if let Some(i) = at {
+                extras[k].push(parse_field(line_no, extra[k], &record[*i])?);
+            }
         }
     }
-    if cols.is_none() {
+    let Some((_, _, extra_at)) = cols else {
         return Err(csv_err(0, "header", "no header line found"));
+    };
+    let mut set = ContactSet::from_slices(&f_n, &f_t, &alpha)?;
+    if !branch.is_empty() {
+        set = set.with_branch_vectors(&branch)?;
     }
-    let set = ContactSet::from_slices(&f_n, &f_t, &alpha)?;
-    if branch.is_empty() {
-        return Ok(set);
-    }
-    let lv: Vec<[f64; 2]> = branch.iter().map(|b| b.1).collect();
-    set.with_branch_vectors(&lv).map_err(|e| match e {
-        ForcestatError::InvalidContact {
-            index,
-            field,
-            reason,
-            ..
-        } => csv_err(branch[index].0, field, reason),
-        other => other,
-    })
+    let extras = extra_at
+        .iter()
+        .zip(extras)
+        .map(|(at, v)| at.map(|_| v))
+        .collect();
+    Ok((set, extras))
 }
 
 /// Reads a CSV file (see [`read_csv`]).
@@ -193,7 +279,7 @@ pub fn read_csv_file(path: impl AsRef<Path>) -> Result<ContactSet> {
         path: p.display().to_string(),
         source,
     })?;
-    read_csv(std::io::BufReader::new(file))
+    read_csv(file)
 }
 
 /// Writes contacts as CSV with columns `f_n,f_t,alpha[,l_x,l_y]`. Numbers are
@@ -296,8 +382,8 @@ mod tests {
         assert_eq!((l, f.as_str()), (2, "f_t"));
         let (l, f, _) = err_of("f_n,f_t,alpha\n1,2,NaN\n");
         assert_eq!((l, f.as_str()), (2, "alpha"));
-        let (l, f, _) = err_of("f_n,f_t,alpha,l_x,l_y\n1,0,0,1,0\n1,0,0.5,1,0\n");
-        assert_eq!((l, f.as_str()), (3, "alpha"));
+        // A branch vector off the normal is data, not an error.
+        assert!(read_csv("f_n,f_t,alpha,l_x,l_y\n1,0,0,1,0\n1,0,0.5,1,0\n".as_bytes()).is_ok());
         let (l, f, _) = err_of("f_n,f_t,alpha,l_x\n1,0,0,1\n");
         assert_eq!((l, f.as_str()), (1, "l_y"));
         let (_, f, _) = err_of("# only comments\n");
@@ -334,5 +420,42 @@ mod tests {
         assert_eq!(r.f_n(), s.f_n());
         assert_eq!(r.branch(), s.branch());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[cfg(test)]
+mod foreign_writers {
+    use super::*;
+
+    /// What pandas' `DataFrame.to_csv()` writes (index column included).
+    const PANDAS: &str =
+        ",f_n,f_t,alpha,l_x,l_y\n0,1.25,-0.1,0.5,1.755,0.959\n1,0.75,0.05,2.0,-0.8,1.8\n";
+    /// What R's `write.csv(df)` writes: every name and string quoted, an
+    /// unnamed row-name column.
+    const R: &str = "\"\",\"id\",\"f_n\",\"f_t\",\"alpha\"\n\"1\",\"a\",1.25,-0.1,0.5\n\"2\",\"b\",0.75,0.05,2\n";
+    /// A European spreadsheet: `;` between fields, a byte-order mark.
+    const EXCEL: &str =
+        "\u{feff}f_n;f_t;alpha_deg\r\n1.25;-0.1;28.6478897565412\r\n0.75;0.05;114.591559026165\r\n";
+
+    #[test]
+    fn files_written_by_pandas_r_and_spreadsheets_read_alike() {
+        let pandas = read_csv(PANDAS.as_bytes()).unwrap();
+        let r = read_csv(R.as_bytes()).unwrap();
+        let excel = read_csv(EXCEL.as_bytes()).unwrap();
+        let tabs = read_csv(PANDAS.replace(',', "\t").as_bytes()).unwrap();
+        for s in [&pandas, &r, &excel, &tabs] {
+            assert_eq!(s.f_n(), &[1.25, 0.75]);
+            assert_eq!(s.f_t(), &[-0.1, 0.05]);
+            assert!((s.alpha()[0] - 0.5).abs() < 1e-12 && (s.alpha()[1] - 2.0).abs() < 1e-12);
+        }
+        assert_eq!(pandas.branch().unwrap()[1], [-0.8, 1.8]);
+        assert_eq!(tabs.branch(), pandas.branch());
+    }
+
+    #[test]
+    fn quoted_fields_with_delimiters_inside_stay_one_field() {
+        let text = "\"note, with comma\",f_n,f_t,alpha\n\"a, b\",1,0,0\n";
+        let s = read_csv(text.as_bytes()).unwrap();
+        assert_eq!(s.f_n(), &[1.0]);
     }
 }

@@ -97,7 +97,7 @@ pub use anisotropy::{
     tensor_anisotropies, tensor_anisotropies_along,
 };
 pub use bessel::{BesselCurves, BesselForm};
-pub use csv::{read_csv, read_csv_file, write_csv, write_csv_file};
+pub use csv::{read_csv, read_csv_file, read_csv_with, write_csv, write_csv_file};
 pub use error::{ForcestatError, Result};
 pub use fit_bin::{
     AngularBinFit, AngularFitOptions, BinFitOptions, StretchedExpErrors, StretchedExpFit,

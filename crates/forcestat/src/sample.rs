@@ -39,8 +39,9 @@ pub struct Contact {
 /// A validated set of contacts of one state (structure of arrays).
 ///
 /// Invariants: `f_n` finite and `≥ 0`, `f_t` finite, `alpha` finite and folded
-/// into `[0, π)`, branch vectors (if any) finite, non-zero and parallel to the
-/// normal up to the `π` ambiguity.
+/// into `[0, π)`, branch vectors (if any) finite and non-zero. A branch vector
+/// need not be parallel to the normal n(α): in experiments (photoelastic
+/// disks, non-spherical grains) the contact point is off the centre line.
 #[derive(Clone, Debug, Serialize)]
 pub struct ContactSet {
     f_n: Vec<f64>,
@@ -48,10 +49,6 @@ pub struct ContactSet {
     alpha: Vec<f64>,
     branch: Option<Vec<[f64; 2]>>,
 }
-
-/// Largest allowed angle between a branch vector and the given normal
-/// (modulo π) before the contact is rejected.
-const BRANCH_ANGLE_TOLERANCE: f64 = 1e-6;
 
 fn check_fn(index: usize, v: f64) -> Result<()> {
     if !v.is_finite() {
@@ -98,12 +95,6 @@ fn check_len(field: &'static str, expected: usize, got: usize) -> Result<()> {
     }
 }
 
-/// Angular distance modulo π.
-fn angle_gap_mod_pi(a: f64, b: f64) -> f64 {
-    let d = fold_angle(a - b);
-    d.min(PI - d)
-}
-
 impl ContactSet {
     /// Builds a set from parallel slices of `F_n`, signed `f_t` and `α`
     /// (radians, any range; folded into `[0, π)`).
@@ -131,8 +122,19 @@ impl ContactSet {
         })
     }
 
-    /// Attaches branch vectors (one per contact). Each must be finite,
-    /// non-zero and parallel or antiparallel to `n(α)` within 1e-6 rad.
+    /// Attaches branch vectors l (one per contact, from the centre of j to
+    /// that of i). Each must be finite and non-zero; it may point anywhere
+    /// relative to `n(α)` (it enters the stress σ = (1/A) Σ_c l ⊗ F, never
+    /// the orientation statistics).
+    ///
+    /// ```
+    /// // A contact point off the centre line: l is not along n(α = 0).
+    /// let s = forcestat::ContactSet::from_slices(&[1.0], &[0.0], &[0.0])
+    ///     .unwrap()
+    ///     .with_branch_vectors(&[[1.9, 0.2]])
+    ///     .unwrap();
+    /// assert_eq!(s.branch().unwrap()[0], [1.9, 0.2]);
+    /// ```
     pub fn with_branch_vectors(mut self, branch: &[[f64; 2]]) -> Result<Self> {
         check_len("branch", self.len(), branch.len())?;
         for (i, l) in branch.iter().enumerate() {
@@ -145,14 +147,6 @@ impl ContactSet {
                     field: "l_x",
                     value: l[0],
                     reason: "branch vector has zero length",
-                });
-            }
-            if angle_gap_mod_pi(l[1].atan2(l[0]), self.alpha[i]) > BRANCH_ANGLE_TOLERANCE {
-                return Err(ForcestatError::InvalidContact {
-                    index: i,
-                    field: "alpha",
-                    value: self.alpha[i],
-                    reason: "orientation disagrees with the branch vector direction",
                 });
             }
         }
@@ -416,7 +410,7 @@ mod tests {
     }
 
     #[test]
-    fn branch_must_match_orientation() {
+    fn branch_vectors_may_leave_the_centre_line_but_not_vanish() {
         let s = ContactSet::from_slices(&[1.0], &[0.0], &[0.3]).unwrap();
         assert!(
             s.clone()
@@ -428,6 +422,9 @@ mod tests {
                 .with_branch_vectors(&[[-0.3f64.cos(), -0.3f64.sin()]])
                 .is_ok()
         );
-        assert!(s.with_branch_vectors(&[[1.0, 0.0]]).is_err());
+        // Off the normal (a contact point off the centre line): accepted.
+        assert!(s.clone().with_branch_vectors(&[[1.0, 0.0]]).is_ok());
+        assert!(s.clone().with_branch_vectors(&[[0.0, 0.0]]).is_err());
+        assert!(s.with_branch_vectors(&[[f64::NAN, 1.0]]).is_err());
     }
 }
