@@ -22,6 +22,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::jamming::is_jammed;
+use dem_core::observables::Stress;
+
 use crate::{Error, Result, RunDir, Snapshot};
 
 /// Options of the per-state analysis.
@@ -206,22 +208,83 @@ fn fold(a: f64) -> f64 {
     forcestat::fold_angle(a)
 }
 
+/// The contacts of one state and what is known about it besides them: the
+/// input of [`analyse_contacts`].
+#[derive(Debug, Clone)]
+pub struct StateContacts {
+    /// State number.
+    pub step: usize,
+    /// Strain γ.
+    pub gamma: f64,
+    /// The contacts, with branch vectors (they give the stress).
+    pub set: ContactSet,
+    /// The stress tensor σ = (1/A) Σ_c F ⊗ l.
+    pub stress: Stress,
+    /// Coordination Z and Z without rattlers (NaN when the disks are unknown).
+    pub z: [f64; 2],
+    /// Mean overlap ⟨δ⟩ (NaN when unknown).
+    pub mean_overlap: f64,
+    /// Fraction of sliding contacts (NaN when unknown).
+    pub sliding_fraction: f64,
+}
+
+impl StateContacts {
+    /// The contacts of a stored state, from its rebuilt system.
+    pub fn of_snapshot(snap: &Snapshot) -> Result<StateContacts> {
+        let sys = snap.system()?;
+        let contacts = sys.contacts();
+        let summary = sys.summary();
+        let step = match snap.stage {
+            crate::Stage::Shear { step } | crate::Stage::Compression { step } => step,
+        };
+        Ok(StateContacts {
+            step,
+            gamma: snap.gamma,
+            set: crate::contact_set(&contacts)?,
+            stress: summary.stress,
+            z: [
+                summary.coordination.z,
+                summary.coordination.z_without_rattlers,
+            ],
+            mean_overlap: summary.mean_overlap,
+            sliding_fraction: summary.sliding_fraction,
+        })
+    }
+}
+
+/// The contacts of a state as a [`forcestat::ContactSet`] (f_n, f_t, α and
+/// the branch vectors), the bridge from dem-core to the statistics.
+///
+/// ```
+/// use softshear::dem_box::Cell;
+/// use softshear::dem_core::{ContactParams, Particles, System, Vector};
+/// let p = Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(6.9, 5.0)], vec![1.0, 1.0]).unwrap();
+/// let sys = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+/// let set = softshear::contact_set(&sys.contacts()).unwrap();
+/// assert_eq!(set.len(), 1);
+/// assert!((set.f_n()[0] - 0.1).abs() < 1e-12); // k_n δ with δ = 0.1
+/// ```
+pub fn contact_set(records: &[dem_core::observables::ContactRecord]) -> Result<ContactSet> {
+    let f_n: Vec<f64> = records.iter().map(|c| c.fn_).collect();
+    let f_t: Vec<f64> = records.iter().map(|c| c.ft).collect();
+    let alpha: Vec<f64> = records.iter().map(|c| c.alpha).collect();
+    let branch: Vec<[f64; 2]> = records.iter().map(|c| [c.branch.x, c.branch.y]).collect();
+    Ok(ContactSet::from_slices(&f_n, &f_t, &alpha)?.with_branch_vectors(&branch)?)
+}
+
 /// Analyses one snapshot.
 pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnalysis> {
-    let sys = snap.system()?;
-    let contacts = sys.contacts();
-    let summary = sys.summary();
-    let step = match snap.stage {
-        crate::Stage::Shear { step } | crate::Stage::Compression { step } => step,
-    };
-    let f_n: Vec<f64> = contacts.iter().map(|c| c.fn_).collect();
-    let f_t: Vec<f64> = contacts.iter().map(|c| c.ft).collect();
-    let alpha: Vec<f64> = contacts.iter().map(|c| c.alpha).collect();
-    let branch: Vec<[f64; 2]> = contacts.iter().map(|c| [c.branch.x, c.branch.y]).collect();
-    let set = ContactSet::from_slices(&f_n, &f_t, &alpha)?.with_branch_vectors(&branch)?;
-    let stress = summary.stress.tensor;
-    let fourier = fourier_anisotropies(&set)?;
-    let tensor = tensor_anisotropies(&set, stress)?;
+    analyse_contacts(&StateContacts::of_snapshot(snap)?, opt)
+}
+
+/// Analyses the contacts of one state (simulated, or anyone's: see
+/// `softshear analyse`).
+pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<StateAnalysis> {
+    let set = &input.set;
+    let alpha = set.alpha();
+    let stress = input.stress.tensor;
+    let fourier = fourier_anisotropies(set)?;
+    let tensor = tensor_anisotropies(set, stress)?;
     let check = stress_ratio_check(&tensor, stress)?;
     let fnorm = set.normalised_f_n()?;
     let ftnorm = set
@@ -289,7 +352,7 @@ pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnal
         }
         None => (Vec::new(), None),
     };
-    let theta = summary.stress.major_axis.to_degrees();
+    let theta = input.stress.major_axis.to_degrees();
     let mut rot = theta - 90.0;
     while rot <= -90.0 {
         rot += 180.0;
@@ -298,21 +361,21 @@ pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnal
         rot -= 180.0;
     }
     Ok(StateAnalysis {
-        step,
-        gamma: snap.gamma,
+        step: input.step,
+        gamma: input.gamma,
         contacts: set.len(),
-        pressure: summary.stress.pressure,
-        shear_stress: summary.stress.shear,
-        stress_ratio: if summary.stress.pressure > 0.0 {
-            summary.stress.ratio()
+        pressure: input.stress.pressure,
+        shear_stress: input.stress.shear,
+        stress_ratio: if input.stress.pressure > 0.0 {
+            input.stress.ratio()
         } else {
             0.0
         },
         axis_rotation_deg: rot,
-        z: summary.coordination.z,
-        z_without_rattlers: summary.coordination.z_without_rattlers,
-        mean_overlap: summary.mean_overlap,
-        sliding_fraction: summary.sliding_fraction,
+        z: input.z[0],
+        z_without_rattlers: input.z[1],
+        mean_overlap: input.mean_overlap,
+        sliding_fraction: input.sliding_fraction,
         ft_over_fn: set.mean_abs_f_t() / set.mean_f_n(),
         fourier,
         tensor,
@@ -341,18 +404,30 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
             message: "no stored states to analyse (run the protocol first)".into(),
         });
     }
-    let mut states: Vec<StateAnalysis> = steps
+    let states: Vec<StateAnalysis> = steps
         .par_iter()
         .map(|&k| analyse_state(&store.load_state(k)?, opt))
         .collect::<Result<_>>()?;
     let disks = store.load_state(steps[0])?.particles.len();
-    let p0 = states[0].pressure;
+    Ok(analyse_series(states, disks, opt))
+}
+
+/// The fits across analysed states (in strain order; the first is the
+/// reference of the jamming criterion): classifies every state jammed or
+/// not and fits the jammed ones ([`CrossStateFits`]). `disks` is 0 when
+/// unknown.
+pub fn analyse_series(
+    mut states: Vec<StateAnalysis>,
+    disks: usize,
+    opt: &AnalysisOptions,
+) -> RunAnalysis {
+    let p0 = states.first().map_or(f64::NAN, |s| s.pressure);
     for s in &mut states {
         s.jammed = is_jammed(s.pressure, p0, s.z_without_rattlers);
     }
     let unjammed_at = states.iter().find(|s| !s.jammed).map(|s| s.gamma);
     let (all, fit_failures) = CrossStateFits::with_failures(&states, f64::INFINITY);
-    Ok(RunAnalysis {
+    RunAnalysis {
         states,
         unjammed_at,
         fit_failures,
@@ -361,7 +436,7 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
         ab_bins_fit: all.ab_bins,
         options: *opt,
         disks,
-    })
+    }
 }
 
 impl RunAnalysis {

@@ -30,9 +30,12 @@ pub const JAMMED_MIN_COORDINATION: f64 = 3.0;
 /// assert!(is_jammed(8e-4, 1e-3, 3.4));
 /// assert!(!is_jammed(1e-12, 1e-3, 3.4)); // pressure collapsed
 /// assert!(!is_jammed(8e-4, 1e-3, 2.9)); // hypostatic
+/// assert!(is_jammed(8e-4, 1e-3, f64::NAN)); // coordination unknown
 /// ```
+/// A NaN coordination (contact data without the disks, `softshear analyse`)
+/// leaves the pressure alone to decide.
 pub fn is_jammed(pressure: f64, p0: f64, z_without_rattlers: f64) -> bool {
     pressure > 0.0
         && pressure >= JAMMED_PRESSURE_FRACTION * p0
-        && z_without_rattlers >= JAMMED_MIN_COORDINATION
+        && (z_without_rattlers.is_nan() || z_without_rattlers >= JAMMED_MIN_COORDINATION)
 }

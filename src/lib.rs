@@ -26,6 +26,7 @@ pub mod analysis;
 #[cfg(feature = "cli")]
 pub mod cli;
 mod config;
+pub mod contact_data;
 pub mod ensemble;
 mod error;
 pub mod export;
@@ -39,7 +40,10 @@ pub mod store;
 pub mod sweep;
 pub mod tables;
 
-pub use analysis::{AnalysisOptions, RunAnalysis, StateAnalysis, analyse_run, analyse_state};
+pub use analysis::{
+    AnalysisOptions, RunAnalysis, StateAnalysis, StateContacts, analyse_contacts, analyse_run,
+    analyse_state, contact_set,
+};
 pub use config::{
     CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearParams, SpringLoading,
 };

@@ -3,6 +3,7 @@
 //! `examples/pure_shear.rs` is [`pure_shear_main`], the same options as
 //! `softshear run`.
 
+mod analyse;
 mod export;
 mod progress;
 mod run;
@@ -12,6 +13,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
+pub use analyse::AnalyseArgs;
 pub use export::ExportArgs;
 pub use progress::Bars;
 pub use run::{InertiaKind, RelaxerKind, RunArgs};
@@ -39,6 +41,9 @@ pub enum Command {
     /// Write stored states as LAMMPS dumps (OVITO), VTU (ParaView), CSV or
     /// LAMMPS data files with their tangential history.
     Export(ExportArgs),
+    /// Analyse contact data from a CSV file or a directory of them (forces,
+    /// orientations, branch vectors): the run's tables, figures and report.
+    Analyse(AnalyseArgs),
 }
 
 /// Quasi-static pure shear of soft frictional disks (Boberski et al. protocol).
@@ -75,6 +80,7 @@ pub fn main() -> ExitCode {
         }
         Command::Sweep(s) => sweep::execute(s),
         Command::Export(a) => export::execute(a),
+        Command::Analyse(a) => analyse::execute(a),
     })
 }
 

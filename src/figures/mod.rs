@@ -229,7 +229,8 @@ pub struct FigureFiles {
 }
 
 /// Builds every figure of an analysed run stored in `run_dir` (the force
-/// network reads the saturated state's snapshot from there).
+/// network reads the saturated state's snapshot from there; it is left out
+/// when `run_dir` holds no stored states, as for `softshear analyse`).
 pub fn build_all(run_dir: &Path, a: &RunAnalysis) -> Result<Vec<Figure>> {
     if a.states.is_empty() {
         return Err(Error::Plot {
@@ -239,8 +240,8 @@ pub fn build_all(run_dir: &Path, a: &RunAnalysis) -> Result<Vec<Figure>> {
     }
     let sel = a.selected();
     let net_step = a.states[sel.saturated].step;
-    let snap = crate::RunDir::new(run_dir).load_state(net_step)?;
-    Ok(vec![
+    let store = crate::RunDir::new(run_dir);
+    let mut figures = vec![
         fig1_stress(a),
         fig2_pfn(a),
         fig3_conditional(a),
@@ -248,8 +249,11 @@ pub fn build_all(run_dir: &Path, a: &RunAnalysis) -> Result<Vec<Figure>> {
         fig5_params_vs_gamma(a),
         fig6_an(a),
         fig7_ft(a),
-        force_network(&snap)?,
-    ])
+    ];
+    if store.state_path(net_step).exists() {
+        figures.push(force_network(&store.load_state(net_step)?)?);
+    }
+    Ok(figures)
 }
 
 /// Renders `figures` into `dir` as `<name>.svg` and `<name>.png`.

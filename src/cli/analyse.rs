@@ -1,0 +1,54 @@
+//! `softshear analyse`: the paper's analysis of anyone's contact data.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::contact_data::{ContactDataOptions, analyse_contact_data};
+
+/// The options of `softshear analyse`.
+#[derive(Debug, Clone, Args)]
+pub struct AnalyseArgs {
+    /// A CSV file of contacts (one state) or a directory of them (a series;
+    /// see `softshear::contact_data` for the columns).
+    pub input: PathBuf,
+    /// Angular bins of the per-bin fits.
+    #[arg(long, default_value_t = crate::AnalysisOptions::default().angular_bins)]
+    pub bins: usize,
+    /// Area of the sample, for absolute stresses [default: 1].
+    #[arg(long)]
+    pub area: Option<f64>,
+    /// Number of particles, for the coordination number.
+    #[arg(long)]
+    pub particles: Option<usize>,
+    /// Output directory for tables, figures and report [default: INPUT.analysis].
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `softshear analyse`.
+pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let options = crate::AnalysisOptions {
+        angular_bins: args.bins,
+        ..Default::default()
+    };
+    let data = ContactDataOptions {
+        area: args.area,
+        particles: args.particles,
+    };
+    let analysis = analyse_contact_data(&args.input, &data, &options)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let mut name = args.input.file_name().unwrap_or_default().to_os_string();
+        name.push(".analysis");
+        args.input.with_file_name(name)
+    });
+    let files = crate::write_report(&out, &analysis)?;
+    println!(
+        "{} states analysed: {} tables, {} figures, {}",
+        analysis.states.len(),
+        files.tables.len(),
+        files.figures.len(),
+        files.report.display()
+    );
+    Ok(())
+}
