@@ -46,7 +46,12 @@ fn ci() -> bool {
         && cargo(&["test", "--workspace"], &[])
 }
 
-fn paper(extra: &[String]) -> bool {
+/// Builds, then runs the paper-size job into `out/paper`; returns the run's
+/// wall time (the build excluded), `None` if either failed.
+fn paper_run(extra: &[String]) -> Option<f64> {
+    if !cargo(&["build", "--release", "--example", "pure_shear"], &[]) {
+        return None;
+    }
     let start = Instant::now();
     let mut args = vec![
         "run",
@@ -59,12 +64,15 @@ fn paper(extra: &[String]) -> bool {
         "out/paper",
     ];
     args.extend(extra.iter().map(String::as_str));
-    let ok = cargo(&args, &[]);
-    eprintln!(
-        "paper run: {:.1} s wall time",
-        start.elapsed().as_secs_f64()
-    );
-    ok
+    cargo(&args, &[]).then(|| start.elapsed().as_secs_f64())
+}
+
+fn paper(extra: &[String]) -> bool {
+    let seconds = paper_run(extra);
+    if let Some(s) = seconds {
+        eprintln!("paper run: {s:.1} s wall time");
+    }
+    seconds.is_some()
 }
 
 fn bench() -> bool {

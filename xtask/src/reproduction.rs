@@ -4,10 +4,8 @@
 
 use std::path::Path;
 use std::process::Command;
-use std::time::Instant;
 
-use crate::cargo;
-
+/// Where `cargo xtask paper` runs.
 const RUN: &str = "out/paper";
 
 fn output_of(program: &str, args: &[&str]) -> String {
@@ -101,27 +99,9 @@ fn write_doc(seconds: f64) -> Result<(), String> {
 
 /// Runs the paper-size protocol and regenerates `docs/reproduction.md`.
 pub fn reproduction() -> bool {
-    if !cargo(&["build", "--release", "--example", "pure_shear"], &[]) {
+    let Some(seconds) = crate::paper_run(&[]) else {
         return false;
-    }
-    let start = Instant::now();
-    let ok = cargo(
-        &[
-            "run",
-            "--release",
-            "--example",
-            "pure_shear",
-            "--",
-            "--paper",
-            "--out",
-            RUN,
-        ],
-        &[],
-    );
-    let seconds = start.elapsed().as_secs_f64();
-    if !ok {
-        return false;
-    }
+    };
     match write_doc(seconds) {
         Ok(()) => {
             eprintln!("docs/reproduction.md written ({seconds:.1} s run)");
