@@ -257,7 +257,10 @@ impl RunDir {
         Snapshot::load(&self.state_path(step))
     }
 
-    /// Writes `config.json`, or checks that an existing one equals `config`.
+    /// Writes `config.json`, or checks that an existing one equals `config`
+    /// — except for a larger `shear.gamma_max`, which extends the run (the
+    /// stored states are the first states of the longer run) and is
+    /// written.
     pub fn claim(&self, config: &RunConfig) -> Result<()> {
         let path = self.config_path();
         let text = serde_json::to_string_pretty(config).expect("config serialises");
@@ -267,6 +270,13 @@ impl RunDir {
                     path: path.clone(),
                     message: format!("unreadable run configuration: {e}"),
                 })?;
+                // A finished (or unfinished) run may be extended to a larger
+                // γ_max: its stored states are those of the longer run.
+                let mut extended = old;
+                extended.shear.gamma_max = config.shear.gamma_max;
+                if extended == *config && config.shear.gamma_max > old.shear.gamma_max {
+                    return write_atomic(&path, text.as_bytes());
+                }
                 if old != *config {
                     let a = serde_json::to_value(old).expect("config serialises");
                     let b = serde_json::to_value(config).expect("config serialises");

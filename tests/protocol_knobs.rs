@@ -158,3 +158,36 @@ fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
         s.jammed_states
     );
 }
+
+#[test]
+fn a_finished_run_extends_to_a_larger_gamma_max_as_if_run_at_once() {
+    let short = small_config();
+    let mut long = short;
+    long.shear.gamma_max = 0.006;
+    let (a, b) = (tmp("extend"), tmp("at-once"));
+    assert_eq!(run_in(&short, &a), 5);
+    assert_eq!(run_in(&long, &a), 7);
+    assert_eq!(run_in(&long, &b), 7);
+    assert_eq!(states(&a), states(&b));
+    assert_eq!(
+        RunConfig::from_file(RunDir::new(&a).config_path()).unwrap(),
+        long
+    );
+    // Shortening or changing anything else is still refused.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let e = pool
+        .install(|| run(&short, &a, &mut Silent))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gamma_max"), "{e}");
+    let mut other = long;
+    other.contact.mu = 0.3;
+    let e = pool
+        .install(|| run(&other, &a, &mut Silent))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("mu"), "{e}");
+}
