@@ -143,15 +143,29 @@ pub struct StateSummary {
 }
 
 impl System {
-    /// Contacts touching at the last force evaluation, with their elastic
-    /// forces at rest.
+    /// The pairs that overlap at the current positions, with their elastic
+    /// forces at rest: a state is always consistent, with or without a
+    /// force evaluation since it was built or moved (a new [`System`] has
+    /// its stress before any [`System::compute_forces`]). The springs ξ are
+    /// those of the last evaluation (0 for a pair not touching then). The
+    /// pairs are those of the Verlet list, complete while no disk has moved
+    /// more than half the skin since its last build (every force
+    /// evaluation rebuilds it when needed).
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Particles, System, Vector};
+    /// let p = Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(6.9, 5.0)], vec![1.0, 1.0]).unwrap();
+    /// let sys = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// assert_eq!(sys.contacts().len(), 1);
+    /// assert!(sys.stress().pressure > 0.0); // no compute_forces needed
+    /// ```
     pub fn contacts(&self) -> Vec<ContactRecord> {
         let p = self.particles();
         let (pos, rad, mass) = (p.positions(), p.radii(), p.mass());
         let params = self.params().without_damping();
         self.neighbors()
             .pairs()
-            .filter(|s| s.touching)
             .filter_map(|s| {
                 let (i, j) = (s.i as usize, s.j as usize);
                 let r = pos[i] - pos[j] - s.offset;
