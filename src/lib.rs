@@ -17,6 +17,11 @@
 //! constant area, a = L_y/L_x decreasing from 1 with γ = (1 − a²)/(2a),
 //! relaxing and storing the state after every step ([`run`], [`store`]).
 
+/// The README's code blocks, compiled as doctests (`cargo test --doc`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 pub use dem_box;
 pub use dem_core;
 pub use dem_relax;

@@ -113,6 +113,8 @@ pub use histogram::{
     joint_histogram, multinomial_sigma,
 };
 pub use joint::{ImpliedAnisotropies, JointParams};
+/// The `rand` (0.9) whose `Rng` the synthetic samplers take.
+pub use rand;
 pub use sample::{Contact, ContactSet, fold_angle};
 pub use stretched_exp::{CdfTable, StretchedExp};
 pub use tanh_fit::{TanhFit, fit_tanh};

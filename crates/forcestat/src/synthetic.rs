@@ -6,6 +6,12 @@
 //! Legendre cell masses, cubic Hermite interpolation), accurate to about
 //! 1e-8 in probability, far below the sampling noise of any realistic
 //! sample size.
+//!
+//! The generators take any `rand::Rng` of **rand 0.9** (the version this
+//! crate is built against; an RNG of rand 0.8 does not implement that
+//! trait). For portable, seeded streams use `rand_chacha` 0.9
+//! (`ChaCha8Rng::seed_from_u64`), as the examples do; forcestat re-exports
+//! the version it uses as [`crate::rand`].
 
 use crate::stretched_exp::{CdfTable, StretchedExp};
 use rand::Rng;
