@@ -35,11 +35,13 @@ pub mod contact_data;
 pub mod ensemble;
 mod error;
 pub mod export;
+#[cfg(feature = "figures")]
 pub mod figures;
 pub mod jamming;
 mod packing;
 pub mod paper;
 pub mod protocol;
+#[cfg(feature = "figures")]
 pub mod report;
 pub mod store;
 pub mod sweep;
@@ -57,5 +59,17 @@ pub use packing::{PackingParams, random_packing};
 pub use protocol::{
     CompressionRecord, CompressionState, Control, Observer, ShearRecord, Silent, run,
 };
+#[cfg(feature = "figures")]
 pub use report::{ReportFiles, write_report};
+
+/// Writes what an analysed run produces into `run_dir`: the tables
+/// (`analysis/`), and with the default feature `figures` also the figures
+/// (`figures/`) and `report.md` ([`write_report`]).
+pub fn write_results(run_dir: &std::path::Path, analysis: &RunAnalysis) -> Result<()> {
+    #[cfg(feature = "figures")]
+    write_report(run_dir, analysis)?;
+    #[cfg(not(feature = "figures"))]
+    tables::write_tables(analysis, &run_dir.join("analysis"))?;
+    Ok(())
+}
 pub use store::{RunDir, Snapshot, Stage};

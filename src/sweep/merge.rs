@@ -289,12 +289,15 @@ pub fn merge_sweep(dir: impl AsRef<Path>) -> Result<MergeReport> {
     )?;
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     write("summary.json", json.as_bytes())?;
-    let figures: Vec<_> = (0..plan.spec.axes.len())
-        .map(|k| crate::figures::sweep_axis(&plan, &summary.points, k))
-        .collect();
-    for f in crate::figures::write_figures(&figures, &out.join("figures"))? {
-        files.push(f.svg);
-        files.push(f.png);
+    #[cfg(feature = "figures")]
+    {
+        let figures: Vec<_> = (0..plan.spec.axes.len())
+            .map(|k| crate::figures::sweep_axis(&plan, &summary.points, k))
+            .collect();
+        for f in crate::figures::write_figures(&figures, &out.join("figures"))? {
+            files.push(f.svg);
+            files.push(f.png);
+        }
     }
     Ok(MergeReport { summary, files })
 }

@@ -232,7 +232,7 @@ fn finish_task(
         });
     };
     let analysis = crate::analyse_run(dir.run.root(), &AnalysisOptions::default())?;
-    crate::write_report(dir.run.root(), &analysis)?;
+    crate::write_results(dir.run.root(), &analysis)?;
     let result = TaskResult {
         index: task.index,
         point: task.point,

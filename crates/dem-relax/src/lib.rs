@@ -4,8 +4,9 @@
 //! translations **and rotations**: power P = Σ F·v + T ω, velocity mixing over
 //! the combined (x, y, θ) vector, tangential springs evolving during the
 //! relaxation, no contact dashpots, and Δt_max derived from the stiffest
-//! mode. It is also a real `argmin::core::Solver` ([`FireSolver`]), so
-//! argmin's executor and observers can drive it. [`DampedDynamics`] relaxes with viscous damped dynamics behind the
+//! mode. With the default feature `argmin` it is also a real
+//! `argmin::core::Solver` (`FireSolver`), so argmin's executor and
+//! observers can drive it. [`DampedDynamics`] relaxes with viscous damped dynamics behind the
 //! same [`Relaxer`] interface, for cross-checks.
 //!
 //! ## Criterion
@@ -22,6 +23,7 @@
 //! E. Bitzek et al., PRL 97, 170201 (2006); J. Guénolé et al., Comput.
 //! Mater. Sci. 175, 109584 (2020).
 
+#[cfg(feature = "argmin")]
 mod argmin_solver;
 mod criterion;
 mod damped;
@@ -30,6 +32,7 @@ mod fire;
 mod inertia;
 mod report;
 
+#[cfg(feature = "argmin")]
 pub use argmin_solver::{FireIterState, FireSolver};
 pub use criterion::{Residuals, effective_floor};
 pub use damped::{DampedDynamics, DampedParams};

@@ -211,6 +211,7 @@ fn relaxation_is_bit_identical_on_one_and_two_threads() {
 }
 
 #[test]
+#[cfg(feature = "argmin")]
 fn argmin_executor_reaches_the_same_state_as_relax() {
     use argmin::core::{Executor, State, TerminationReason, TerminationStatus};
     let sys = random_system(500, 0.88, 9);
