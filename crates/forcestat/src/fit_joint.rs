@@ -555,4 +555,34 @@ mod tests {
         let (p, _) = obj.params(&x);
         assert!((p.mean() - 1.0).abs() < 1e-9, "{}", p.mean());
     }
+
+    /// Forces with a tail heavier than any δ > 1 allows (Weibull of shape
+    /// 0.6, mean 1) drive δ to its bound; forces of the model with δ = 1.8
+    /// do not.
+    #[test]
+    fn delta_at_its_bound_is_flagged() {
+        use rand::Rng;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+        let n = 6000;
+        let scale = 1.0 / 1.5046; // Γ(1 + 1/0.6) = 1.5046: mean 1
+        let heavy: Vec<f64> = (0..n)
+            .map(|_| scale * (-(1.0 - rng.random::<f64>()).ln()).powf(1.0 / 0.6))
+            .collect();
+        let alpha: Vec<f64> = (0..n)
+            .map(|_| rng.random::<f64>() * std::f64::consts::PI)
+            .collect();
+        let fit = fit_joint_slices(&heavy, &alpha, &JointFitOptions::default()).unwrap();
+        assert!(fit.delta_at_bound(), "δ = {}", fit.params.delta);
+        let truth = JointParams {
+            nu: 0.3,
+            b: 0.8,
+            w: 0.35,
+            delta: 1.8,
+            a_b: 0.4,
+            theta_b: 0.3,
+        };
+        let (f, a) = crate::synthetic::sample_joint(&truth, n, &mut rng).unwrap();
+        let fit = fit_joint_slices(&f, &a, &JointFitOptions::default()).unwrap();
+        assert!(!fit.delta_at_bound(), "δ = {}", fit.params.delta);
+    }
 }
