@@ -25,8 +25,9 @@ fn cpu_model() -> String {
         .map_or("unknown".into(), |m| m.trim().to_string())
 }
 
-/// Sum of the `iterations` column of a run log, its row count and its largest value.
-fn iterations(csv: &Path) -> Result<(u64, usize, u64), String> {
+/// Sum of the `iterations` column of a run log (from row `skip` on), its
+/// row count and its largest value.
+fn iterations(csv: &Path, skip: usize) -> Result<(u64, usize, u64), String> {
     let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
     let mut lines = text.lines();
     let header = lines.next().ok_or(format!("{}: empty", csv.display()))?;
@@ -35,6 +36,7 @@ fn iterations(csv: &Path) -> Result<(u64, usize, u64), String> {
         .position(|c| c == "iterations")
         .ok_or(format!("{}: no iterations column", csv.display()))?;
     let values: Vec<u64> = lines
+        .skip(skip)
         .filter_map(|l| l.split(',').nth(col)?.parse().ok())
         .collect();
     Ok((
@@ -53,11 +55,28 @@ fn write_doc(seconds: f64) -> Result<(), String> {
         .map(|(_, rest)| format!("## {rest}"))
         .ok_or("report.md has no sections")?
         .replace("](figures/", "](reproduction/");
-    let (compression, c_steps, _) = iterations(&run.join("compression.csv"))?;
-    let (shear, rows, shear_max) = iterations(&run.join("shear.csv"))?;
-    let shear_steps = rows.saturating_sub(1).max(1);
+    let (compression, c_steps, _) = iterations(&run.join("compression.csv"), 0)?;
+    // Row 0 of the shear log is the compressed state (its iterations are
+    // the last compression step's).
+    let (shear, shear_steps, shear_max) = iterations(&run.join("shear.csv"), 1)?;
+    let shear_steps = shear_steps.max(1);
     let commit = output_of("git", &["rev-parse", "--short", "HEAD"]);
-    let dirty = !output_of("git", &["status", "--porcelain", "--untracked-files=no"]).is_empty();
+    // Only the code decides the results: docs being edited do not count.
+    let dirty = !output_of(
+        "git",
+        &[
+            "status",
+            "--porcelain",
+            "--untracked-files=no",
+            "--",
+            "src",
+            "crates",
+            "examples",
+            "Cargo.toml",
+            "Cargo.lock",
+        ],
+    )
+    .is_empty();
     let figures = Path::new("docs/reproduction");
     std::fs::create_dir_all(figures).map_err(|e| e.to_string())?;
     for entry in std::fs::read_dir(run.join("figures")).map_err(|e| e.to_string())? {
