@@ -54,7 +54,9 @@ fn write_doc(seconds: f64) -> Result<(), String> {
         .split_once("\n## ")
         .map(|(_, rest)| format!("## {rest}"))
         .ok_or("report.md has no sections")?
-        .replace("](figures/", "](reproduction/");
+        .replace("](figures/", "](reproduction/")
+        // docs/ keeps the SVGs only.
+        .replace(".png)", ".svg)");
     let (compression, c_steps, _) = iterations(&run.join("compression.csv"), 0)?;
     // Row 0 of the shear log is the compressed state (its iterations are
     // the last compression step's).
