@@ -198,8 +198,10 @@ impl RunConfig {
     /// study (`docs/sensitivity.md`): [`RunConfig::paper`] with the springs
     /// loaded by the relaxation only ([`SpringLoading::RelaxationOnly`], as a
     /// LAMMPS `fix deform remap x` protocol does) and compressed to
-    /// ⟨δ⟩ = 0.0075 instead of 0.01. The loading brings a_t/a_n down to the
-    /// paper's ≈ 0.1; the smaller overlap brings γ₀ toward the paper's 0.005.
+    /// ⟨δ⟩ = 0.0075 instead of 0.01. At 20 000 disks (three packings) it
+    /// brings a_t/a_n from 0.29 to 0.12 (paper ≈ 0.1) and the distance from
+    /// the paper's numbers from 0.83 to 0.37; γ₀ (0.008) and a_b's saturation
+    /// (0.31) stay far from the paper's 0.005 and 0.51.
     pub fn paper_match() -> RunConfig {
         let mut c = RunConfig::paper();
         c.shear.spring_loading = SpringLoading::RelaxationOnly;
