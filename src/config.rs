@@ -138,10 +138,27 @@ impl Default for ShearParams {
     }
 }
 
+/// The largest number of shear states a run may store.
+pub const MAX_SHEAR_STATES: usize = 100_000;
+
 impl ShearParams {
-    /// Number of shear steps after γ = 0.
+    /// Number of shear steps after γ = 0: the largest k with k Δγ ≤ γ_max
+    /// (to a relative 1e-9, so that 0.03/5e-4 is 60 despite rounding).
+    /// [`RunConfig::validate`] bounds it by [`MAX_SHEAR_STATES`].
+    ///
+    /// ```
+    /// let s = softshear::ShearParams { gamma_max: 0.03, dgamma: 5e-4, ..Default::default() };
+    /// assert_eq!(s.steps(), 60);
+    /// let s = softshear::ShearParams { gamma_max: 0.0049, dgamma: 1e-3, ..Default::default() };
+    /// assert_eq!(s.steps(), 4); // γ never exceeds γ_max
+    /// ```
     pub fn steps(&self) -> usize {
-        (self.gamma_max / self.dgamma).round() as usize
+        let k = (self.gamma_max / self.dgamma * (1.0 + 1e-9)).floor();
+        if k.is_finite() && k >= 0.0 {
+            (k as usize).min(MAX_SHEAR_STATES)
+        } else {
+            0
+        }
     }
 }
 
@@ -275,6 +292,24 @@ impl RunConfig {
         }
         if !(s.gamma_max >= 0.0 && s.gamma_max < 1.0) {
             return bad("gamma_max", s.gamma_max, "must be in [0, 1)");
+        }
+        if s.gamma_max > 0.0 && s.dgamma > s.gamma_max * (1.0 + 1e-9) {
+            return bad(
+                "dgamma",
+                s.dgamma,
+                &format!("is larger than gamma_max = {}", s.gamma_max),
+            );
+        }
+        let states = s.gamma_max / s.dgamma;
+        if !(states < MAX_SHEAR_STATES as f64) {
+            return bad(
+                "dgamma",
+                s.dgamma,
+                &format!(
+                    "gives {states:.3e} states up to gamma_max = {}, more than the maximum {MAX_SHEAR_STATES}",
+                    s.gamma_max
+                ),
+            );
         }
         if !(self.skin > 0.0 && self.skin < 2.0) {
             return bad("skin", self.skin, "must be in (0, 2)");

@@ -52,7 +52,8 @@ pub use analysis::{
     analyse_state, contact_set,
 };
 pub use config::{
-    CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearParams, SpringLoading,
+    CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
+    SpringLoading,
 };
 pub use error::{Error, Result};
 pub use packing::{PackingParams, random_packing};

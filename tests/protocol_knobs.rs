@@ -191,3 +191,43 @@ fn a_finished_run_extends_to_a_larger_gamma_max_as_if_run_at_once() {
         .to_string();
     assert!(e.contains("mu"), "{e}");
 }
+
+#[test]
+fn strain_steps_never_pass_gamma_max_and_absurd_steps_are_named() {
+    let mut c = RunConfig::default();
+    // k Δγ ≤ γ_max: 0.0049 in steps of 1e-3 stops at 0.004.
+    c.shear.gamma_max = 0.0049;
+    c.shear.dgamma = 1e-3;
+    assert_eq!(c.shear.steps(), 4);
+    assert!(c.validate().is_ok());
+    // A step larger than γ_max (it used to store γ = 2 γ_max).
+    c.shear.gamma_max = 0.005;
+    c.shear.dgamma = 0.01;
+    let e = c.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("dgamma") && e.contains("larger than gamma_max"),
+        "{e}"
+    );
+    // A step so small that the state count overflows (it used to store γ = 0 only).
+    c.shear.dgamma = 1e-300;
+    let e = c.validate().unwrap_err().to_string();
+    assert!(e.contains("more than the maximum"), "{e}");
+    c.shear.dgamma = c.shear.gamma_max / (softshear::MAX_SHEAR_STATES as f64 - 1.0);
+    assert!(c.validate().is_ok());
+    // The defaults and every strain grid of the study are exact.
+    for (g, d, k) in [
+        (0.03, 5e-4, 60),
+        (0.03, 2.5e-4, 120),
+        (0.03, 1e-3, 30),
+        (0.0035, 5e-4, 7),
+    ] {
+        c.shear.gamma_max = g;
+        c.shear.dgamma = d;
+        assert_eq!(c.shear.steps(), k, "{g} / {d}");
+    }
+    // γ_max = 0: the compressed state only, whatever the step.
+    c.shear.gamma_max = 0.0;
+    c.shear.dgamma = 5e-4;
+    assert!(c.validate().is_ok());
+    assert_eq!(c.shear.steps(), 0);
+}
