@@ -300,8 +300,10 @@ impl RunConfig {
                 &format!("is larger than gamma_max = {}", s.gamma_max),
             );
         }
+        // NaN or infinite counts fail too: only a finite count below the
+        // maximum passes.
         let states = s.gamma_max / s.dgamma;
-        if !(states < MAX_SHEAR_STATES as f64) {
+        if !states.is_finite() || states >= MAX_SHEAR_STATES as f64 {
             return bad(
                 "dgamma",
                 s.dgamma,
