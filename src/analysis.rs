@@ -234,11 +234,8 @@ impl StateContacts {
         let sys = snap.system()?;
         let contacts = sys.contacts();
         let summary = sys.summary();
-        let step = match snap.stage {
-            crate::Stage::Shear { step } | crate::Stage::Compression { step } => step,
-        };
         Ok(StateContacts {
-            step,
+            step: snap.stage.step(),
             gamma: snap.gamma,
             set: crate::contact_set(&contacts)?,
             stress: summary.stress,

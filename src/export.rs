@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use dem_core::observables::ContactRecord;
 use dem_core::{Dashpots, System};
 
-use crate::store::{RunDir, Snapshot, Stage, write_atomic};
+use crate::store::{RunDir, Snapshot, write_atomic};
 use crate::{Error, Result};
 
 /// A format [`export_run`] writes.
@@ -57,11 +57,8 @@ impl ExportState {
         let mut sys = snap.system()?;
         sys.compute_forces(Dashpots::Off)?;
         let contacts = sys.contacts();
-        let step = match snap.stage {
-            Stage::Shear { step } | Stage::Compression { step } => step,
-        };
         Ok(ExportState {
-            step,
+            step: snap.stage.step(),
             gamma: snap.gamma,
             sys,
             contacts,

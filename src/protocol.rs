@@ -401,11 +401,8 @@ fn compress(
         }
     }
     // The compressed state is shear state 0, with the shear's friction.
-    let sys = Snapshot {
-        stage: Stage::Shear { step: 0 },
-        ..snap.clone()
-    }
-    .system()?;
+    snap.stage = Stage::Shear { step: 0 };
+    let sys = snap.system()?;
     let record = shear_record(&sys, 0, snap.relax.as_ref(), None);
     let state0 = Snapshot::of(
         &sys,

@@ -66,6 +66,15 @@ pub enum Stage {
     },
 }
 
+impl Stage {
+    /// The step number within the stage (the state number of a shear state).
+    pub fn step(&self) -> usize {
+        match *self {
+            Stage::Shear { step } | Stage::Compression { step } => step,
+        }
+    }
+}
+
 /// One relaxed state with everything needed to continue from it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 
 use crate::export::{ExportFormat, export_run};
 
@@ -50,16 +50,14 @@ pub fn parse_states(text: &str) -> Result<Option<Vec<usize>>, String> {
 /// Runs `softshear export`.
 pub fn execute(args: &ExportArgs) -> Result<(), Box<dyn std::error::Error>> {
     let states = parse_states(&args.states)?;
-    let name = match args.format {
-        ExportFormat::LammpsDump => "lammps-dump",
-        ExportFormat::Vtu => "vtu",
-        ExportFormat::Csv => "csv",
-        ExportFormat::LammpsData => "lammps-data",
-    };
+    let format = args
+        .format
+        .to_possible_value()
+        .expect("no format is skipped");
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| args.run_dir.join("export").join(name));
+        .unwrap_or_else(|| args.run_dir.join("export").join(format.get_name()));
     let files = export_run(&args.run_dir, states.as_deref(), args.format, &out)?;
     println!("{} files in {}", files.len(), out.display());
     Ok(())
