@@ -67,7 +67,7 @@ fn main_inner() -> Result<(), Box<dyn std::error::Error>> {
         Ok(o) => println!(
             "seed {}: τ/p fit m = {:.4}, {:.1} s",
             plan.tasks[i].seed,
-            o.result().numbers.m,
+            o.result().numbers.fits.m,
             o.result().wall_time_s
         ),
         Err(e) => eprintln!("seed {}: error: {e}", plan.tasks[i].seed),

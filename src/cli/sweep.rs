@@ -174,7 +174,7 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
             Ok(TaskOutcome::Skipped(_)) => println!("task {i}: finished before, skipped"),
             Ok(TaskOutcome::Ran(r)) => println!(
                 "task {i}: done in {:.1} s, τ/p = {:.4} tanh(γ/{:.5})",
-                r.wall_time_s, r.numbers.m, r.numbers.gamma0
+                r.wall_time_s, r.numbers.fits.m, r.numbers.fits.gamma0
             ),
             Err(e) => {
                 eprintln!("task {i}: error: {e}");

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use forcestat::TanhFit;
+
 use crate::analysis::{CrossStateFits, RunAnalysis};
 use crate::paper::PaperNumbers;
 use crate::store::Snapshot;
@@ -15,18 +17,11 @@ pub const FIT_RANGES: [f64; 2] = [0.015, 0.02];
 /// `null` in JSON. Every fit and mean uses the jammed states only.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunNumbers {
-    /// τ/p = m tanh(γ/γ₀): m.
-    #[serde(with = "nan_as_null")]
-    pub m: f64,
-    /// τ/p = m tanh(γ/γ₀): γ₀.
-    #[serde(with = "nan_as_null")]
-    pub gamma0: f64,
-    /// a_b = m tanh(nγ) (joint fits): m.
-    #[serde(with = "nan_as_null")]
-    pub ab_m: f64,
-    /// a_b = m tanh(nγ): n.
-    #[serde(with = "nan_as_null")]
-    pub ab_n: f64,
+    /// (m, γ₀) of τ/p = m tanh(γ/γ₀) and (m, n) of a_b = m tanh(nγ) (joint
+    /// fits) over every jammed state (in JSON at the top level: `m`,
+    /// `gamma0`, `ab_m`, `ab_n`).
+    #[serde(flatten)]
+    pub fits: RangeNumbers,
     /// Mean a_t/a_n over the saturated states (γ ≥ 0.01).
     #[serde(with = "nan_as_null")]
     pub at_over_an: f64,
@@ -58,7 +53,8 @@ pub struct RunNumbers {
     pub iterations: u64,
 }
 
-/// The tanh fits of one strain range.
+/// The tanh fits of one strain range: τ/p = m tanh(γ/γ₀) and
+/// a_b = m tanh(nγ).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RangeNumbers {
     /// τ/p: m.
@@ -76,11 +72,9 @@ pub struct RangeNumbers {
 }
 
 impl RangeNumbers {
-    fn of(fits: &CrossStateFits) -> RangeNumbers {
-        let (m, gamma0) = fits
-            .stress_ratio
-            .map_or((f64::NAN, f64::NAN), |f| (f.m, f.gamma0));
-        let (ab_m, ab_n) = fits.ab.map_or((f64::NAN, f64::NAN), |f| (f.m, f.rate));
+    fn of(stress_ratio: Option<TanhFit>, ab: Option<TanhFit>) -> RangeNumbers {
+        let (m, gamma0) = stress_ratio.map_or((f64::NAN, f64::NAN), |f| (f.m, f.gamma0));
+        let (ab_m, ab_n) = ab.map_or((f64::NAN, f64::NAN), |f| (f.m, f.rate));
         RangeNumbers {
             m,
             gamma0,
@@ -94,12 +88,7 @@ impl RunNumbers {
     /// The numbers of an analysed run whose last stored state is `last`.
     pub fn of(a: &RunAnalysis, last: &Snapshot) -> RunNumbers {
         let s = crate::tables::summary(a);
-        let all = RangeNumbers::of(&CrossStateFits {
-            gamma_max: f64::INFINITY,
-            stress_ratio: s.stress_ratio_fit,
-            ab: s.ab_fit,
-            ab_bins: s.ab_bins_fit,
-        });
+        let all = RangeNumbers::of(s.stress_ratio_fit, s.ab_fit);
         let p0 = a.states.first().map_or(f64::NAN, |s| s.pressure);
         let jammed_to_gamma = match s.jammed_states {
             0 => f64::NAN,
@@ -121,10 +110,7 @@ impl RunNumbers {
             delta: s.delta_saturated,
         });
         RunNumbers {
-            m: all.m,
-            gamma0: all.gamma0,
-            ab_m: all.ab_m,
-            ab_n: all.ab_n,
+            fits: all,
             at_over_an: s.at_over_an_saturated,
             delta: s.delta_saturated,
             axis_rotation_deg: s.max_axis_rotation_deg,
@@ -132,7 +118,10 @@ impl RunNumbers {
             p_end: a.states.last().map_or(f64::NAN, |s| s.pressure),
             jammed_to_gamma,
             paper_distance,
-            ranges: FIT_RANGES.map(|g| RangeNumbers::of(&CrossStateFits::of(&a.states, g))),
+            ranges: FIT_RANGES.map(|g| {
+                let f = CrossStateFits::of(&a.states, g);
+                RangeNumbers::of(f.stress_ratio, f.ab)
+            }),
             iterations: compression + shear,
         }
     }
@@ -166,10 +155,10 @@ impl RunNumbers {
     pub fn values(&self) -> [f64; 20] {
         let [r1, r2] = self.ranges;
         [
-            self.m,
-            self.gamma0,
-            self.ab_m,
-            self.ab_n,
+            self.fits.m,
+            self.fits.gamma0,
+            self.fits.ab_m,
+            self.fits.ab_n,
             self.at_over_an,
             self.delta,
             self.axis_rotation_deg,
