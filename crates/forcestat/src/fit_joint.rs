@@ -514,18 +514,20 @@ pub fn fit_joint(set: &ContactSet, options: &JointFitOptions) -> Result<JointFit
 mod tests {
     use super::*;
 
+    /// Joint parameters near the paper's saturated state.
+    const TRUTH: JointParams = JointParams {
+        nu: 0.3,
+        b: 0.8,
+        w: 0.35,
+        delta: 1.8,
+        a_b: 0.4,
+        theta_b: 0.3,
+    };
+
     #[test]
     fn gradient_matches_finite_differences() {
-        let truth = JointParams {
-            nu: 0.3,
-            b: 0.8,
-            w: 0.35,
-            delta: 1.8,
-            a_b: 0.4,
-            theta_b: 0.3,
-        };
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(2);
-        let (f, a) = crate::synthetic::sample_joint(&truth, 800, &mut rng).unwrap();
+        let (f, a) = crate::synthetic::sample_joint(&TRUTH, 800, &mut rng).unwrap();
         let obj = JointObjective {
             mean_ln_f: f.iter().map(|v| v.ln()).sum::<f64>() / f.len() as f64,
             cos2: a.iter().map(|x| (2.0 * x).cos()).collect(),
@@ -573,15 +575,7 @@ mod tests {
             .collect();
         let fit = fit_joint_slices(&heavy, &alpha, &JointFitOptions::default()).unwrap();
         assert!(fit.delta_at_bound(), "δ = {}", fit.params.delta);
-        let truth = JointParams {
-            nu: 0.3,
-            b: 0.8,
-            w: 0.35,
-            delta: 1.8,
-            a_b: 0.4,
-            theta_b: 0.3,
-        };
-        let (f, a) = crate::synthetic::sample_joint(&truth, n, &mut rng).unwrap();
+        let (f, a) = crate::synthetic::sample_joint(&TRUTH, n, &mut rng).unwrap();
         let fit = fit_joint_slices(&f, &a, &JointFitOptions::default()).unwrap();
         assert!(!fit.delta_at_bound(), "δ = {}", fit.params.delta);
     }
