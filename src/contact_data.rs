@@ -36,7 +36,7 @@ pub struct ContactDataOptions {
 }
 
 fn data_error(path: &Path, message: impl Into<String>) -> Error {
-    Error::Store {
+    Error::ContactData {
         path: path.to_path_buf(),
         message: message.into(),
     }

@@ -93,6 +93,15 @@ pub enum Error {
         /// What is wrong with it.
         message: String,
     },
+    /// Contact data (`softshear analyse`) that cannot be analysed: a bad
+    /// CSV, a missing column, strains that do not order a series.
+    #[error("{path}: {message}")]
+    ContactData {
+        /// The file or directory.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// An I/O error.
     #[error("{path}: {source}")]
     Io {
