@@ -222,7 +222,7 @@ pub fn is_complete(config: &RunConfig, last: &Snapshot) -> bool {
     let Stage::Shear { step } = last.stage else {
         return false;
     };
-    step + 1 == config.shear.steps() + 1
+    step >= config.shear.steps()
         || (config.shear.on_unjam == OnUnjam::Stop
             && last.shear_log.last().is_some_and(|r| !r.jammed))
 }
@@ -251,11 +251,8 @@ pub(crate) fn run_locked(
         });
     };
     let p0 = snap.shear_log.first().map(|r| r.pressure);
-    let stops_unjammed = |log: &[ShearRecord]| {
-        config.shear.on_unjam == OnUnjam::Stop && log.last().is_some_and(|r| !r.jammed)
-    };
     obs.shear_start(step + 1, total);
-    while step + 1 < total && !stops_unjammed(&snap.shear_log) {
+    while !is_complete(config, &snap) {
         step += 1;
         let mut sys = snap.system()?;
         let gamma = step as f64 * config.shear.dgamma;
