@@ -88,19 +88,88 @@ fn check_length(name: &'static str, value: f64) -> Result<(), CellError> {
     }
 }
 
+fn check_range(name: &'static str, value: f64) -> Result<(), CellError> {
+    if (Cell::MIN_LENGTH..=Cell::MAX_LENGTH).contains(&value) {
+        Ok(())
+    } else {
+        Err(CellError::LengthOutOfRange {
+            name,
+            value,
+            min: Cell::MIN_LENGTH,
+            max: Cell::MAX_LENGTH,
+        })
+    }
+}
+
+/// Checks the three free parameters of a cell (see [`Cell::new`]).
+pub(crate) fn check_params(lx: f64, ly: f64, tilt: f64) -> Result<(), CellError> {
+    check_length("lx", lx)?;
+    check_length("ly", ly)?;
+    check_finite("tilt", tilt)?;
+    check_range("lx", lx)?;
+    check_range("ly", ly)?;
+    if tilt.abs() > 0.5 * lx * (1.0 + TILT_SLACK) {
+        return Err(CellError::TiltOutOfRange { tilt, lx });
+    }
+    Ok(())
+}
+
 impl Cell {
+    /// Smallest cell length [`Cell::new`] accepts. With both lengths in
+    /// [`Cell::MIN_LENGTH`, `Cell::MAX_LENGTH`] (and |tilt| ≤ lx/2) the area,
+    /// the squared lengths of the cell vectors, the perpendicular widths and
+    /// every entry of h⁻¹ are normal, finite numbers: a 1e-300 cell, whose
+    /// area underflows to 0 and whose widths are NaN, is rejected.
+    pub const MIN_LENGTH: f64 = 1e-100;
+
+    /// Largest cell length [`Cell::new`] accepts (see [`Cell::MIN_LENGTH`]).
+    pub const MAX_LENGTH: f64 = 1e100;
+
     /// A cell with lengths `lx`, `ly` and tilt `tilt` (|tilt| ≤ lx/2).
+    ///
+    /// Errors: a length or the tilt not finite, a length not positive or
+    /// outside [[`Cell::MIN_LENGTH`], [`Cell::MAX_LENGTH`]], the tilt out of
+    /// range.
+    ///
+    /// ```
+    /// use dem_box::{Cell, CellError};
+    /// assert!(Cell::new(10.0, 5.0, 2.0).is_ok());
+    /// assert!(matches!(Cell::square(1e-300), Err(CellError::LengthOutOfRange { name: "lx", .. })));
+    /// ```
     pub fn new(lx: f64, ly: f64, tilt: f64) -> Result<Cell, CellError> {
-        check_length("lx", lx)?;
-        check_length("ly", ly)?;
-        check_finite("tilt", tilt)?;
-        if tilt.abs() > 0.5 * lx * (1.0 + TILT_SLACK) {
-            return Err(CellError::TiltOutOfRange { tilt, lx });
-        }
+        check_params(lx, ly, tilt)?;
         Ok(Self::from_matrix_unchecked(DMat2::from_cols(
             DVec2::new(lx, 0.0),
             DVec2::new(tilt, ly),
         )))
+    }
+
+    /// Checks the cell's invariants: its parameters pass the checks of
+    /// [`Cell::new`], the matrix is upper triangular, and the cached inverse
+    /// and reduced basis are those of the matrix (bit for bit).
+    ///
+    /// Every constructor and deformation of this crate (and deserialisation,
+    /// which goes through [`CellParams`] and [`Cell::new`]) only makes cells
+    /// that pass; this is a cheap defence for code that receives a cell from
+    /// elsewhere.
+    ///
+    /// ```
+    /// let cell = dem_box::Cell::new(3.0, 2.0, -1.2).unwrap();
+    /// assert!(cell.validate().is_ok());
+    /// ```
+    pub fn validate(&self) -> Result<(), CellError> {
+        check_params(self.lx(), self.ly(), self.tilt())?;
+        if self.h.x_axis.y != 0.0 {
+            return Err(CellError::Inconsistent {
+                reason: "the cell matrix is not upper triangular",
+            });
+        }
+        if *self != Self::from_matrix_unchecked(self.h) {
+            return Err(CellError::Inconsistent {
+                reason: "the cached inverse or reduced basis does not match the cell matrix",
+            });
+        }
+        Ok(())
     }
 
     /// A rectangular cell `lx` × `ly`.

@@ -3,7 +3,13 @@
 use glam::{DMat2, DVec2, IVec2};
 use serde::{Deserialize, Serialize};
 
+use crate::cell::check_params;
 use crate::{Cell, CellError};
+
+/// Largest |m| of a Lees–Edwards flip χ′ = χ − m L_x that one deformation
+/// step may do (2^20): a larger step is an error, so that image labels
+/// k′ = (k₁ + m k₂, k₂) stay far from overflow.
+pub const MAX_FLIP_SHIFT: i32 = 1 << 20;
 
 /// A Lees–Edwards flip: the tilt left [−L_x/2, L_x/2] and the cell was
 /// replaced by the equivalent one with χ′ = χ − m L_x, i.e. b′ = b − m a.
@@ -98,13 +104,30 @@ fn positive_finite(name: &'static str, value: f64) -> Result<(), CellError> {
 
 impl Cell {
     /// Applies an upper-triangular deformation gradient to the cell, flips if
-    /// the tilt leaves its range, and returns the map.
-    fn deform_by(&mut self, gradient: DMat2) -> AffineMap {
+    /// the tilt leaves its range, and returns the map. `name` and `value`
+    /// name the deformation parameter in the error returned (the cell left
+    /// unchanged) when the deformed cell would not pass [`Cell::new`]'s
+    /// checks, or the flip would shift the tilt by more than
+    /// [`MAX_FLIP_SHIFT`] cell lengths.
+    fn deform_by(
+        &mut self,
+        gradient: DMat2,
+        name: &'static str,
+        value: f64,
+    ) -> Result<AffineMap, CellError> {
         let h = gradient * self.matrix();
         let (lx, mut tilt) = (h.x_axis.x, h.y_axis.x);
         let mut flip = None;
         if tilt.abs() > 0.5 * lx {
-            let shift = (tilt / lx).round() as i32;
+            let turns = (tilt / lx).round();
+            if turns.is_nan() || turns.abs() > f64::from(MAX_FLIP_SHIFT) {
+                return Err(CellError::InvalidDeformation {
+                    name,
+                    value,
+                    reason: "the step would flip the cell by more than 2^20 cell lengths",
+                });
+            }
+            let shift = turns as i32;
             let old_tilt = tilt;
             tilt -= f64::from(shift) * lx;
             flip = Some(FlipEvent {
@@ -113,15 +136,23 @@ impl Cell {
                 shift,
             });
         }
+        if check_params(lx, h.y_axis.y, tilt).is_err() || h.x_axis.y != 0.0 {
+            return Err(CellError::InvalidDeformation {
+                name,
+                value,
+                reason: "the deformed cell would be degenerate (a length not finite or \
+                         outside [Cell::MIN_LENGTH, Cell::MAX_LENGTH])",
+            });
+        }
         *self =
             Cell::from_matrix_unchecked(DMat2::from_cols(h.x_axis, DVec2::new(tilt, h.y_axis.y)));
-        AffineMap { gradient, flip }
+        Ok(AffineMap { gradient, flip })
     }
 
     /// Isotropic scaling by λ: h → λ h, r → λ r. The packing fraction becomes φ/λ².
     pub fn scale(&mut self, lambda: f64) -> Result<AffineMap, CellError> {
         positive_finite("lambda", lambda)?;
-        Ok(self.deform_by(DMat2::from_diagonal(DVec2::splat(lambda))))
+        self.deform_by(DMat2::from_diagonal(DVec2::splat(lambda)), "lambda", lambda)
     }
 
     /// Isotropic scaling to the area `area`.
@@ -165,7 +196,7 @@ impl Cell {
         let lx = (area / aspect).sqrt();
         let fx = lx / self.lx();
         let fy = 1.0 / fx;
-        Ok(self.deform_by(DMat2::from_diagonal(DVec2::new(fx, fy))))
+        self.deform_by(DMat2::from_diagonal(DVec2::new(fx, fy)), "aspect", aspect)
     }
 
     /// Pure shear at constant area to the paper's strain γ, i.e. to aspect
@@ -202,10 +233,11 @@ impl Cell {
                 reason: "must be finite",
             });
         }
-        Ok(self.deform_by(DMat2::from_cols(
-            DVec2::new(1.0, 0.0),
-            DVec2::new(dgamma, 1.0),
-        )))
+        self.deform_by(
+            DMat2::from_cols(DVec2::new(1.0, 0.0), DVec2::new(dgamma, 1.0)),
+            "dgamma",
+            dgamma,
+        )
     }
 }
 

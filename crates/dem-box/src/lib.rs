@@ -24,6 +24,15 @@
 //! - simple shear by tilt, F = [[1, Δγ], [0, 1]], kept in |χ| ≤ L_x/2 by an
 //!   explicit, reported Lees–Edwards flip ([`FlipEvent`]).
 //!
+//! ## Validation
+//! Every cell is valid by construction: [`Cell::new`] (and deserialisation,
+//! which goes through it) rejects non-finite or non-positive lengths,
+//! lengths outside [[`Cell::MIN_LENGTH`], [`Cell::MAX_LENGTH`]] (so the area,
+//! the widths and h⁻¹ are normal numbers) and tilts beyond L_x/2, and a
+//! deformation that would leave that range, or flip by more than
+//! [`MAX_FLIP_SHIFT`] cell lengths, is an error that leaves the cell as it
+//! was. [`Cell::validate`] re-checks the invariants and the cached inverse.
+//!
 //! ```
 //! use dem_box::{Cell, aspect_from_strain};
 //! use glam::DVec2;
@@ -41,6 +50,6 @@ mod error;
 mod strain;
 
 pub use cell::{Cell, CellParams};
-pub use deform::{AffineMap, FlipEvent};
+pub use deform::{AffineMap, FlipEvent, MAX_FLIP_SHIFT};
 pub use error::CellError;
 pub use strain::{aspect_from_strain, strain_from_aspect};
