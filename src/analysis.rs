@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::jamming::is_jammed;
 use dem_core::observables::Stress;
+use dem_relax::StopReason;
 
 use crate::{Error, Result, RunDir, Snapshot};
 
@@ -108,6 +109,11 @@ pub struct StateAnalysis {
     /// the first state's pressure); set by [`analyse_run`], true for a state
     /// analysed alone.
     pub jammed: bool,
+    /// The convergence criterion the state's relaxation met (a simulated
+    /// state; `None` for contact data from elsewhere). A state that met
+    /// only the absolute force floor ([`StopReason::ForceFloor`]) is
+    /// counted as unjammed and never fitted.
+    pub criterion: Option<StopReason>,
 }
 
 /// The tanh fits across the states of one strain range.
@@ -201,6 +207,9 @@ pub struct RunAnalysis {
     pub options: AnalysisOptions,
     /// Number of disks.
     pub disks: usize,
+    /// States left out because they cannot be analysed (an unjammed state
+    /// with too few contacts, and every state after it), with the reason.
+    pub not_analysed: Vec<String>,
 }
 
 /// Folds an angle into [0, π).
@@ -271,7 +280,9 @@ pub fn contact_set(records: &[dem_core::observables::ContactRecord]) -> Result<C
 
 /// Analyses one snapshot.
 pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnalysis> {
-    analyse_contacts(&StateContacts::of_snapshot(snap)?, opt)
+    let mut state = analyse_contacts(&StateContacts::of_snapshot(snap)?, opt)?;
+    state.criterion = snap.relax.map(|r| r.reason);
+    Ok(state)
 }
 
 /// Analyses the contacts of one state (simulated, or anyone's: see
@@ -388,25 +399,51 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
         bessel,
         failures,
         jammed: true,
+        criterion: None,
     })
 }
 
 /// Analyses every stored state of a run directory and fits across states.
 pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAnalysis> {
     let store = RunDir::new(dir.as_ref());
-    let steps = store.stored_states()?;
-    if steps.is_empty() {
-        return Err(Error::Store {
-            path: store.root().to_path_buf(),
-            message: "no stored states to analyse (run the protocol first)".into(),
-        });
-    }
-    let states: Vec<StateAnalysis> = steps
+    let steps = store.checked_series()?;
+    let results: Vec<Result<StateAnalysis>> = steps
         .par_iter()
         .map(|&k| analyse_state(&store.load_state(k)?, opt))
-        .collect::<Result<_>>()?;
-    let disks = store.load_state(steps[0])?.particles.len();
-    Ok(analyse_series(states, disks, opt))
+        .collect();
+    let last = store.load_state(steps.len() - 1)?;
+    let log = &last.shear_log;
+    // An unjammed state may have too few contacts for any statistics; it
+    // ends the analysed series (no state after it could enter a fit).
+    let mut states = Vec::with_capacity(results.len());
+    let mut not_analysed = Vec::new();
+    for (k, result) in results.into_iter().enumerate() {
+        match result {
+            Ok(s) if not_analysed.is_empty() => states.push(s),
+            Ok(_) => not_analysed.push(format!(
+                "state {k} (γ = {:.4e}): comes after an unjammed state that cannot be analysed",
+                log[k].gamma
+            )),
+            Err(Error::Stat(e)) if !log[k].jammed => not_analysed.push(format!(
+                "state {k} (γ = {:.4e}): unjammed ({} contacts per disk), cannot be analysed: {e}",
+                log[k].gamma, log[k].z
+            )),
+            Err(e) => return Err(e),
+        }
+    }
+    if states.is_empty() {
+        return Err(Error::Store {
+            path: store.state_path(0),
+            message: format!("no state can be analysed: {}", not_analysed.join("; ")),
+        });
+    }
+    let mut a = analyse_series(states, last.particles.len(), opt);
+    if !not_analysed.is_empty() {
+        let first = a.states.len();
+        a.unjammed_at = a.unjammed_at.or(Some(log[first].gamma));
+    }
+    a.not_analysed = not_analysed;
+    Ok(a)
 }
 
 /// The fits across analysed states (in strain order; the first is the
@@ -420,7 +457,8 @@ pub fn analyse_series(
 ) -> RunAnalysis {
     let p0 = states.first().map_or(f64::NAN, |s| s.pressure);
     for s in &mut states {
-        s.jammed = is_jammed(s.pressure, p0, s.z_without_rattlers);
+        s.jammed = is_jammed(s.pressure, p0, s.z_without_rattlers)
+            && s.criterion.is_none_or(|c| c == StopReason::Converged);
     }
     let unjammed_at = states.iter().find(|s| !s.jammed).map(|s| s.gamma);
     let (all, fit_failures) = CrossStateFits::with_failures(&states, f64::INFINITY);
@@ -433,6 +471,7 @@ pub fn analyse_series(
         ab_bins_fit: all.ab_bins,
         options: *opt,
         disks,
+        not_analysed: Vec::new(),
     }
 }
 

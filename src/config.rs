@@ -53,6 +53,11 @@ pub struct CompressionParams {
     pub max_step: f64,
     /// Smallest relative step before giving up. Default 1e-7.
     pub min_step: f64,
+    /// Most compression steps (accepted and undone) before giving up with
+    /// [`crate::Error::Compression`]. Default 200 (the default protocol
+    /// needs about 40; a target overlap ≲ 1e-5 can take hundreds of steps
+    /// of tens of thousands of iterations each near the jamming point).
+    pub max_steps: usize,
     /// Friction coefficient μ during compression; `None` (default) keeps the
     /// contact law's μ. With 0 the packing is compressed frictionless (the
     /// usual way to make dense, isotropic packings: no contact can hold a
@@ -71,6 +76,7 @@ impl Default for CompressionParams {
             initial_step: 0.01,
             max_step: 0.02,
             min_step: 1e-7,
+            max_steps: 200,
             mu: None,
         }
     }
@@ -226,6 +232,27 @@ impl RunConfig {
         c
     }
 
+    /// The identity of the run this configuration makes: XXH3-64 of its
+    /// JSON (as in `config.json`) with `shear.gamma_max` set to 0. Every
+    /// snapshot carries it, so a state of another run is recognised
+    /// without decoding it; γ_max is left out because a run extended to a
+    /// larger γ_max keeps its stored states.
+    ///
+    /// ```
+    /// let a = softshear::RunConfig::default();
+    /// let mut b = a;
+    /// b.shear.gamma_max = 0.05;
+    /// assert_eq!(a.identity(), b.identity());
+    /// b.contact.mu = 0.3;
+    /// assert_ne!(a.identity(), b.identity());
+    /// ```
+    pub fn identity(&self) -> u64 {
+        let mut c = *self;
+        c.shear.gamma_max = 0.0;
+        let json = serde_json::to_vec(&c).expect("config serialises");
+        xxhash_rust::xxh3::xxh3_64(&json)
+    }
+
     /// Reads a configuration file: TOML (`.toml`) or JSON (any other
     /// extension, e.g. the `config.json` a run writes, which reproduces
     /// that run bit for bit). Missing keys take their defaults; an unknown
@@ -258,6 +285,7 @@ impl RunConfig {
                 reason: reason.into(),
             })
         };
+        self.packing.validate()?;
         self.contact.validate()?;
         let c = &self.compression;
         if !(c.target_overlap > 0.0 && c.target_overlap < 0.1) {
@@ -280,6 +308,9 @@ impl RunConfig {
                 c.initial_step,
                 "need 0 < min_step ≤ initial_step ≤ max_step < 0.2",
             );
+        }
+        if c.max_steps == 0 {
+            return bad("max_steps", 0.0, "must be at least 1");
         }
         if let Some(mu) = c.mu
             && !(mu >= 0.0 && mu.is_finite())

@@ -16,6 +16,14 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// The compression failed to reach its target overlap.
+    #[error("compression step {step}: {message}")]
+    Compression {
+        /// The step at which it gave up.
+        step: usize,
+        /// Why, and what to change.
+        message: String,
+    },
     /// Random placement could not fit the disks.
     #[error(
         "could not place disk {index} of {n} without overlap at packing fraction {phi} after {attempts} attempts; lower the starting packing fraction"
@@ -76,7 +84,9 @@ pub enum Error {
         tasks: usize,
     },
     /// Another process holds the output directory.
-    #[error("{dir}: in use by {holder}; if that process is gone, delete {lock}")]
+    #[error(
+        "{dir}: in use by {holder}, which holds the lock on {lock}: wait for it to finish, or stop it"
+    )]
     Locked {
         /// The directory.
         dir: PathBuf,

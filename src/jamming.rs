@@ -14,6 +14,12 @@
 //! - Z without rattlers ≥ [`JAMMED_MIN_COORDINATION`] = d + 1 = 3, the
 //!   isostatic bound of frictional disks (2 N_c constraints ≥ 3 N degrees of
 //!   freedom).
+//!
+//! A simulated state must moreover have been relaxed to the relative
+//! criterion (max|F|/⟨f_n⟩ ≤ tol, [`dem_relax::StopReason::Converged`]): a
+//! state that met only the absolute force floor has forces at the rounding
+//! level of its overlaps, where a relative residual means nothing, and is
+//! counted unjammed ([`crate::ShearRecord::criterion`]).
 
 /// Smallest pressure of a jammed state, as a fraction of the compressed
 /// state's.

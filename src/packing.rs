@@ -42,6 +42,79 @@ impl Default for PackingParams {
 /// Attempts per disk before random placement gives up.
 const MAX_ATTEMPTS: usize = 100_000;
 
+/// The most disks a packing may have: dem-core's neighbour list indexes
+/// disks with 31 bits.
+pub const MAX_DISKS: usize = 1 << 31;
+
+/// Peak memory of a run per disk, bytes, rounded up (measured: 40.9 MB for
+/// 20 000 disks, 18.8 MB for 2 000): [`random_packing`] refuses a packing
+/// whose run would need more than the machine has available.
+pub const BYTES_PER_DISK: u64 = 2048;
+
+/// `MemAvailable` of `/proc/meminfo` in bytes (Linux; `None` elsewhere).
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+impl PackingParams {
+    /// Checks the values: at least 2 and at most [`MAX_DISKS`] disks,
+    /// 0 < r_min ≤ r_max, 0 < φ < 0.7.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &'static str, value: f64, reason: &str| Error::Config {
+            field,
+            value: value.to_string(),
+            reason: reason.into(),
+        };
+        if self.n < 2 {
+            return Err(bad("n", self.n as f64, "need at least 2 disks"));
+        }
+        if self.n > MAX_DISKS {
+            return Err(bad(
+                "n",
+                self.n as f64,
+                &format!("at most {MAX_DISKS} disks (the neighbour list's index range)"),
+            ));
+        }
+        if !(self.r_min > 0.0 && self.r_max >= self.r_min && self.r_max.is_finite()) {
+            return Err(bad("r_max", self.r_max, "need 0 < r_min ≤ r_max"));
+        }
+        if !(self.packing_fraction > 0.0 && self.packing_fraction < 0.7) {
+            return Err(bad(
+                "packing_fraction",
+                self.packing_fraction,
+                "random placement needs 0 < φ < 0.7",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks that this machine has the memory for a run of `n` disks:
+    /// about `n` · [`BYTES_PER_DISK`] must be available (Linux'
+    /// `MemAvailable`; not checked elsewhere). A clear error before the
+    /// work instead of an abort in its middle.
+    pub fn check_memory(&self) -> Result<()> {
+        let need = (self.n as u64).saturating_mul(BYTES_PER_DISK);
+        if let Some(available) = available_memory()
+            && need > available
+        {
+            return Err(Error::Config {
+                field: "n",
+                value: self.n.to_string(),
+                reason: format!(
+                    "a run of {} disks needs about {:.1} GB of memory, {:.1} GB are available",
+                    self.n,
+                    need as f64 / 1e9,
+                    available as f64 / 1e9
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Random sequential placement without overlaps in a square periodic cell:
 /// radii uniform in [r_min, r_max], drawn first; then every disk is placed
 /// at uniformly random positions until it overlaps none placed before.
@@ -55,24 +128,8 @@ const MAX_ATTEMPTS: usize = 100_000;
 /// assert!((disks.disk_area() / cell.area() - 0.4).abs() < 1e-12);
 /// ```
 pub fn random_packing(p: &PackingParams) -> Result<(Cell, Particles)> {
-    let bad = |field: &'static str, value: f64, reason: &str| Error::Config {
-        field,
-        value: value.to_string(),
-        reason: reason.into(),
-    };
-    if p.n < 2 {
-        return Err(bad("n", p.n as f64, "need at least 2 disks"));
-    }
-    if !(p.r_min > 0.0 && p.r_max >= p.r_min && p.r_max.is_finite()) {
-        return Err(bad("r_max", p.r_max, "need 0 < r_min ≤ r_max"));
-    }
-    if !(p.packing_fraction > 0.0 && p.packing_fraction < 0.7) {
-        return Err(bad(
-            "packing_fraction",
-            p.packing_fraction,
-            "random placement needs 0 < φ < 0.7",
-        ));
-    }
+    p.validate()?;
+    p.check_memory()?;
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let radii: Vec<f64> = (0..p.n)
         .map(|_| {

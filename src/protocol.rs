@@ -10,11 +10,12 @@
 
 use dem_box::aspect_from_strain;
 use dem_core::System;
-use dem_relax::{DampedDynamics, Fire, RelaxReport};
+use dem_relax::{DampedDynamics, Fire, RelaxReport, StopReason};
 use serde::{Deserialize, Serialize};
 
 use crate::jamming::is_jammed;
-use crate::store::{RunDir, Snapshot, Stage, write_atomic};
+use crate::store::audit::IntegrityEvent;
+use crate::store::{RunDir, Snapshot, Stage};
 use crate::{Error, OnUnjam, RelaxerChoice, Result, RunConfig, SpringLoading, random_packing};
 
 /// Whether to go on after a stored state.
@@ -98,6 +99,12 @@ pub struct ShearRecord {
     /// Whether the state is jammed ([`crate::jamming::is_jammed`], against
     /// the pressure of state 0).
     pub jammed: bool,
+    /// Which convergence criterion its relaxation met
+    /// ([`dem_relax::Residuals::criterion`]): `converged` (relative
+    /// residuals within the tolerance), `force-floor` (forces at the
+    /// rounding level: such a state is never jammed, see
+    /// [`crate::jamming`]) or `no-contacts`; empty if not known.
+    pub criterion: Option<StopReason>,
 }
 
 /// Receives progress of a run (all methods have no-op defaults).
@@ -114,6 +121,9 @@ pub trait Observer: Send {
     fn shear_state(&mut self, _record: &ShearRecord) -> Control {
         Control::Continue
     }
+    /// The run found something in its directory it could not trust, and
+    /// repaired it ([`crate::store::audit`]).
+    fn integrity(&mut self, _event: &IntegrityEvent) {}
 }
 
 /// An observer that ignores everything.
@@ -135,28 +145,6 @@ fn relax(
         source,
     })
 }
-
-fn write_csv<T: Serialize>(path: &std::path::Path, rows: &[T], header: &str) -> Result<()> {
-    let mut s = String::from(header);
-    s.push('\n');
-    for r in rows {
-        let v = serde_json::to_value(r).expect("records serialise");
-        let line: Vec<String> = header
-            .split(',')
-            .map(|k| match &v[k] {
-                serde_json::Value::Bool(b) => b.to_string(),
-                serde_json::Value::Number(n) => n.to_string(),
-                other => other.to_string(),
-            })
-            .collect();
-        s.push_str(&line.join(","));
-        s.push('\n');
-    }
-    write_atomic(path, s.as_bytes())
-}
-
-const COMPRESSION_HEADER: &str = "step,packing_fraction,relative_step,pressure,z,z_without_rattlers,mean_overlap,iterations,accepted";
-const SHEAR_HEADER: &str = "step,gamma,aspect,pressure,shear_stress,stress_ratio,major_axis_deg,z,z_without_rattlers,mean_overlap,sliding_fraction,iterations,residual_force,residual_torque,jammed";
 
 /// The record of a shear state; `p0` is the pressure of state 0 (`None`
 /// for state 0 itself).
@@ -187,7 +175,9 @@ fn shear_record(
         iterations: report.map_or(0, |r| r.iterations),
         residual_force: report.map_or(0.0, |r| r.residuals.force),
         residual_torque: report.map_or(0.0, |r| r.residuals.torque),
-        jammed: is_jammed(p, p0.unwrap_or(p), s.coordination.z_without_rattlers),
+        jammed: is_jammed(p, p0.unwrap_or(p), s.coordination.z_without_rattlers)
+            && report.is_none_or(|r| r.reason == StopReason::Converged),
+        criterion: report.map(|r| r.reason),
     }
 }
 
@@ -210,6 +200,7 @@ pub fn run(
     obs: &mut dyn Observer,
 ) -> Result<usize> {
     config.validate()?;
+    config.packing.check_memory()?;
     let store = RunDir::new(dir.as_ref());
     let _lock = store.lock()?;
     run_locked(config, &store, obs)
@@ -236,20 +227,28 @@ pub(crate) fn run_locked(
     config.validate()?;
     store.claim(config)?;
     let total = config.shear.steps() + 1;
-    let stored = store.stored_states()?;
-    let mut snap = match stored.last() {
-        Some(&k) => store.load_state(k)?,
-        None => match compress(config, store, obs)? {
-            Some(s) => s,
-            None => return Ok(0),
-        },
+    let audit = store.audit(config)?;
+    let mut events = audit.events;
+    let mut snap = match audit.last {
+        Some(snap) => {
+            events.extend(
+                store
+                    .write_logs(&snap)?
+                    .into_iter()
+                    .map(IntegrityEvent::RewroteLog),
+            );
+            events.iter().for_each(|e| obs.integrity(e));
+            snap
+        }
+        None => {
+            events.iter().for_each(|e| obs.integrity(e));
+            match compress(config, store, obs)? {
+                Some(s) => s,
+                None => return Ok(0),
+            }
+        }
     };
-    let Stage::Shear { mut step } = snap.stage else {
-        return Err(Error::Store {
-            path: store.root().join("states"),
-            message: format!("a stored shear state is labelled {:?}", snap.stage),
-        });
-    };
+    let mut step = snap.stage.step();
     let p0 = snap.shear_log.first().map(|r| r.pressure);
     obs.shear_start(step + 1, total);
     while !is_complete(config, &snap) {
@@ -275,7 +274,7 @@ pub(crate) fn run_locked(
             Some(report),
         );
         snap.save(&store.state_path(step))?;
-        write_csv(&store.root().join("shear.csv"), &log, SHEAR_HEADER)?;
+        store.write_logs(&snap)?;
         if obs.shear_state(&record) == Control::Stop {
             break;
         }
@@ -292,8 +291,14 @@ fn compress(
 ) -> Result<Option<Snapshot>> {
     let c = &config.compression;
     let ckpt = store.compression_path();
-    let mut snap = if ckpt.exists() {
-        Snapshot::load(&ckpt)?
+    let mut events = Vec::new();
+    let checkpoint = store.trusted_checkpoint(config, &mut events)?;
+    events.iter().for_each(|e| obs.integrity(e));
+    let mut snap = if let Some(snap) = checkpoint {
+        for log in store.write_logs(&snap)? {
+            obs.integrity(&IntegrityEvent::RewroteLog(log));
+        }
+        snap
     } else {
         let (cell, particles) = random_packing(&config.packing)?;
         let mut sys = System::new(cell, particles, config.compression_contact(), config.skin)?;
@@ -317,6 +322,20 @@ fn compress(
     );
     let target = c.target_overlap;
     while !snap.compression.done {
+        if snap.compression.steps >= c.max_steps {
+            return Err(Error::Compression {
+                step: snap.compression.steps,
+                message: format!(
+                    "did not reach ⟨δ⟩ = {target} within max_steps = {} steps (⟨δ⟩ = {:.4e} at φ = {:.6}); \
+                     a packing compressed to so small an overlap is barely jammed (each step needs \
+                     tens of thousands of iterations and ⟨δ⟩ jumps by orders of magnitude): use a \
+                     larger target_overlap, or raise compression.max_steps",
+                    c.max_steps,
+                    snap_overlap(&snap),
+                    snap.particles.disk_area() / snap.cell.area(),
+                ),
+            });
+        }
         let mut state = snap.compression.clone();
         let mut sys = snap.system()?;
         let phi0 = sys.packing_fraction();
@@ -355,12 +374,11 @@ fn compress(
         state.log.push(record);
         if overshoot {
             if rel <= c.min_step {
-                return Err(Error::Config {
-                    field: "min_step",
-                    value: c.min_step.to_string(),
-                    reason: format!(
-                        "compression cannot approach ⟨δ⟩ = {target} (reached {} at the smallest step)",
-                        s.mean_overlap
+                return Err(Error::Compression {
+                    step,
+                    message: format!(
+                        "cannot approach ⟨δ⟩ = {target}: reached {:.4e} at the smallest step dφ/φ = min_step = {:e}",
+                        s.mean_overlap, c.min_step
                     ),
                 });
             }
@@ -388,11 +406,7 @@ fn compress(
             );
         }
         snap.save(&ckpt)?;
-        write_csv(
-            &store.root().join("compression.csv"),
-            &snap.compression.log,
-            COMPRESSION_HEADER,
-        )?;
+        store.write_logs(&snap)?;
         if obs.compression_step(&record) == Control::Stop {
             return Ok(None);
         }
@@ -410,11 +424,7 @@ fn compress(
         snap.relax,
     );
     state0.save(&store.state_path(0))?;
-    write_csv(
-        &store.root().join("shear.csv"),
-        &state0.shear_log,
-        SHEAR_HEADER,
-    )?;
+    store.write_logs(&state0)?;
     obs.shear_state(&record);
     Ok(Some(state0))
 }

@@ -465,6 +465,17 @@ fn write_comparison(md: &mut String, a: &RunAnalysis, sm: &Summary) {
             sm.jammed_states
         );
     }
+    let c = &sm.criteria;
+    if c.unknown < sm.states {
+        let _ = writeln!(
+            md,
+            "- Relaxation: {} states met the relative criterion (max|F|/⟨f_n⟩ and max|T|/R/⟨f_n⟩ within the relaxer's tolerance), {} only the absolute force floor (forces at rounding level: counted unjammed, never fitted), {} had no contacts.",
+            c.relative, c.force_floor, c.no_contacts
+        );
+    }
+    for reason in &a.not_analysed {
+        let _ = writeln!(md, "- **Not analysed:** {reason}.");
+    }
     for reason in &sm.fit_failures {
         let _ = writeln!(md, "- **No value:** {reason}.");
     }

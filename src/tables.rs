@@ -50,6 +50,39 @@ pub struct Summary {
     pub delta_at_bound: usize,
     /// Why each fit across states that is missing failed.
     pub fit_failures: Vec<String>,
+    /// How many states met which convergence criterion.
+    pub criteria: CriterionCounts,
+}
+
+/// How many states met which convergence criterion
+/// ([`dem_relax::Residuals::criterion`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct CriterionCounts {
+    /// Relative residuals within the tolerance.
+    pub relative: usize,
+    /// Only the absolute force floor (forces at rounding level).
+    pub force_floor: usize,
+    /// No contacts.
+    pub no_contacts: usize,
+    /// Not known (contact data from elsewhere).
+    pub unknown: usize,
+}
+
+impl CriterionCounts {
+    /// The counts over `states`.
+    pub fn of(states: &[crate::StateAnalysis]) -> CriterionCounts {
+        use dem_relax::StopReason;
+        let mut c = CriterionCounts::default();
+        for s in states {
+            match s.criterion {
+                Some(StopReason::Converged) => c.relative += 1,
+                Some(StopReason::ForceFloor) => c.force_floor += 1,
+                Some(StopReason::NoContacts) => c.no_contacts += 1,
+                _ => c.unknown += 1,
+            }
+        }
+        c
+    }
 }
 
 fn row(s: &mut String, vals: &[f64]) {
@@ -128,6 +161,7 @@ pub fn summary(a: &RunAnalysis) -> Summary {
             .filter(|s| s.joint.as_ref().is_some_and(|j| j.delta_at_bound()))
             .count(),
         fit_failures: a.fit_failures.clone(),
+        criteria: CriterionCounts::of(st),
     }
 }
 

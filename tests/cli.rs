@@ -290,8 +290,53 @@ fn a_second_process_on_a_locked_run_directory_is_refused() {
             .unwrap(),
     );
     assert!(e.contains("in use by") && e.contains("run.lock"), "{e}");
+    assert!(
+        e.contains(&format!("pid {}", std::process::id())),
+        "the holder's pid: {e}"
+    );
     assert!(!out.join("config.json").exists());
     drop(lock);
+}
+
+#[test]
+fn an_impossible_number_of_disks_is_a_clear_error_before_any_work() {
+    let d = tmp("huge");
+    for n in ["10000000000", "3000000000"] {
+        let out = exe()
+            .args(["run", "-n", n, "-o"])
+            .arg(d.join("run"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{out:?}");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains("`n`") && e.contains(n), "{e}");
+        assert!(!d.join("run").join("config.json").exists());
+    }
+}
+
+#[test]
+fn a_full_standard_output_is_an_error_not_a_panic() {
+    if !Path::new("/dev/full").exists() {
+        eprintln!("skipped: no /dev/full on this system");
+        return;
+    }
+    let d = tmp("devfull");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = exe()
+        .args(["run", "-n", "200", "--gamma-max", "0", "-o"])
+        .arg(d.join("run"))
+        .stdout(full)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(e.contains("cannot write to standard output"), "{e}");
+    // The work itself was done.
+    assert!(d.join("run").join("report.md").exists());
 }
 
 #[test]

@@ -266,10 +266,7 @@ fn a_foreign_or_truncated_file_is_not_a_snapshot() {
     for (bytes, says) in [
         (b"LAMMPS data file\n".to_vec(), "no SOFTSHR magic header"),
         (good[8..].to_vec(), "no SOFTSHR magic header"),
-        (
-            good[..good.len() / 2].to_vec(),
-            "not a softshear snapshot of format",
-        ),
+        (good[..good.len() / 2].to_vec(), "truncated"),
     ] {
         std::fs::write(&p, bytes).unwrap();
         let e = softshear::Snapshot::load(&p).unwrap_err().to_string();

@@ -135,8 +135,10 @@ fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
     assert_eq!(run_in(&c, &dir), stored);
     assert_eq!(store.stored_states().unwrap().len(), stored);
     let shear_csv = std::fs::read_to_string(dir.join("shear.csv")).unwrap();
-    assert!(shear_csv.lines().next().unwrap().ends_with(",jammed"));
-    assert!(shear_csv.lines().last().unwrap().ends_with(",false"));
+    let header: Vec<&str> = shear_csv.lines().next().unwrap().split(',').collect();
+    let jammed = header.iter().position(|&h| h == "jammed").unwrap();
+    let last_row: Vec<&str> = shear_csv.lines().last().unwrap().split(',').collect();
+    assert_eq!(last_row[jammed], "false");
 
     let a = analyse_run(&dir, &Default::default()).unwrap();
     let gamma = log.last().unwrap().gamma;

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
+use softshear::store::LockState;
 use softshear::sweep::{
     LocalOptions, SweepPlan, SweepSpec, TaskDir, TaskOutcome, TaskStatus, assignment, merge_sweep,
     plan_sweep, run_local, run_task,
@@ -173,7 +174,11 @@ fn bad_task_indices_and_foreign_task_directories_are_errors() {
     assert!(e.to_string().contains("mu"), "{e}");
     assert_eq!(std::fs::read(run_dir.config_path()).unwrap(), before);
     assert!(!run_dir.root().join("result.json").exists());
-    assert!(!run_dir.lock_path().exists(), "the lock is released");
+    assert_eq!(
+        run_dir.lock_state(),
+        LockState::Free,
+        "the lock is released"
+    );
 }
 
 #[test]
@@ -190,7 +195,8 @@ fn a_task_held_by_a_live_process_is_not_run_and_a_stale_lock_is_taken_over() {
     assert!(matches!(e, Error::Locked { .. }), "{e}");
     drop(lock);
     assert_eq!(dir.status().unwrap(), TaskStatus::NotStarted);
-    // A lock left by a process that is gone (pid beyond pid_max).
+    // A lock file left by a process that is gone (killed: the kernel
+    // released its lock, its name stays).
     let host = softshear::store::host_name();
     let stale =
         format!("{{\"host\":\"{host}\",\"pid\":4294967295,\"since\":0,\"slurm_job\":null}}");
@@ -198,7 +204,7 @@ fn a_task_held_by_a_live_process_is_not_run_and_a_stale_lock_is_taken_over() {
     assert!(matches!(dir.status().unwrap(), TaskStatus::StaleLock(_)));
     let relock = dir.run_dir().lock().unwrap();
     drop(relock);
-    assert!(!dir.run_dir().lock_path().exists());
+    assert_eq!(dir.run_dir().lock_state(), LockState::Free);
 }
 
 proptest! {

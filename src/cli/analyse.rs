@@ -43,7 +43,7 @@ pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
         args.input.with_file_name(name)
     });
     let files = crate::write_report(&out, &analysis)?;
-    println!(
+    say!(
         "{} states analysed: {} tables, {} figures, {}",
         analysis.states.len(),
         files.tables.len(),

@@ -59,7 +59,7 @@ pub fn execute(args: &ExportArgs) -> Result<(), Box<dyn std::error::Error>> {
         .clone()
         .unwrap_or_else(|| args.run_dir.join("export").join(format.get_name()));
     let files = export_run(&args.run_dir, states.as_deref(), args.format, &out)?;
-    println!("{} files in {}", files.len(), out.display());
+    say!("{} files in {}", files.len(), out.display());
     Ok(())
 }
 

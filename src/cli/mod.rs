@@ -3,6 +3,15 @@
 //! `examples/pure_shear.rs` is [`pure_shear_main`], the same options as
 //! `softshear run`.
 
+/// `println!` that never panics: a failed write to standard output (a
+/// full disk, a closed pipe) is remembered and reported when the command
+/// ends ([`stdout_failure`]), and the work goes on.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::cli::say_line(format_args!($($arg)*))
+    };
+}
+
 mod analyse;
 mod export;
 mod progress;
@@ -54,11 +63,39 @@ struct PureShear {
     run: RunArgs,
 }
 
+/// The first failed write to standard output, if any.
+static STDOUT_FAILURE: std::sync::Mutex<Option<std::io::Error>> = std::sync::Mutex::new(None);
+
+/// Writes one line to standard output; see `say!`.
+#[doc(hidden)]
+pub fn say_line(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.write_all(b"\n")) {
+        let mut first = STDOUT_FAILURE.lock().unwrap_or_else(|p| p.into_inner());
+        first.get_or_insert(e);
+    }
+}
+
+/// Why standard output could not be written, if it could not (the flush
+/// at the end included).
+fn stdout_failure() -> Option<std::io::Error> {
+    use std::io::Write;
+    let flushed = std::io::stdout().lock().flush();
+    let mut first = STDOUT_FAILURE.lock().unwrap_or_else(|p| p.into_inner());
+    first.take().or(flushed.err())
+}
+
 fn exit(result: Result<(), Box<dyn std::error::Error>>) -> ExitCode {
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+    let failure = stdout_failure();
+    match (result, failure) {
+        (Ok(()), None) => ExitCode::SUCCESS,
+        (Err(e), _) => {
             eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+        (Ok(()), Some(e)) => {
+            eprintln!("error: cannot write to standard output: {e}");
             ExitCode::FAILURE
         }
     }

@@ -5,6 +5,9 @@ use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use dem_relax::StopReason;
+
+use crate::store::audit::IntegrityEvent;
 use crate::{CompressionRecord, Control, Observer, ShearRecord};
 
 /// Progress bars of the compression and the shear.
@@ -68,7 +71,7 @@ impl Observer for Bars {
             };
             bar.set_position((1000.0 * (0.7 * phi + 0.3 * delta)) as u64);
             if bar.is_hidden() {
-                println!("compression step {}: {line}", r.step);
+                say!("compression step {}: {line}", r.step);
             } else {
                 bar.set_message(line);
             }
@@ -99,6 +102,13 @@ impl Observer for Bars {
             r.iterations,
             r.residual_force.max(r.residual_torque)
         );
+        let line = match (r.jammed, r.criterion) {
+            (_, Some(StopReason::ForceFloor)) => {
+                format!("{line}  (forces at rounding level: unjammed)")
+            }
+            (false, _) => format!("{line}  (unjammed)"),
+            _ => line,
+        };
         match &self.shear {
             // A hidden bar (output not a terminal) would swallow the line.
             Some(bar) if !bar.is_hidden() => {
@@ -106,11 +116,18 @@ impl Observer for Bars {
                 bar.inc(1);
             }
             Some(bar) => {
-                println!("{line}");
+                say!("{line}");
                 bar.inc(1);
             }
-            None => println!("{line}"),
+            None => say!("{line}"),
         }
         Control::Continue
+    }
+    fn integrity(&mut self, event: &IntegrityEvent) {
+        let line = format!("warning: {event}");
+        match self.shear.as_ref().or(self.compression.as_ref()) {
+            Some(bar) if !bar.is_hidden() => bar.suspend(|| eprintln!("{line}")),
+            _ => eprintln!("{line}"),
+        }
     }
 }

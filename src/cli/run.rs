@@ -234,7 +234,7 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()?;
-    println!(
+    say!(
         "softshear pure shear: {} disks, seed {}, output {}",
         config.packing.n,
         config.packing.seed,
@@ -245,7 +245,7 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
         let mut bars = Bars::default();
         let n = pool.install(|| crate::run(&config, &out, &mut bars))?;
         bars.finish();
-        println!(
+        say!(
             "{n} states in {} ({:.1} s)",
             out.display(),
             start.elapsed().as_secs_f64()
@@ -258,20 +258,20 @@ fn analyse(pool: &rayon::ThreadPool, out: &Path) -> Result<(), Box<dyn std::erro
     let t = std::time::Instant::now();
     let analysis = pool.install(|| crate::analyse_run(out, &crate::AnalysisOptions::default()))?;
     if let Some(gamma) = analysis.unjammed_at {
-        println!(
+        say!(
             "the packing unjammed at γ = {gamma} (p < 1e-3 p₀ or Z without rattlers < 3): \
              the fits use the {} jammed states before it",
             analysis.states.iter().take_while(|s| s.jammed).count()
         );
     }
     let written = crate::write_report(out, &analysis)?;
-    println!(
+    say!(
         "analysis: {} tables in {} ({:.1} s)",
         written.tables.len(),
         out.join("analysis").display(),
         t.elapsed().as_secs_f64()
     );
-    println!(
+    say!(
         "report: {} ({} figures in {})",
         written.report.display(),
         written.figures.len(),

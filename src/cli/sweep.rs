@@ -114,7 +114,7 @@ pub fn execute(cmd: &SweepCommand) -> CliResult {
                 crate::sweep::Combine::Grid => "axes as nested loops",
                 crate::sweep::Combine::Zip => "the axes' k-th values form point k",
             };
-            println!(
+            say!(
                 "{}: {} tasks ({} points × {} seeds), task order: {order}, seeds innermost",
                 out.join("sweep.json").display(),
                 plan.tasks.len(),
@@ -130,14 +130,14 @@ pub fn execute(cmd: &SweepCommand) -> CliResult {
         SweepCommand::Merge { dir } => {
             let m = merge_sweep(dir)?;
             let s = &m.summary;
-            println!(
+            say!(
                 "merged {} of {} tasks into {}",
                 s.done,
                 s.tasks,
                 dir.join("merged").display()
             );
             if !s.missing.is_empty() {
-                println!(
+                say!(
                     "missing tasks: {} (failed: {})",
                     crate::sweep::array_ranges(&s.missing),
                     if s.failed.is_empty() {
@@ -161,7 +161,7 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
     let mut failed = Vec::new();
     for &i in &a.tasks {
         let t = &plan.tasks[i];
-        println!(
+        say!(
             "task {i} ({}), seed {}: {}",
             a.launcher,
             t.seed,
@@ -171,10 +171,12 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
         let out = pool.install(|| run_task(dir, &plan, i, &a.launcher, &mut bars));
         bars.finish();
         match out {
-            Ok(TaskOutcome::Skipped(_)) => println!("task {i}: finished before, skipped"),
-            Ok(TaskOutcome::Ran(r)) => println!(
+            Ok(TaskOutcome::Skipped(_)) => say!("task {i}: finished before, skipped"),
+            Ok(TaskOutcome::Ran(r)) => say!(
                 "task {i}: done in {:.1} s, τ/p = {:.4} tanh(γ/{:.5})",
-                r.wall_time_s, r.numbers.fits.m, r.numbers.fits.gamma0
+                r.wall_time_s,
+                r.numbers.fits.m,
+                r.numbers.fits.gamma0
             ),
             Err(e) => {
                 eprintln!("task {i}: error: {e}");
@@ -207,7 +209,7 @@ fn describe(plan: &SweepPlan, i: usize) -> String {
 fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
     let plan = SweepPlan::load(dir)?;
     let jobs = jobs.max(1);
-    println!(
+    say!(
         "{} tasks, {jobs} at a time, {} threads each",
         plan.tasks.len(),
         threads_per_job(threads, jobs.min(plan.tasks.len().max(1)))
@@ -231,14 +233,14 @@ fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
             Err(e) => format!("task {i}: error: {e}"),
         };
         if bar.is_hidden() {
-            println!("{line}");
+            say!("{line}");
         } else {
             bar.println(line);
         }
         bar.inc(1);
     })?;
     bar.finish();
-    println!(
+    say!(
         "{} ran, {} skipped, {} failed in {:.1} s",
         report.ran.len(),
         report.skipped.len(),
@@ -271,17 +273,17 @@ fn slurm(a: &SlurmArgs) -> CliResult {
     };
     let (script, tasks) = write_sbatch(&a.dir, &opt)?;
     if tasks.is_empty() {
-        println!("every task is done: nothing to submit");
+        say!("every task is done: nothing to submit");
         return Ok(());
     }
-    println!(
+    say!(
         "{}: job array over tasks {}",
         script.display(),
         crate::sweep::array_ranges(&tasks)
     );
     if a.submit {
         let id = submit(&script)?;
-        println!("submitted job {id}");
+        say!("submitted job {id}");
     }
     Ok(())
 }
@@ -294,14 +296,15 @@ fn status(dir: &std::path::Path) -> CliResult {
         let detail = match &st {
             TaskStatus::NotStarted => String::new(),
             TaskStatus::Interrupted { states } => format!("{states} states stored"),
-            TaskStatus::Running(h) => format!("{h}"),
+            TaskStatus::Running(Some(h)) => format!("{h}"),
+            TaskStatus::Running(None) => "starting".into(),
             TaskStatus::StaleLock(h) => format!("stale lock: {h} is gone; resumes on the next run"),
             TaskStatus::Failed(f) => format!("{} (on {}, {})", f.error, f.host, f.launcher),
             TaskStatus::Done(r) => {
                 format!("{} states, {:.1} s on {}", r.states, r.wall_time_s, r.host)
             }
         };
-        println!(
+        say!(
             "task {:4}  {:11}  {}  {detail}",
             t.index,
             st.name(),
@@ -310,6 +313,6 @@ fn status(dir: &std::path::Path) -> CliResult {
         *counts.entry(st.name()).or_insert(0usize) += 1;
     }
     let parts: Vec<String> = counts.iter().map(|(k, v)| format!("{v} {k}")).collect();
-    println!("{} tasks: {}", plan.tasks.len(), parts.join(", "));
+    say!("{} tasks: {}", plan.tasks.len(), parts.join(", "));
     Ok(())
 }

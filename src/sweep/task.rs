@@ -62,10 +62,10 @@ pub enum TaskStatus {
         /// Shear states stored so far.
         states: usize,
     },
-    /// A live process (or one on another host) runs it.
-    Running(LockHolder),
-    /// Its lock names a process of this host that is gone: killed while
-    /// running; the next attempt takes the lock over and resumes.
+    /// A live process holds its lock (named once it has written its name).
+    Running(Option<LockHolder>),
+    /// Its lock file names a process that no longer holds the lock: killed
+    /// while running; the next attempt takes the lock and resumes.
     StaleLock(LockHolder),
     /// The last attempt failed.
     Failed(TaskFailure),

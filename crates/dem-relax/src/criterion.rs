@@ -4,6 +4,8 @@ use dem_core::reduce::fixed_order_sum_max;
 use dem_core::{ForceTotals, Particles, Real, System};
 use serde::{Deserialize, Serialize};
 
+use crate::StopReason;
+
 /// The absolute force floor below which a state counts as relaxed:
 /// max(`floor`, 32 ε k_n L_max). Overlaps cannot be resolved below the
 /// rounding of the coordinates, ε L_max (ε the f64 machine epsilon, L_max
@@ -95,8 +97,34 @@ impl Residuals {
     /// is below the absolute `floor` (a packing whose last overlaps are
     /// vanishing, far below any force scale of interest).
     pub fn converged(&self, tol: Real, floor: Real) -> bool {
-        (self.force <= tol && self.torque <= tol)
-            || (self.max_force <= floor && self.max_torque <= floor)
+        self.criterion(tol, floor).is_some()
+    }
+
+    /// Which criterion the state meets, if any: no contacts, both relative
+    /// residuals at most `tol` ([`StopReason::Converged`]), or — only when
+    /// the relative one fails — every force and torque below the absolute
+    /// `floor` ([`StopReason::ForceFloor`]).
+    ///
+    /// ```
+    /// use dem_core::ForceTotals;
+    /// use dem_relax::{Residuals, StopReason};
+    /// let totals = ForceTotals { contacts: 4, normal_force_sum: 4e-13 };
+    /// // max|F| = 5e-14 is half of ⟨f_n⟩ = 1e-13, but below a floor of 1e-13.
+    /// let r = Residuals::from_maxima(&totals, 5e-14, 0.0);
+    /// assert_eq!(r.criterion(1e-8, 1e-13), Some(StopReason::ForceFloor));
+    /// assert_eq!(r.criterion(1e-8, 1e-14), None);
+    /// assert_eq!(r.criterion(0.6, 1e-14), Some(StopReason::Converged));
+    /// ```
+    pub fn criterion(&self, tol: Real, floor: Real) -> Option<StopReason> {
+        if self.contacts == 0 {
+            Some(StopReason::NoContacts)
+        } else if self.force <= tol && self.torque <= tol {
+            Some(StopReason::Converged)
+        } else if self.max_force <= floor && self.max_torque <= floor {
+            Some(StopReason::ForceFloor)
+        } else {
+            None
+        }
     }
 }
 

@@ -72,15 +72,9 @@ impl DampedDynamics {
         let floor = crate::effective_floor(sys, 1e-14);
         loop {
             let residuals = Residuals::of(sys, &totals);
-            let reason = if residuals.contacts == 0 {
-                Some(StopReason::NoContacts)
-            } else if residuals.converged(p.tolerance, floor) {
-                Some(StopReason::Converged)
-            } else if iterations >= p.max_iterations {
-                Some(StopReason::IterationBudget)
-            } else {
-                None
-            };
+            let reason = residuals
+                .criterion(p.tolerance, floor)
+                .or((iterations >= p.max_iterations).then_some(StopReason::IterationBudget));
             if let Some(reason) = reason {
                 sys.particles_mut().stop();
                 let report = RelaxReport {

@@ -319,16 +319,9 @@ impl Fire {
 
     /// Why to stop now, if the criterion is met.
     pub fn terminate(&self, state: &FireState) -> Option<StopReason> {
-        if state.residuals.contacts == 0 {
-            Some(StopReason::NoContacts)
-        } else if state
+        state
             .residuals
-            .converged(self.params.tolerance, state.force_floor)
-        {
-            Some(StopReason::Converged)
-        } else {
-            None
-        }
+            .criterion(self.params.tolerance, state.force_floor)
     }
 
     /// One FIRE 2.0 iteration. `state` must come from [`Fire::init`] or the

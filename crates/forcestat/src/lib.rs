@@ -117,4 +117,4 @@ pub use joint::{ImpliedAnisotropies, JointParams};
 pub use rand;
 pub use sample::{Contact, ContactSet, fold_angle};
 pub use stretched_exp::{CdfTable, StretchedExp};
-pub use tanh_fit::{TanhFit, fit_tanh};
+pub use tanh_fit::{MIN_SATURATED_POINTS, MIN_TANH_POINTS, TanhFit, fit_tanh};

@@ -39,7 +39,17 @@ pub struct TanhFit {
     pub x_first: f64,
     /// Largest |x| of the data.
     pub x_last: f64,
+    /// Number of points with |x| ≥ γ₀ (in the saturation).
+    pub saturated_points: usize,
 }
+
+/// The fewest points a tanh fit must have to count as determined
+/// ([`TanhFit::determined`]).
+pub const MIN_TANH_POINTS: usize = 5;
+
+/// The fewest points with |x| ≥ γ₀ a tanh fit must have to count as
+/// determined: the data must span the saturation, not just touch it.
+pub const MIN_SATURATED_POINTS: usize = 2;
 
 impl TanhFit {
     /// Whether the data determine both parameters, and if not, why:
@@ -48,6 +58,9 @@ impl TanhFit {
     /// - γ₀ ≤ x_last: the data reach tanh(1) ≈ 76 % of the saturation m
     ///   (otherwise they are nearly linear, y ≈ (m/γ₀) x, and only m/γ₀ is
     ///   determined: m runs off to absurd values);
+    /// - at least [`MIN_TANH_POINTS`] points, and at least
+    ///   [`MIN_SATURATED_POINTS`] of them at |x| ≥ γ₀ (the data span the
+    ///   saturation: no "saturates at 12.28" from a few points of a rise);
     /// - γ₀ ≥ x_first: the rise is resolved by at least one point below
     ///   saturation (otherwise the data are a step and γ₀ is any value
     ///   below the first strain);
@@ -80,6 +93,18 @@ impl TanhFit {
             return Err(format!(
                 "the rise is not resolved: γ₀ = {:.4e} is below the first nonzero x = {:.4e}",
                 self.gamma0, self.x_first
+            ));
+        }
+        if self.dof + 2 < MIN_TANH_POINTS {
+            return Err(format!(
+                "only {} points: a fit across states needs at least {MIN_TANH_POINTS}",
+                self.dof + 2
+            ));
+        }
+        if self.saturated_points < MIN_SATURATED_POINTS {
+            return Err(format!(
+                "the data do not span the saturation: {} points at γ ≥ γ₀ = {:.4e}, at least {MIN_SATURATED_POINTS} needed",
+                self.saturated_points, self.gamma0
             ));
         }
         if !(self.m_err.is_finite() && self.gamma0_err.is_finite()) {
@@ -299,6 +324,7 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             .filter(|&v| v > 0.0)
             .fold(f64::INFINITY, f64::min),
         x_last: xmax,
+        saturated_points: x.iter().filter(|v| v.abs() >= g0).count(),
     })
 }
 
@@ -316,6 +342,30 @@ mod tests {
             let u2: f64 = rng.random();
             (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
         }
+    }
+
+    /// Exact tanh data: determined with enough points spanning the
+    /// saturation, refused with too few points or too few saturated ones.
+    #[test]
+    fn determined_needs_enough_points_spanning_the_saturation() {
+        let (m, g0) = (0.2, 0.004);
+        let fit_of = |x: &[f64]| {
+            let y: Vec<f64> = x.iter().map(|g| m * (g / g0).tanh()).collect();
+            fit_tanh(x, &y, None).unwrap()
+        };
+        let wide: Vec<f64> = (0..12).map(|i| i as f64 * 1e-3).collect();
+        let fit = fit_of(&wide);
+        assert!(fit.determined().is_ok(), "{fit:?}");
+        assert_eq!(fit.saturated_points, 8);
+        // Four points spanning the saturation: too few.
+        let e = fit_of(&[0.0, 2e-3, 6e-3, 1e-2]).determined().unwrap_err();
+        assert!(e.contains("only 4 points"), "{e}");
+        // Seven points, one of them at γ ≥ γ₀.
+        let x: Vec<f64> = (0..7).map(|i| i as f64 * 7e-4).collect();
+        let fit = fit_of(&x);
+        assert_eq!(fit.saturated_points, 1, "{fit:?}");
+        let e = fit.determined().unwrap_err();
+        assert!(e.contains("do not span the saturation"), "{e}");
     }
 
     /// Noisy series with the paper's values; tolerance 4 reported σ, and the

@@ -1,0 +1,202 @@
+//! What a run checks in its directory before it goes on.
+//!
+//! A run resumes only from states it can trust. [`RunDir::audit`], called
+//! under the directory's lock at every start of [`crate::run`]:
+//! 1. removes the temporary files of interrupted writes (`*.tmp`: nobody
+//!    else writes here while the lock is held);
+//! 2. checks every stored state's header — magic, version, length,
+//!    checksum ([`SnapshotHeader::read`]) — and that it belongs to this
+//!    configuration ([`RunConfig::identity`]), in order from state 0: the
+//!    trusted states are the longest run 0, 1, …, k of states that pass;
+//! 3. decodes and validates the last trusted state ([`Snapshot::load`]),
+//!    stepping back while that fails;
+//! 4. moves every other state file — the first untrusted one and all after
+//!    it, which were computed from it or come after a gap — to
+//!    `quarantine/`, with a `.reason` file beside it. They are recomputed
+//!    from the last trusted state, bit for bit what an uninterrupted run
+//!    stores.
+//!
+//! The caller then rewrites the CSV logs from the last trusted state
+//! ([`RunDir::write_logs`]): the states are the truth, the logs are derived.
+//! Every action is an [`IntegrityEvent`], which the run hands to its
+//! [`crate::Observer`]: nothing is skipped silently.
+
+use std::path::{Path, PathBuf};
+
+use super::{RunDir, Snapshot, SnapshotHeader, is_temporary};
+use crate::{Error, Result, RunConfig};
+
+/// Something a run found in its directory and repaired.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum IntegrityEvent {
+    /// A file could not be trusted and was moved aside (to be recomputed).
+    Quarantined {
+        /// Where it was.
+        file: PathBuf,
+        /// Where it is now.
+        moved_to: PathBuf,
+        /// Why it was not trusted.
+        reason: String,
+    },
+    /// The temporary file of an interrupted write was removed.
+    RemovedTemporary(PathBuf),
+    /// A log did not match the stored states and was rewritten from them.
+    RewroteLog(PathBuf),
+}
+
+impl std::fmt::Display for IntegrityEvent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            IntegrityEvent::Quarantined {
+                file,
+                moved_to,
+                reason,
+            } => write!(
+                f,
+                "{} is not trusted ({reason}): moved to {}, recomputed",
+                file.display(),
+                moved_to.display()
+            ),
+            IntegrityEvent::RemovedTemporary(p) => {
+                write!(f, "{}: removed (an interrupted write)", p.display())
+            }
+            IntegrityEvent::RewroteLog(p) => {
+                write!(f, "{}: rewritten from the stored states", p.display())
+            }
+        }
+    }
+}
+
+/// What [`RunDir::audit`] found.
+#[derive(Debug, Clone, Default)]
+pub struct Audit {
+    /// What it repaired.
+    pub events: Vec<IntegrityEvent>,
+    /// The last trusted shear state (`None`: none; the run starts with, or
+    /// goes on with, the compression).
+    pub last: Option<Snapshot>,
+}
+
+impl RunDir {
+    /// `quarantine/`.
+    pub fn quarantine_dir(&self) -> PathBuf {
+        self.root().join("quarantine")
+    }
+
+    /// Moves `file` into `quarantine/` (as `NAME`, or `NAME.1`, `NAME.2`, …
+    /// if taken) and writes `NAME.reason` beside it.
+    pub fn quarantine(&self, file: &Path, reason: &str) -> Result<IntegrityEvent> {
+        let dir = self.quarantine_dir();
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let name = file
+            .file_name()
+            .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+        let moved_to = (0..)
+            .map(|k| match k {
+                0 => dir.join(&name),
+                k => dir.join(format!("{name}.{k}")),
+            })
+            .find(|p| !p.exists())
+            .expect("an unused name");
+        std::fs::rename(file, &moved_to).map_err(|e| Error::io(file, e))?;
+        let mut why = moved_to.clone().into_os_string();
+        why.push(".reason");
+        super::write_atomic(Path::new(&why), format!("{reason}\n").as_bytes())?;
+        Ok(IntegrityEvent::Quarantined {
+            file: file.to_path_buf(),
+            moved_to,
+            reason: reason.to_string(),
+        })
+    }
+
+    /// Removes the temporary files of interrupted writes in the directory
+    /// and in `states/`.
+    pub fn remove_temporaries(&self) -> Result<Vec<IntegrityEvent>> {
+        let mut events = Vec::new();
+        for dir in [self.root().to_path_buf(), self.root().join("states")] {
+            let Ok(entries) = std::fs::read_dir(&dir) else {
+                continue;
+            };
+            for entry in entries {
+                let path = entry.map_err(|e| Error::io(&dir, e))?.path();
+                if path.is_file() && is_temporary(&path) {
+                    std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+                    events.push(IntegrityEvent::RemovedTemporary(path));
+                }
+            }
+        }
+        Ok(events)
+    }
+
+    /// Checks the stored states against `config` and moves aside what
+    /// cannot be trusted (see the module docs).
+    pub fn audit(&self, config: &RunConfig) -> Result<Audit> {
+        let mut events = self.remove_temporaries()?;
+        let identity = config.identity();
+        let stored = self.stored_states()?;
+        // The first stored file that is not the next trusted state, and why.
+        let mut untrusted: Option<(usize, String)> = None;
+        for (pos, &k) in stored.iter().enumerate() {
+            let why = if k != pos {
+                Some(format!("state {pos} is missing"))
+            } else {
+                match SnapshotHeader::read_file(&self.state_path(k)) {
+                    Err(e) => Some(e.to_string()),
+                    Ok(h) if h.config_identity != identity => {
+                        Some("written by a run of another configuration".into())
+                    }
+                    Ok(_) => None,
+                }
+            };
+            if let Some(why) = why {
+                untrusted = Some((pos, why));
+                break;
+            }
+        }
+        let mut trusted = untrusted.as_ref().map_or(stored.len(), |(pos, _)| *pos);
+        if let Some((pos, why)) = untrusted {
+            for (n, &k) in stored[pos..].iter().enumerate() {
+                let reason = match n {
+                    0 if stored[pos] == pos => why.clone(),
+                    _ => format!("it comes after an untrusted state ({why})"),
+                };
+                events.push(self.quarantine(&self.state_path(k), &reason)?);
+            }
+        }
+        let last = loop {
+            if trusted == 0 {
+                break None;
+            }
+            let k = stored[trusted - 1];
+            match self.load_state(k) {
+                Ok(snap) => break Some(snap),
+                Err(e) => {
+                    events.push(self.quarantine(&self.state_path(k), &e.to_string())?);
+                    trusted -= 1;
+                }
+            }
+        };
+        Ok(Audit { events, last })
+    }
+
+    /// The compression checkpoint, if one is stored and can be trusted for
+    /// `config`; an untrusted one is moved aside (the compression starts
+    /// over) and reported in `events`.
+    pub fn trusted_checkpoint(
+        &self,
+        config: &RunConfig,
+        events: &mut Vec<IntegrityEvent>,
+    ) -> Result<Option<Snapshot>> {
+        let path = self.compression_path();
+        if !path.exists() {
+            return Ok(None);
+        }
+        let why = match Snapshot::load(&path) {
+            Ok(snap) if snap.config.identity() == config.identity() => return Ok(Some(snap)),
+            Ok(_) => "written by a run of another configuration".to_string(),
+            Err(e) => e.to_string(),
+        };
+        events.push(self.quarantine(&path, &why)?);
+        Ok(None)
+    }
+}

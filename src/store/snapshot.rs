@@ -1,0 +1,372 @@
+//! The snapshot file: one relaxed state, its integrity header and its checks.
+//!
+//! ## Format
+//!
+//! | offset | bytes | content |
+//! |---|---|---|
+//! | 0 | 8 | the magic [`SNAPSHOT_MAGIC`], `b"SOFTSHR\n"` |
+//! | 8 | 4 | [`FORMAT_VERSION`], `u32` little-endian |
+//! | 12 | 8 | the run's [`RunConfig::identity`], `u64` little-endian |
+//! | 20 | 8 | the payload's length in bytes, `u64` little-endian |
+//! | 28 | 8 | the payload's XXH3-64 checksum, `u64` little-endian |
+//! | 36 | … | the payload: a [`Snapshot`] in serde + bincode 2 |
+//!
+//! The payload uses bincode's standard configuration: little-endian,
+//! integers as variable-length (varint) encodings, `f64` as 8
+//! little-endian IEEE-754 bytes, sequences prefixed by their length, enums
+//! by their variant index, fields in declaration order. Its first field is
+//! [`Snapshot::format_version`] again; then the run's [`RunConfig`], the
+//! [`Stage`], γ, the cell (h = [[L_x, χ], [0, L_y]] and its cached inverse
+//! and reduced basis), the disks (structure of arrays: positions,
+//! velocities, angles, angular velocities, radii, masses, wrap counters, …),
+//! the contact history ([`ContactHistory`]: i, j, image key, ξ, n_prev), the
+//! compression state, the shear log and the relaxation report.
+//!
+//! ## Checks on reading
+//!
+//! [`Snapshot::from_bytes`] rejects, naming the file: a file without the
+//! magic (not a snapshot), another format version (naming both), a payload
+//! shorter or longer than its header says (truncated or appended), a
+//! checksum mismatch (any flipped bit), a payload that does not decode, a
+//! configuration whose identity is not the header's, and content that
+//! cannot be a state of the protocol ([`Snapshot::validate`]: non-finite or
+//! inconsistent disks, cell or springs; a shear log that does not number
+//! the states 0, 1, …). The header alone ([`SnapshotHeader::read`]) tells
+//! which run a file belongs to without decoding it. Reading needs the types
+//! of the same version: from Python, export the states instead
+//! (`softshear export`, [`crate::export`]).
+
+use std::path::Path;
+
+use dem_box::Cell;
+use dem_core::{ContactHistory, Particles, System};
+use dem_relax::RelaxReport;
+use serde::{Deserialize, Serialize};
+
+use crate::protocol::{CompressionState, ShearRecord};
+use crate::{Error, Result, RunConfig};
+
+/// Version of the snapshot format; bumped on incompatible changes
+/// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`];
+/// 3: the magic header, the protocol's open choices in the configuration
+/// and the jammed flag in the shear log; 4: the integrity header —
+/// configuration identity, payload length and checksum — and the
+/// convergence criterion of every state in the shear log).
+pub const FORMAT_VERSION: u32 = 4;
+
+/// The first 8 bytes of every snapshot file.
+pub const SNAPSHOT_MAGIC: &[u8; 8] = b"SOFTSHR\n";
+
+/// Length of the header before the payload: magic, version, identity,
+/// length, checksum.
+pub const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
+
+/// Which part of the protocol a snapshot belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    /// An accepted compression step.
+    Compression {
+        /// Step number.
+        step: usize,
+    },
+    /// A stored shear state, γ = step · Δγ.
+    Shear {
+        /// State number (0 = the compressed state).
+        step: usize,
+    },
+}
+
+impl Stage {
+    /// The step number within the stage (the state number of a shear state).
+    pub fn step(&self) -> usize {
+        match *self {
+            Stage::Shear { step } | Stage::Compression { step } => step,
+        }
+    }
+}
+
+/// The integrity header of a snapshot file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SnapshotHeader {
+    /// The format version.
+    pub version: u32,
+    /// [`RunConfig::identity`] of the run that wrote it.
+    pub config_identity: u64,
+    /// Length of the payload in bytes.
+    pub payload_len: u64,
+    /// XXH3-64 of the payload.
+    pub checksum: u64,
+}
+
+impl SnapshotHeader {
+    /// The header of `bytes`, checked against them: the magic, the format
+    /// version, the payload's length and checksum. `path` names the source
+    /// in errors.
+    pub fn read(bytes: &[u8], path: &Path) -> Result<SnapshotHeader> {
+        let fail = |message: String| Error::Store {
+            path: path.to_path_buf(),
+            message,
+        };
+        if !bytes.starts_with(SNAPSHOT_MAGIC) {
+            return Err(fail(
+                "not a softshear snapshot (no SOFTSHR magic header)".into(),
+            ));
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(fail(format!(
+                "truncated snapshot: {} bytes, shorter than its {HEADER_LEN}-byte header",
+                bytes.len()
+            )));
+        }
+        let u64_at = |at: usize| {
+            u64::from_le_bytes(
+                bytes[at..at + 8]
+                    .try_into()
+                    .expect("8 bytes within the header"),
+            )
+        };
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != FORMAT_VERSION {
+            return Err(fail(format!(
+                "snapshot format {version} is not the supported {FORMAT_VERSION}"
+            )));
+        }
+        let header = SnapshotHeader {
+            version,
+            config_identity: u64_at(12),
+            payload_len: u64_at(20),
+            checksum: u64_at(28),
+        };
+        let payload = (bytes.len() - HEADER_LEN) as u64;
+        if payload != header.payload_len {
+            return Err(fail(format!(
+                "payload is {payload} bytes, its header says {} (truncated or appended to)",
+                header.payload_len
+            )));
+        }
+        let sum = xxhash_rust::xxh3::xxh3_64(&bytes[HEADER_LEN..]);
+        if sum != header.checksum {
+            return Err(fail(format!(
+                "checksum mismatch (stored {:016x}, computed {sum:016x}): the file is corrupt",
+                header.checksum
+            )));
+        }
+        Ok(header)
+    }
+
+    /// Reads and checks the header of the file at `path` (the whole file is
+    /// read: the checksum covers all of it).
+    pub fn read_file(path: &Path) -> Result<SnapshotHeader> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        SnapshotHeader::read(&bytes, path)
+    }
+}
+
+/// One relaxed state with everything needed to continue from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// [`FORMAT_VERSION`] at writing.
+    pub format_version: u32,
+    /// The run's configuration.
+    pub config: RunConfig,
+    /// Where in the protocol.
+    pub stage: Stage,
+    /// Pure-shear strain γ of the cell.
+    pub gamma: f64,
+    /// The cell.
+    pub cell: Cell,
+    /// The disks (positions, angles, wrap counters; at rest).
+    pub particles: Particles,
+    /// The tangential history of every contact.
+    pub history: Vec<ContactHistory>,
+    /// The compression's log and adaptive-step state.
+    pub compression: CompressionState,
+    /// Summary of every shear state up to this one.
+    pub shear_log: Vec<ShearRecord>,
+    /// The relaxation that produced this state.
+    pub relax: Option<RelaxReport>,
+}
+
+impl Snapshot {
+    /// The snapshot of `sys` at the given stage.
+    pub fn of(
+        sys: &System,
+        config: &RunConfig,
+        stage: Stage,
+        compression: &CompressionState,
+        shear_log: &[ShearRecord],
+        relax: Option<RelaxReport>,
+    ) -> Snapshot {
+        Snapshot {
+            format_version: FORMAT_VERSION,
+            config: *config,
+            stage,
+            gamma: sys.cell().pure_shear_strain(),
+            cell: sys.cell().clone(),
+            particles: sys.particles().clone(),
+            history: sys.history(),
+            compression: compression.clone(),
+            shear_log: shear_log.to_vec(),
+            relax,
+        }
+    }
+
+    /// Rebuilds the system (neighbour list and history) from the snapshot,
+    /// with the contact law of its stage ([`RunConfig::compression_contact`]
+    /// while compressing).
+    pub fn system(&self) -> Result<System> {
+        let contact = match self.stage {
+            Stage::Compression { .. } => self.config.compression_contact(),
+            Stage::Shear { .. } => self.config.contact,
+        };
+        Ok(System::from_parts(
+            self.cell.clone(),
+            self.particles.clone(),
+            contact,
+            self.config.skin,
+            &self.history,
+        )?)
+    }
+
+    /// Encodes: the header (see the module docs), then bincode 2.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
+            .expect("snapshot types serialise infallibly");
+        let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
+        bytes.extend_from_slice(SNAPSHOT_MAGIC);
+        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&self.config.identity().to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&xxhash_rust::xxh3::xxh3_64(&payload).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        bytes
+    }
+
+    /// Decodes and checks everything listed in the module docs; `path`
+    /// names the source in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Snapshot> {
+        let header = SnapshotHeader::read(bytes, path)?;
+        let fail = |message: String| Error::Store {
+            path: path.to_path_buf(),
+            message,
+        };
+        let (snap, used): (Snapshot, usize) =
+            bincode::serde::decode_from_slice(&bytes[HEADER_LEN..], bincode::config::standard())
+                .map_err(|e| fail(format!("payload does not decode: {e}")))?;
+        if used != bytes.len() - HEADER_LEN {
+            return Err(fail(format!(
+                "payload decodes from {used} of its {} bytes",
+                bytes.len() - HEADER_LEN
+            )));
+        }
+        if snap.format_version != header.version {
+            return Err(fail(format!(
+                "payload says format {}, header {}",
+                snap.format_version, header.version
+            )));
+        }
+        if snap.config.identity() != header.config_identity {
+            return Err(fail(
+                "the configuration inside is not the one its header names".into(),
+            ));
+        }
+        snap.validate().map_err(fail)?;
+        Ok(snap)
+    }
+
+    /// Whether the content can be a state of the protocol: the disks, cell
+    /// and springs are finite and consistent ([`Particles::validate`],
+    /// [`Cell::validate`], [`ContactHistory`] indices within the disks),
+    /// every disk lies within a cell length of the cell, γ
+    /// is the cell's strain, and the logs are consistent with the stage (a
+    /// shear state `k` carries the records of states 0 … k in order; the
+    /// compression log has one record per step tried). Returns what is
+    /// wrong.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        self.config
+            .validate()
+            .map_err(|e| format!("its configuration is invalid: {e}"))?;
+        self.particles
+            .validate()
+            .map_err(|e| format!("its disks are invalid: {e}"))?;
+        self.cell
+            .validate()
+            .map_err(|e| format!("its cell is invalid: {e}"))?;
+        // Stored positions are wrapped into the cell at every neighbour-list
+        // rebuild and drift less than the skin between rebuilds.
+        if let Some((i, r)) = self
+            .particles
+            .positions()
+            .iter()
+            .enumerate()
+            .find(|(_, r)| {
+                let s = self.cell.to_fractional(**r);
+                !(s.x >= -1.0 && s.x <= 2.0 && s.y >= -1.0 && s.y <= 2.0)
+            })
+        {
+            return Err(format!(
+                "its disks are invalid: disk {i} at ({:e}, {:e}) lies far outside the cell",
+                r.x, r.y
+            ));
+        }
+        let n = self.particles.len();
+        for (c, h) in self.history.iter().enumerate() {
+            if h.i as usize >= n || h.j as usize >= n || !h.xi.is_finite() {
+                return Err(format!(
+                    "contact history entry {c} ({} – {}, ξ = {}) does not fit {n} disks with a finite spring",
+                    h.i, h.j, h.xi
+                ));
+            }
+        }
+        if self.gamma.to_bits() != self.cell.pure_shear_strain().to_bits() {
+            return Err(format!(
+                "γ = {} is not its cell's strain {}",
+                self.gamma,
+                self.cell.pure_shear_strain()
+            ));
+        }
+        let c = &self.compression;
+        if c.log.len() != c.steps {
+            return Err(format!(
+                "the compression log has {} records for {} steps",
+                c.log.len(),
+                c.steps
+            ));
+        }
+        match self.stage {
+            Stage::Compression { step } => {
+                if step > c.steps || !self.shear_log.is_empty() {
+                    return Err(format!(
+                        "compression step {step} of {} steps with {} shear records",
+                        c.steps,
+                        self.shear_log.len()
+                    ));
+                }
+            }
+            Stage::Shear { step } => {
+                if !c.done {
+                    return Err(format!("shear state {step} of an unfinished compression"));
+                }
+                let numbered = self.shear_log.iter().enumerate().all(|(k, r)| r.step == k);
+                if self.shear_log.len() != step + 1 || !numbered {
+                    return Err(format!(
+                        "shear state {step} carries {} records not numbered 0 … {step}",
+                        self.shear_log.len()
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the snapshot atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        super::write_atomic(path, &self.to_bytes())
+    }
+
+    /// Reads and checks a snapshot file ([`Snapshot::from_bytes`]).
+    pub fn load(path: &Path) -> Result<Snapshot> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Snapshot::from_bytes(&bytes, path)
+    }
+}

@@ -1,0 +1,416 @@
+//! A run directory is a checked unit: a cut, edited or deleted log is
+//! rebuilt from the states, a corrupt, foreign or missing state is moved
+//! aside and recomputed bit for bit, a second process is locked out, and
+//! the states of another configuration are refused.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use softshear::store::audit::IntegrityEvent;
+use softshear::store::{LockState, SnapshotHeader};
+use softshear::{Error, Observer, RunConfig, RunDir, Silent, Snapshot, run};
+
+fn small() -> RunConfig {
+    let mut c = RunConfig::default();
+    c.packing.n = 300;
+    c.packing.seed = 3;
+    c.shear.gamma_max = 0.002;
+    c
+}
+
+fn fresh(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("softshear-integrity-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Every file under `dir` but the lock and the quarantine, by relative path.
+fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_path_buf();
+            if rel == Path::new("run.lock") || rel.starts_with("quarantine") {
+                continue;
+            }
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// An observer that keeps the integrity events.
+#[derive(Default)]
+struct Events(Vec<IntegrityEvent>);
+impl Observer for Events {
+    fn integrity(&mut self, e: &IntegrityEvent) {
+        self.0.push(e.clone());
+    }
+}
+
+/// The reference: one uninterrupted run of [`small`], computed once.
+fn reference() -> &'static BTreeMap<PathBuf, Vec<u8>> {
+    static REF: std::sync::OnceLock<BTreeMap<PathBuf, Vec<u8>>> = std::sync::OnceLock::new();
+    REF.get_or_init(|| {
+        let dir = fresh("reference");
+        assert_eq!(run(&small(), &dir, &mut Silent).unwrap(), 5);
+        let c = contents(&dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+        c
+    })
+}
+
+fn copy_reference(name: &str) -> PathBuf {
+    let dir = fresh(name);
+    for (rel, bytes) in reference() {
+        let p = dir.join(rel);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, bytes).unwrap();
+    }
+    dir
+}
+
+/// Runs again and returns the events.
+fn rerun(dir: &Path) -> Vec<IntegrityEvent> {
+    let mut ev = Events::default();
+    assert_eq!(run(&small(), dir, &mut ev).unwrap(), 5);
+    ev.0
+}
+
+#[test]
+fn cut_edited_and_deleted_logs_are_rebuilt_from_the_states() {
+    let dir = copy_reference("logs");
+    let shear = dir.join("shear.csv");
+    let text = std::fs::read_to_string(&shear).unwrap();
+    let cut: Vec<&str> = text.lines().collect();
+    std::fs::write(&shear, cut[..cut.len() - 1].join("\n") + "\n").unwrap();
+    std::fs::remove_file(dir.join("compression.csv")).unwrap();
+    std::fs::write(dir.join("states/state_0004.bin.tmp"), b"half a write").unwrap();
+    std::fs::write(dir.join("shear.csv.tmp"), b"half a write").unwrap();
+    let ev = rerun(&dir);
+    assert_eq!(contents(&dir), *reference());
+    let rewrote = ev
+        .iter()
+        .filter(|e| matches!(e, IntegrityEvent::RewroteLog(_)))
+        .count();
+    let removed = ev
+        .iter()
+        .filter(|e| matches!(e, IntegrityEvent::RemovedTemporary(_)))
+        .count();
+    assert_eq!((rewrote, removed), (2, 2), "{ev:?}");
+    // An edited value is rewritten too.
+    std::fs::write(&shear, text.replacen("0.", "9.", 1)).unwrap();
+    assert_eq!(rerun(&dir).len(), 1);
+    assert_eq!(contents(&dir), *reference());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_flipped_bit_in_a_state_is_detected_quarantined_and_recomputed_exactly() {
+    for (name, at) in [("first", 0usize), ("middle", 2), ("last", 4)] {
+        let dir = copy_reference(&format!("bitflip-{name}"));
+        let path = dir.join(format!("states/state_{at:04}.bin"));
+        let mut bytes = std::fs::read(&path).unwrap();
+        let k = bytes.len() / 2 + 17 * at;
+        bytes[k] ^= 0x10;
+        std::fs::write(&path, &bytes).unwrap();
+        let e = Snapshot::load(&path).unwrap_err().to_string();
+        assert!(e.contains("checksum mismatch"), "{e}");
+        let ev = rerun(&dir);
+        let quarantined: Vec<_> = ev
+            .iter()
+            .filter_map(|e| match e {
+                IntegrityEvent::Quarantined { file, .. } => Some(file.clone()),
+                _ => None,
+            })
+            .collect();
+        // The corrupt state and every state after it.
+        assert_eq!(quarantined.len(), 5 - at, "{ev:?}");
+        assert_eq!(quarantined[0], path);
+        assert_eq!(contents(&dir), *reference(), "{name}");
+        let why = std::fs::read_to_string(dir.join(format!("quarantine/state_{at:04}.bin.reason")))
+            .unwrap();
+        assert!(why.contains("checksum"), "{why}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[test]
+fn a_nan_or_huge_position_written_into_a_state_is_rejected() {
+    let dir = copy_reference("nan");
+    let path = dir.join("states/state_0003.bin");
+    let good = Snapshot::load(&path).unwrap();
+    for bad in [f64::NAN, 1e300] {
+        let mut snap = good.clone();
+        snap.particles.positions_mut()[7].x = bad;
+        // Re-encoded with a valid checksum: only the content check can tell.
+        std::fs::write(&path, snap.to_bytes()).unwrap();
+        let e = Snapshot::load(&path).unwrap_err().to_string();
+        assert!(e.contains("state_0003.bin"), "{e}");
+        assert!(e.contains("invalid"), "{e}");
+    }
+    // Without its checksum fixed, the edit is a checksum mismatch.
+    let mut bytes = good.to_bytes();
+    let at = bytes.len() - 200;
+    bytes[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+    std::fs::write(&path, &bytes).unwrap();
+    assert!(
+        Snapshot::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("checksum")
+    );
+    rerun(&dir);
+    assert_eq!(contents(&dir), *reference());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_corrupt_compression_checkpoint_is_recomputed() {
+    let dir = copy_reference("compression");
+    // An interrupted run: the compression is stored, no shear state yet.
+    std::fs::remove_dir_all(dir.join("states")).unwrap();
+    let ckpt = dir.join("compression.bin");
+    let mut bytes = std::fs::read(&ckpt).unwrap();
+    bytes.truncate(bytes.len() - 100);
+    std::fs::write(&ckpt, &bytes).unwrap();
+    let ev = rerun(&dir);
+    assert!(
+        ev.iter().any(|e| matches!(e, IntegrityEvent::Quarantined { reason, .. } if reason.contains("truncated"))),
+        "{ev:?}"
+    );
+    assert_eq!(contents(&dir), *reference());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn gaps_are_recomputed_and_an_analysis_refuses_them() {
+    for missing in [0usize, 2] {
+        let dir = copy_reference(&format!("gap-{missing}"));
+        std::fs::remove_file(dir.join(format!("states/state_{missing:04}.bin"))).unwrap();
+        let e = softshear::analyse_run(&dir, &Default::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("state_{missing:04}.bin")) && e.contains("missing"),
+            "{e}"
+        );
+        let ev = rerun(&dir);
+        let quarantined = ev
+            .iter()
+            .filter(|e| matches!(e, IntegrityEvent::Quarantined { .. }))
+            .count();
+        assert_eq!(quarantined, 4 - missing, "{ev:?}");
+        assert_eq!(contents(&dir), *reference());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[test]
+fn a_state_of_another_configuration_is_quarantined_and_analyses_refuse_it() {
+    let dir = copy_reference("foreign");
+    let other_dir = fresh("foreign-other");
+    let mut other = small();
+    other.packing.seed = 4;
+    run(&other, &other_dir, &mut Silent).unwrap();
+    std::fs::copy(
+        other_dir.join("states/state_0003.bin"),
+        dir.join("states/state_0003.bin"),
+    )
+    .unwrap();
+    let e = softshear::analyse_run(&dir, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("state_0003.bin") && e.contains("another configuration"),
+        "{e}"
+    );
+    let ev = rerun(&dir);
+    assert!(
+        matches!(&ev[0], IntegrityEvent::Quarantined { reason, .. } if reason.contains("another configuration")),
+        "{ev:?}"
+    );
+    assert_eq!(contents(&dir), *reference());
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&other_dir).unwrap();
+}
+
+#[test]
+fn a_deleted_config_does_not_let_another_configuration_continue_the_states() {
+    let dir = copy_reference("config");
+    // An unfinished run of μ = 0.5 ...
+    std::fs::remove_file(dir.join("states/state_0004.bin")).unwrap();
+    std::fs::remove_file(dir.join("config.json")).unwrap();
+    // ... continued with μ = 0.3: refused, naming the field.
+    let mut c = small();
+    c.contact.mu = 0.3;
+    match run(&c, &dir, &mut Silent) {
+        Err(Error::ConfigMismatch { what, .. }) => {
+            assert!(what.contains("mu") && what.contains("0.5"), "{what}")
+        }
+        other => panic!("expected a configuration mismatch, got {other:?}"),
+    }
+    assert!(!dir.join("states/state_0004.bin").exists());
+    // The right configuration restores config.json and finishes the run.
+    rerun(&dir);
+    assert_eq!(contents(&dir), *reference());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_second_process_is_locked_out_naming_the_holder() {
+    let dir = fresh("lock");
+    let store = RunDir::new(&dir);
+    assert_eq!(store.lock_state(), LockState::Free);
+    let held = store.lock().unwrap();
+    match store.lock_state() {
+        LockState::Held(Some(h)) => assert_eq!(h.pid, std::process::id()),
+        other => panic!("{other:?}"),
+    }
+    // A second lock (its own open file description: as another process) fails.
+    let e = run(&small(), &dir, &mut Silent).unwrap_err();
+    let text = e.to_string();
+    assert!(matches!(e, Error::Locked { .. }), "{text}");
+    assert!(
+        text.contains(&format!("pid {}", std::process::id())),
+        "{text}"
+    );
+    drop(held);
+    assert_eq!(store.lock_state(), LockState::Free);
+    // A killed holder leaves its name in the file, but not the lock.
+    std::fs::write(
+        store.lock_path(),
+        r#"{"host":"elsewhere","pid":4242,"since":1,"slurm_job":null}"#,
+    )
+    .unwrap();
+    assert!(matches!(store.lock_state(), LockState::Stale(h) if h.pid == 4242));
+    let relock = store.lock().unwrap();
+    drop(relock);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn headers_name_the_configuration_and_catch_truncation_and_appending() {
+    let dir = copy_reference("header");
+    let path = dir.join("states/state_0001.bin");
+    let bytes = std::fs::read(&path).unwrap();
+    let h = SnapshotHeader::read(&bytes, &path).unwrap();
+    assert_eq!(h.config_identity, small().identity());
+    let mut longer = bytes.clone();
+    longer.push(0);
+    let e = SnapshotHeader::read(&longer, &path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("appended"), "{e}");
+    let e = SnapshotHeader::read(&bytes[..20], &path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("truncated"), "{e}");
+    let e = SnapshotHeader::read(b"not a snapshot at all, really", &path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("magic"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A valid snapshot's bytes, with the header rewritten to match an
+    /// edited payload (so that the content checks, not the checksum, are
+    /// what is tested).
+    fn reseal(mut bytes: Vec<u8>) -> Vec<u8> {
+        let header = softshear::store::snapshot::HEADER_LEN;
+        let len = (bytes.len() - header) as u64;
+        let sum = xxhash_rust::xxh3::xxh3_64(&bytes[header..]);
+        bytes[20..28].copy_from_slice(&len.to_le_bytes());
+        bytes[28..36].copy_from_slice(&sum.to_le_bytes());
+        bytes
+    }
+
+    fn state_bytes() -> &'static Vec<u8> {
+        &reference()[Path::new("states/state_0003.bin")]
+    }
+
+    #[derive(Debug, Clone)]
+    enum Edit {
+        Flip(usize, u8),
+        Set(usize, u8),
+        Insert(usize, u8),
+        Delete(usize),
+        /// Eight bytes replaced by a special f64 (NaN, inf, 1e300, -1, 0).
+        Float(usize, usize),
+    }
+
+    fn edit() -> impl Strategy<Value = Edit> {
+        prop_oneof![
+            (any::<usize>(), 1u8..=255).prop_map(|(i, b)| Edit::Flip(i, b)),
+            (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Set(i, b)),
+            (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Insert(i, b)),
+            any::<usize>().prop_map(Edit::Delete),
+            (any::<usize>(), 0usize..5).prop_map(|(i, k)| Edit::Float(i, k)),
+        ]
+    }
+
+    fn apply(bytes: &mut Vec<u8>, e: &Edit) {
+        let header = softshear::store::snapshot::HEADER_LEN;
+        let at = |i: usize, n: usize| header + i % (n - header);
+        match *e {
+            Edit::Flip(i, b) => {
+                let k = at(i, bytes.len());
+                bytes[k] ^= b;
+            }
+            Edit::Set(i, b) => {
+                let k = at(i, bytes.len());
+                bytes[k] = b;
+            }
+            Edit::Insert(i, b) => {
+                let k = at(i, bytes.len());
+                bytes.insert(k, b);
+            }
+            Edit::Delete(i) => {
+                let k = at(i, bytes.len());
+                bytes.remove(k);
+            }
+            Edit::Float(i, k) => {
+                let v = [f64::NAN, f64::INFINITY, 1e300, -1.0, 0.0][k];
+                let p = at(i, bytes.len() - 8);
+                bytes[p..p + 8].copy_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random edits of a valid snapshot, resealed: the reader returns a
+        /// typed error or a snapshot that rebuilds into a system (or fails
+        /// to, with a typed error) — it never panics.
+        #[test]
+        fn edited_snapshots_are_ok_or_typed_errors(edits in prop::collection::vec(edit(), 1..4)) {
+            let mut bytes = state_bytes().clone();
+            for e in &edits {
+                apply(&mut bytes, e);
+            }
+            let path = Path::new("fuzzed.bin");
+            if let Ok(snap) = Snapshot::from_bytes(&reseal(bytes.clone()), path)
+                && let Ok(sys) = snap.system()
+            {
+                prop_assert!(sys.particles().positions().iter().all(|p| p.is_finite()));
+            }
+            // Unsealed, any edit of the payload is a checksum mismatch.
+            if bytes.len() == state_bytes().len() && bytes != *state_bytes() {
+                let e = Snapshot::from_bytes(&bytes, path).unwrap_err().to_string();
+                prop_assert!(e.contains("checksum"), "{}", e);
+            }
+        }
+    }
+}
