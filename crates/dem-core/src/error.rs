@@ -56,6 +56,28 @@ pub enum CoreError {
         /// The largest number supported.
         max: usize,
     },
+    /// Two disks at exactly the same position (or one on a periodic image
+    /// of the other): a touching pair at zero distance has no contact
+    /// normal, and its forces would be NaN.
+    #[error("disks {i} and {j} are at the same position: a zero-distance contact has no normal")]
+    CoincidentDisks {
+        /// The first disk (i < j).
+        i: u32,
+        /// The second disk.
+        j: u32,
+    },
+    /// An entry of a contact history (e.g. a snapshot's) is invalid.
+    #[error("contact history entry {index} (disks {i}, {j}): {reason}")]
+    InvalidHistory {
+        /// Index of the entry in the history.
+        index: usize,
+        /// Its first disk.
+        i: u32,
+        /// Its second disk.
+        j: u32,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A cell error from dem-box.
     #[error(transparent)]
     Cell(#[from] dem_box::CellError),

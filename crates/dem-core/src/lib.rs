@@ -23,6 +23,16 @@
 //! See [`contact_law`] for the equations in full, and [`System`] for the
 //! entry point.
 //!
+//! ## Validation
+//! Input is checked where it enters, with typed [`CoreError`]s, so that no
+//! corrupt value reaches the hot loops: [`Particles::new`] and
+//! [`Particles::validate`] (for deserialised sets: array lengths, finite
+//! values, radii, m = π R², I = m R²/2, image counters),
+//! [`ContactHistory::validate`], `Cell::validate` (dem-box), and the
+//! neighbour rebuild (coincident disks, absurd positions, cell too small).
+//! [`System::new`] and [`System::from_parts`] run all of them;
+//! [`lammps::parse_data`] checks its file likewise, naming the line.
+//!
 //! ## Determinism
 //! Forces are bit-identical for any rayon thread count: the disks are cut
 //! into fixed blocks of consecutive indices; pairs inside a block are

@@ -6,12 +6,23 @@
 //! r_c = 2 R_max + skin. Bins are laid out in fractional coordinates with at
 //! least r_c of perpendicular width each (w₁/n₁ ≥ r_c, w₂/n₂ ≥ r_c), which is
 //! correct for any tilt; with fewer than three bins along an axis the list
-//! falls back to an all-pairs search over a block of images. The binned
+//! falls back to an all-pairs search over a block of images. The grid has
+//! at most about four bins per disk (wider bins in a huge dilute cell,
+//! which find the same pairs). The binned
 //! search visits each pair of neighbouring bins once (a bin with itself and
 //! four of its eight neighbours) and then orders the pairs by a counting
 //! sort on i; visiting the full stencil and keeping j > i did every
 //! distance test twice (a rebuild of 20 000 disks 4.7 → 3.5–3.8 ms on one
 //! thread).
+//!
+//! ## Checks at a rebuild
+//! A rebuild is where every pair is visited anyway, so it is where the list
+//! rejects what would make the force kernel produce NaN, keeping the kernel
+//! itself free of tests: two disks at zero distance
+//! ([`CoreError::CoincidentDisks`]: a contact without a normal), a disk more
+//! than 2^20 cell lengths outside the cell or whose image counter would
+//! overflow, a cell narrower than the cut-off (also when its width is
+//! NaN), and history entries naming disks that do not exist.
 //!
 //! ## Rebuild criterion
 //! With s⁰ and h⁰ the fractional positions and cell at the last build, the
@@ -173,6 +184,88 @@ pub struct ContactHistory {
     pub xi: Real,
     /// Unit normal at the last evaluation.
     pub n_prev: Vector,
+}
+
+impl ContactHistory {
+    /// Checks a stored history against the disks it belongs to: for every
+    /// entry i < j < `particles.len()`, ξ finite, n_prev finite with
+    /// | |n_prev|² − 1 | ≤ 1e-6, |K| ≤ [`Particles::MAX_IMAGE`] per
+    /// component, and no (i, j, K) twice. The first violation is a
+    /// [`CoreError::InvalidHistory`] naming the entry.
+    ///
+    /// ```
+    /// use dem_core::{ContactHistory, CoreError, Image, Particles, Vector};
+    /// let p = Particles::new(vec![Vector::ZERO, Vector::X], vec![1.0, 1.0]).unwrap();
+    /// let h = ContactHistory { i: 0, j: 1, key_image: Image::ZERO, xi: 0.1, n_prev: Vector::X };
+    /// assert!(ContactHistory::validate(&[h], &p).is_ok());
+    /// let bad = ContactHistory { j: 7, ..h };
+    /// assert!(matches!(
+    ///     ContactHistory::validate(&[h, bad], &p),
+    ///     Err(CoreError::InvalidHistory { index: 1, .. })
+    /// ));
+    /// ```
+    pub fn validate(history: &[ContactHistory], particles: &Particles) -> Result<(), CoreError> {
+        let n = particles.len();
+        let bad = |index: usize, h: &ContactHistory, reason: String| CoreError::InvalidHistory {
+            index,
+            i: h.i,
+            j: h.j,
+            reason,
+        };
+        for (index, h) in history.iter().enumerate() {
+            if h.i >= h.j {
+                return Err(bad(index, h, "needs i < j".into()));
+            }
+            if h.j as usize >= n {
+                return Err(bad(
+                    index,
+                    h,
+                    format!("disk index out of range for {n} disks"),
+                ));
+            }
+            let k = h.key_image;
+            if k.x.unsigned_abs() > Particles::MAX_IMAGE.unsigned_abs()
+                || k.y.unsigned_abs() > Particles::MAX_IMAGE.unsigned_abs()
+            {
+                return Err(bad(
+                    index,
+                    h,
+                    format!("image label ({}, {}) is beyond ±2^28", k.x, k.y),
+                ));
+            }
+            if !h.xi.is_finite() {
+                return Err(bad(index, h, format!("spring xi = {} is not finite", h.xi)));
+            }
+            let norm2 = h.n_prev.length_squared();
+            if !(h.n_prev.is_finite() && (norm2 - 1.0).abs() <= 1e-6) {
+                return Err(bad(
+                    index,
+                    h,
+                    format!(
+                        "normal ({}, {}) is not a unit vector",
+                        h.n_prev.x, h.n_prev.y
+                    ),
+                ));
+            }
+        }
+        let mut keys: Vec<(u32, u32, i32, i32, usize)> = history
+            .iter()
+            .enumerate()
+            .map(|(index, h)| (h.i, h.j, h.key_image.x, h.key_image.y, index))
+            .collect();
+        keys.sort_unstable();
+        for w in keys.windows(2) {
+            if (w[0].0, w[0].1, w[0].2, w[0].3) == (w[1].0, w[1].1, w[1].2, w[1].3) {
+                let index = w[0].4.max(w[1].4);
+                return Err(bad(
+                    index,
+                    &history[index],
+                    format!("the same contact as entry {}", w[0].4.min(w[1].4)),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Block structure of the pair list (see the module docs).
@@ -340,7 +433,19 @@ impl NeighborList {
 
     /// Replaces the history by `history` (e.g. from a snapshot) and forces a
     /// rebuild that attaches it to the new pairs.
-    pub fn restore_history(&mut self, history: &[ContactHistory], particles: &Particles) {
+    ///
+    /// The history is checked first (see [`ContactHistory::validate`]):
+    /// every entry names two disks i < j of `particles`, has a finite spring
+    /// ξ, a unit normal and an image label within
+    /// ±[`Particles::MAX_IMAGE`], and no contact appears twice. An invalid
+    /// history is a [`CoreError::InvalidHistory`] and leaves the list as it
+    /// was.
+    pub fn restore_history(
+        &mut self,
+        history: &[ContactHistory],
+        particles: &Particles,
+    ) -> Result<(), CoreError> {
+        ContactHistory::validate(history, particles)?;
         let images = particles.images();
         self.images = history
             .iter()
@@ -358,6 +463,7 @@ impl NeighborList {
         };
         self.cross_offsets = vec![Vector::ZERO; self.pairs.len()];
         self.force_rebuild = true;
+        Ok(())
     }
 
     /// Computes the cached lattice vectors h k of the cross pairs for `cell`
@@ -395,14 +501,31 @@ impl NeighborList {
     }
 
     /// Relabels images after a Lees–Edwards flip and schedules a rebuild.
-    pub(crate) fn apply_flip(&mut self, flip: &FlipEvent, particles: &mut Particles) {
-        for k in &mut self.images {
-            *k = flip.transform_image(*k);
-        }
-        for n in particles.images_mut() {
-            *n = flip.transform_image(*n);
-        }
+    /// A label that would overflow is an error, and then nothing changes.
+    pub(crate) fn apply_flip(
+        &mut self,
+        flip: &FlipEvent,
+        particles: &mut Particles,
+    ) -> Result<(), CoreError> {
+        let transform = |k: Image| {
+            flip.shift
+                .checked_mul(k.y)
+                .and_then(|s| s.checked_add(k.x))
+                .map(|x| Image::new(x, k.y))
+        };
+        let pairs: Option<Vec<Image>> = self.images.iter().map(|&k| transform(k)).collect();
+        let disks: Option<Vec<Image>> = particles.images().iter().map(|&k| transform(k)).collect();
+        let (Some(pairs), Some(disks)) = (pairs, disks) else {
+            return Err(CoreError::InvalidParameter {
+                name: "flip shift",
+                value: f64::from(flip.shift),
+                reason: "relabelling the periodic images would overflow",
+            });
+        };
+        self.images = pairs;
+        particles.images_mut().copy_from_slice(&disks);
         self.force_rebuild = true;
+        Ok(())
     }
 
     /// Whether the list must be rebuilt before the next evaluation.
@@ -484,12 +607,31 @@ impl NeighborList {
                 max: MAX_DISKS,
             });
         }
+        // Indices of the history must be those of these disks (a list
+        // restored or built for another particle set is an error, not an
+        // out-of-bounds index).
+        if let Some((index, p)) = self
+            .pairs
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.j() as usize >= n)
+        {
+            return Err(CoreError::InvalidHistory {
+                index,
+                i: p.i,
+                j: p.j(),
+                reason: format!("disk index out of range for {n} disks"),
+            });
+        }
         let rmax = particles.max_radius();
         let min_width = cell.widths().min_element();
-        if n > 0 && min_width <= 2.0 * rmax + self.skin {
+        // Written so that a NaN width (which a degenerate cell gave before
+        // dem-box rejected it) fails the test too.
+        let needed = 2.0 * rmax + self.skin;
+        if n > 0 && (min_width.is_nan() || min_width <= needed) {
             return Err(CoreError::CellTooSmall {
                 width: min_width,
-                needed: 2.0 * rmax + self.skin,
+                needed,
             });
         }
         // History by image-invariant key, before wrapping changes the labels,
@@ -504,9 +646,14 @@ impl NeighborList {
             })
             .collect();
         old.sort_by(|a, b| key_cmp(&a.key, &b.key));
-        wrap_all(cell, particles);
-        self.cutoff = 2.0 * rmax + self.skin;
-        let found = find_pairs(cell, particles.positions(), self.cutoff);
+        wrap_all(cell, particles)?;
+        let cutoff = 2.0 * rmax + self.skin;
+        let found = find_pairs(cell, particles.positions(), cutoff);
+        if let Some((i, j)) = found.coincident {
+            return Err(CoreError::CoincidentDisks { i, j });
+        }
+        self.cutoff = cutoff;
+        let found = found.pairs;
         let images = particles.images();
         // Attach the history by a sorted merge (new pairs are sorted by
         // (i, j, k), hence by key) and split internal from cross pairs.
@@ -620,18 +767,58 @@ fn build_layout(n: usize, block_starts: Vec<u32>, cross: &[ListPair]) -> Layout 
     }
 }
 
-fn wrap_all(cell: &Cell, particles: &mut Particles) {
+/// Largest number of cell lengths a disk may lie outside the cell when it
+/// is wrapped (2^20): beyond that a position is absurd (and its wrap count
+/// would saturate), and the rebuild says so.
+pub(crate) const MAX_WRAP: i32 = 1 << 20;
+
+/// Wraps every disk into the cell and adds the wraps to its image counter.
+/// A disk more than [`MAX_WRAP`] cell lengths away, or whose counter would
+/// overflow, is an error (and nothing is changed).
+fn wrap_all(cell: &Cell, particles: &mut Particles) -> Result<(), CoreError> {
     let wrapped: Vec<(Vector, Image)> = particles
         .positions()
         .iter()
         .map(|r| cell.wrap(*r))
         .collect();
+    let mut images = particles.images().to_vec();
+    for (index, (n, (_, m))) in images.iter_mut().zip(&wrapped).enumerate() {
+        let r = particles.positions()[index];
+        if m.x.unsigned_abs() > MAX_WRAP.unsigned_abs()
+            || m.y.unsigned_abs() > MAX_WRAP.unsigned_abs()
+        {
+            return Err(CoreError::InvalidParticle {
+                index,
+                field: "position",
+                value: if m.x.unsigned_abs() > MAX_WRAP.unsigned_abs() {
+                    r.x
+                } else {
+                    r.y
+                },
+                reason: "more than 2^20 cell lengths outside the cell",
+            });
+        }
+        match (n.x.checked_add(m.x), n.y.checked_add(m.y)) {
+            (Some(x), Some(y)) => *n = Image::new(x, y),
+            _ => {
+                return Err(CoreError::InvalidParticle {
+                    index,
+                    field: "image",
+                    value: f64::from(if n.x.checked_add(m.x).is_none() {
+                        n.x
+                    } else {
+                        n.y
+                    }),
+                    reason: "the periodic image counter would overflow",
+                });
+            }
+        }
+    }
     for (r, (w, _)) in particles.positions_mut().iter_mut().zip(&wrapped) {
         *r = *w;
     }
-    for (n, (_, m)) in particles.images_mut().iter_mut().zip(&wrapped) {
-        *n += *m;
-    }
+    particles.images_mut().copy_from_slice(&images);
+    Ok(())
 }
 
 /// A pair (i < j, k) found by the search.
@@ -676,14 +863,55 @@ fn wrap_bin(b: usize, d: i32, n: usize) -> (usize, i32) {
     }
 }
 
-/// All pairs (i < j, k) with |r_i − r_j − h k| < cutoff, sorted by (i, j, k).
-/// Positions must be wrapped into the cell.
-pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<FoundPair> {
-    let w = cell.widths();
-    let nb = [
-        (w.x / cutoff).floor() as usize,
-        (w.y / cutoff).floor() as usize,
-    ];
+/// What a pair search found: the pairs, and the first (smallest (i, j))
+/// pair of disks at exactly zero distance, which has no contact normal.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Found {
+    /// All pairs (i < j, k) within the cut-off, sorted by (i, j, k).
+    pub(crate) pairs: Vec<FoundPair>,
+    /// The smallest (i, j) at zero distance, if any.
+    pub(crate) coincident: Option<(u32, u32)>,
+}
+
+/// The pairs one task of the binned search found, and its first pair at
+/// zero distance.
+type TaskPairs = (Vec<FoundPair>, Option<(u32, u32)>);
+
+/// The smaller of two optional (i, j) pairs.
+fn first_of(a: Option<(u32, u32)>, b: Option<(u32, u32)>) -> Option<(u32, u32)> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, None) => a,
+        (None, b) => b,
+    }
+}
+
+/// Bins per axis for `n` disks in a cell of perpendicular widths `w`: as
+/// many bins at least `cutoff` wide as fit, but at most about four per disk
+/// (and at least 3 × 3), so that a huge dilute cell (1e15 wide with unit
+/// disks) neither overflows the bin count nor allocates ~(w/r_c)² bins.
+/// Wider bins find the same pairs; a dense packing has fewer bins than
+/// disks, so the cap never binds there. Fewer than 3 along an axis means
+/// the cell is too narrow for bins.
+fn bin_counts(w: Vector, cutoff: Real, n: usize) -> [usize; 2] {
+    let (fx, fy) = ((w.x / cutoff).floor(), (w.y / cutoff).floor());
+    let cap = (4.0 * n as Real).max(9.0);
+    if fx >= 3.0 && fy >= 3.0 && fx * fy > cap {
+        let shrink = (cap / (fx * fy)).sqrt();
+        let bx = (fx * shrink)
+            .floor()
+            .clamp(3.0, fx.min((cap / 3.0).floor()));
+        let by = (cap / bx).floor().clamp(3.0, fy);
+        return [bx as usize, by as usize];
+    }
+    [fx as usize, fy as usize]
+}
+
+/// All pairs (i < j, k) with |r_i − r_j − h k| < cutoff, sorted by (i, j, k),
+/// and the first pair at zero distance. Positions must be wrapped into the
+/// cell.
+pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Found {
+    let nb = bin_counts(cell.widths(), cutoff, pos.len());
     if nb[0] < 3 || nb[1] < 3 || cutoff >= cell.rounding_range() {
         return find_pairs_all_images(cell, pos, cutoff);
     }
@@ -721,10 +949,11 @@ pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
     // image within the cut-off is unique.
     const HALF: [(i32, i32); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
     let rows_per_task = 4;
-    let found: Vec<Vec<FoundPair>> = (0..nb[1].div_ceil(rows_per_task))
+    let found: Vec<TaskPairs> = (0..nb[1].div_ceil(rows_per_task))
         .into_par_iter()
         .map(|t| {
             let mut out = Vec::new();
+            let mut coincident = None;
             for by in t * rows_per_task..((t + 1) * rows_per_task).min(nb[1]) {
                 for bx in 0..nb[0] {
                     let b = by * nb[0] + bx;
@@ -740,24 +969,39 @@ pub(crate) fn find_pairs(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
                         let ra = pos[a as usize];
                         // Members are in index order, so a < c here.
                         for &c in &own[p + 1..] {
-                            if (ra - pos[c as usize]).length_squared() < cut2 {
-                                out.push(FoundPair::new(a, c, Image::ZERO));
+                            let d2 = (ra - pos[c as usize]).length_squared();
+                            if d2 < cut2 {
+                                let f = FoundPair::new(a, c, Image::ZERO);
+                                if d2 == 0.0 {
+                                    coincident = first_of(coincident, Some((f.i, f.j)));
+                                }
+                                out.push(f);
                             }
                         }
                         for (others, offset, k) in &neighbours {
                             for &c in *others {
-                                if (ra - pos[c as usize] - *offset).length_squared() < cut2 {
-                                    out.push(FoundPair::new(a, c, *k));
+                                let d2 = (ra - pos[c as usize] - *offset).length_squared();
+                                if d2 < cut2 {
+                                    let f = FoundPair::new(a, c, *k);
+                                    if d2 == 0.0 {
+                                        coincident = first_of(coincident, Some((f.i, f.j)));
+                                    }
+                                    out.push(f);
                                 }
                             }
                         }
                     }
                 }
             }
-            out
+            (out, coincident)
         })
         .collect();
-    sorted_by_pair(n, found)
+    let coincident = found.iter().fold(None, |c, (_, d)| first_of(c, *d));
+    let found = found.into_iter().map(|(f, _)| f).collect();
+    Found {
+        pairs: sorted_by_pair(n, found),
+        coincident,
+    }
 }
 
 /// The pairs of `found` sorted by (i, j, k): a counting sort by i, then each
@@ -783,11 +1027,12 @@ fn sorted_by_pair(n: usize, found: Vec<Vec<FoundPair>>) -> Vec<FoundPair> {
 }
 
 /// All-pairs search over a block of images, for cells too small for bins.
-fn find_pairs_all_images(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<FoundPair> {
+fn find_pairs_all_images(cell: &Cell, pos: &[Vector], cutoff: Real) -> Found {
     let w = cell.widths().min_element();
     let m = (cutoff / w).ceil() as i32 + 1;
     let cut2 = cutoff * cutoff;
     let mut out = Vec::new();
+    let mut coincident = None;
     for i in 0..pos.len() {
         for j in i + 1..pos.len() {
             let d = pos[i] - pos[j];
@@ -795,7 +1040,11 @@ fn find_pairs_all_images(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
             for kx in -m..=m {
                 for ky in -m..=m {
                     let k = base + Image::new(kx, ky);
-                    if (d - cell.lattice_vector(k)).length_squared() < cut2 {
+                    let d2 = (d - cell.lattice_vector(k)).length_squared();
+                    if d2 < cut2 {
+                        if d2 == 0.0 {
+                            coincident = first_of(coincident, Some((i as u32, j as u32)));
+                        }
                         out.push(FoundPair {
                             i: i as u32,
                             j: j as u32,
@@ -807,7 +1056,10 @@ fn find_pairs_all_images(cell: &Cell, pos: &[Vector], cutoff: Real) -> Vec<Found
         }
     }
     out.sort_unstable_by_key(|p| (p.i, p.j, p.image.x, p.image.y));
-    out
+    Found {
+        pairs: out,
+        coincident,
+    }
 }
 
 #[cfg(test)]
@@ -847,6 +1099,33 @@ mod tests {
             let w = cell.widths();
             prop_assume!(w.min_element() >= 3.0 * cutoff && cutoff < cell.rounding_range());
             prop_assert_eq!(find_pairs(&cell, &pos, cutoff), find_pairs_all_images(&cell, &pos, cutoff));
+        }
+
+        /// The grid never exceeds about four bins per disk (at least 3 × 3),
+        /// its bins are never narrower than the cut-off, and it is left
+        /// alone when it is small enough: a 1e15 cell with two disks used to
+        /// ask for ~1e29 bins (an overflow).
+        #[test]
+        fn bin_counts_are_bounded_by_the_disks(
+            log_wx in 0.0..15.0f64,
+            log_wy in 0.0..15.0f64,
+            cutoff in 0.5..3.0f64,
+            n in 0usize..5000,
+        ) {
+            let w = Vector::new(10f64.powf(log_wx), 10f64.powf(log_wy));
+            let nb = bin_counts(w, cutoff, n);
+            let full = [(w.x / cutoff).floor(), (w.y / cutoff).floor()];
+            let cap = (4 * n).max(9);
+            if full[0] >= 3.0 && full[1] >= 3.0 {
+                prop_assert!(nb[0] >= 3 && nb[1] >= 3, "{nb:?}");
+                prop_assert!(nb[0] * nb[1] <= cap, "{nb:?} for {n} disks");
+                prop_assert!(w.x / nb[0] as f64 >= cutoff && w.y / nb[1] as f64 >= cutoff);
+                if full[0] * full[1] <= cap as f64 {
+                    prop_assert_eq!(nb, [full[0] as usize, full[1] as usize]);
+                }
+            } else {
+                prop_assert!(nb[0] < 3 || nb[1] < 3);
+            }
         }
 
         /// The smallest binned case, three bins along each axis (each bin's

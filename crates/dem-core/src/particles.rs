@@ -35,8 +35,60 @@ pub struct Particles {
     image: Vec<Image>,
 }
 
+/// Mass π R² of a disk of radius `r` (areal density 1).
+#[inline]
+fn disk_mass(r: Real) -> Real {
+    std::f64::consts::PI * r * r
+}
+
+/// Moment of inertia m R²/2 of a disk of mass `m` and radius `r`.
+#[inline]
+fn disk_inertia(m: Real, r: Real) -> Real {
+    0.5 * m * r * r
+}
+
+/// Relative tolerance of [`Particles::validate`]'s mass and inertia checks.
+const MASS_TOLERANCE: Real = 1e-12;
+
+/// A radius must be positive and finite, and its mass and moment of inertia
+/// normal numbers (R from about 1e-77 to 1e77), so that no mass, effective
+/// mass or inverse inertia is 0, subnormal or infinite.
+fn check_radius(index: usize, r: Real) -> Result<(), CoreError> {
+    let invalid = |reason| CoreError::InvalidParticle {
+        index,
+        field: "radius",
+        value: r,
+        reason,
+    };
+    if !(r.is_finite() && r > 0.0) {
+        return Err(invalid("must be positive and finite"));
+    }
+    let m = disk_mass(r);
+    if !(m.is_normal() && disk_inertia(m, r).is_normal()) {
+        return Err(invalid(
+            "out of range: its mass π R² or inertia m R²/2 would underflow or overflow",
+        ));
+    }
+    Ok(())
+}
+
+/// The first component of `v` that is not finite (or `v.x`).
+fn non_finite_component(v: Vector) -> Real {
+    if v.x.is_finite() { v.y } else { v.x }
+}
+
 impl Particles {
+    /// Largest |component| of a periodic image counter that
+    /// [`Particles::validate`] accepts (2^28), so that the sums and
+    /// differences of counters and pair labels the neighbour list forms
+    /// cannot overflow `i32`.
+    pub const MAX_IMAGE: i32 = 1 << 28;
+
     /// Disks at rest with the given positions and radii (density 1).
+    ///
+    /// Errors: the arrays differ in length, a position is not finite, or a
+    /// radius is not positive and finite or so small or large (beyond about
+    /// 1e∓77) that its mass or moment of inertia is not a normal number.
     pub fn new(positions: Vec<Vector>, radii: Vec<Real>) -> Result<Particles, CoreError> {
         let n = positions.len();
         if radii.len() != n {
@@ -58,20 +110,13 @@ impl Particles {
             }
         }
         for (i, &r) in radii.iter().enumerate() {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(CoreError::InvalidParticle {
-                    index: i,
-                    field: "radius",
-                    value: r,
-                    reason: "must be positive and finite",
-                });
-            }
+            check_radius(i, r)?;
         }
-        let mass: Vec<Real> = radii.iter().map(|r| std::f64::consts::PI * r * r).collect();
+        let mass: Vec<Real> = radii.iter().map(|&r| disk_mass(r)).collect();
         let inertia = mass
             .iter()
             .zip(&radii)
-            .map(|(m, r)| 0.5 * m * r * r)
+            .map(|(&m, &r)| disk_inertia(m, r))
             .collect();
         Ok(Particles {
             pos: positions,
@@ -85,6 +130,127 @@ impl Particles {
             inertia,
             image: vec![Image::ZERO; n],
         })
+    }
+
+    /// Checks every invariant that [`Particles::new`] establishes, for a set
+    /// that did not come from it (a deserialised one: serde skips the
+    /// constructor): all arrays as long as the positions; positions,
+    /// velocities, angles, angular velocities, forces and torques finite;
+    /// radii as [`Particles::new`] requires them; masses m = π R² and
+    /// moments of inertia I = m R²/2 (density 1) within a relative 1e-12;
+    /// image counters within ±[`Particles::MAX_IMAGE`]. The first violation
+    /// is a [`CoreError::LengthMismatch`] or [`CoreError::InvalidParticle`]
+    /// naming the array or the disk and the field.
+    ///
+    /// [`System::new`](crate::System::new) and
+    /// [`System::from_parts`](crate::System::from_parts) call it.
+    ///
+    /// ```
+    /// use dem_core::{Particles, Vector};
+    /// let mut p = Particles::new(vec![Vector::ZERO, Vector::X], vec![1.0, 0.5]).unwrap();
+    /// assert!(p.validate().is_ok());
+    /// p.velocities_mut()[1].y = f64::NAN;
+    /// assert!(p.validate().is_err());
+    /// ```
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let n = self.pos.len();
+        let lengths = [
+            ("velocities", self.vel.len()),
+            ("angles", self.theta.len()),
+            ("angular velocities", self.omega.len()),
+            ("forces", self.force.len()),
+            ("torques", self.torque.len()),
+            ("radii", self.radius.len()),
+            ("masses", self.mass.len()),
+            ("moments of inertia", self.inertia.len()),
+            ("images", self.image.len()),
+        ];
+        for (what, got) in lengths {
+            if got != n {
+                return Err(CoreError::LengthMismatch {
+                    what,
+                    got,
+                    expected: n,
+                });
+            }
+        }
+        let not_finite = |index, field, value| CoreError::InvalidParticle {
+            index,
+            field,
+            value,
+            reason: "must be finite",
+        };
+        let vectors = [
+            ("position", &self.pos),
+            ("velocity", &self.vel),
+            ("force", &self.force),
+        ];
+        for (field, values) in vectors {
+            if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(not_finite(i, field, non_finite_component(*v)));
+            }
+        }
+        let scalars = [
+            ("angle", &self.theta),
+            ("angular velocity", &self.omega),
+            ("torque", &self.torque),
+        ];
+        for (field, values) in scalars {
+            if let Some((i, &v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(not_finite(i, field, v));
+            }
+        }
+        for i in 0..n {
+            let r = self.radius[i];
+            check_radius(i, r)?;
+            let inconsistent = |field, value, reason| CoreError::InvalidParticle {
+                index: i,
+                field,
+                value,
+                reason,
+            };
+            let (m, expected_m) = (self.mass[i], disk_mass(r));
+            if m.is_nan() || (m - expected_m).abs() > MASS_TOLERANCE * expected_m {
+                return Err(inconsistent("mass", m, "must be π R² (areal density 1)"));
+            }
+            let (inertia, expected_i) = (self.inertia[i], disk_inertia(m, r));
+            if inertia.is_nan() || (inertia - expected_i).abs() > MASS_TOLERANCE * expected_i {
+                return Err(inconsistent(
+                    "moment of inertia",
+                    inertia,
+                    "must be m R²/2 (a uniform disk)",
+                ));
+            }
+            // Finite velocities whose kinetic energy overflows (|v| beyond
+            // about 1e154) would overflow the damping forces' sums.
+            let v = self.vel[i];
+            if !(0.5 * m * v.length_squared()).is_finite() {
+                return Err(inconsistent(
+                    "velocity",
+                    if v.x.abs() >= v.y.abs() { v.x } else { v.y },
+                    "so large that the kinetic energy ½ m v² overflows",
+                ));
+            }
+            let w = self.omega[i];
+            if !(0.5 * inertia * w * w).is_finite() {
+                return Err(inconsistent(
+                    "angular velocity",
+                    w,
+                    "so large that the kinetic energy ½ I ω² overflows",
+                ));
+            }
+            let k = self.image[i];
+            let beyond = |c: i32| c.unsigned_abs() > Self::MAX_IMAGE.unsigned_abs();
+            if beyond(k.x) || beyond(k.y) {
+                let value = if beyond(k.x) { k.x } else { k.y };
+                return Err(inconsistent(
+                    "image",
+                    f64::from(value),
+                    "periodic image counter beyond ±2^28",
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Number of disks.
@@ -212,7 +378,8 @@ impl Particles {
         (&mut self.force, &mut self.torque)
     }
 
-    /// Sets the periodic image counters (e.g. LAMMPS image flags).
+    /// Sets the periodic image counters (e.g. LAMMPS image flags). Errors:
+    /// a length other than the number of disks.
     pub fn set_images(&mut self, images: Vec<Image>) -> Result<(), CoreError> {
         if images.len() != self.len() {
             return Err(CoreError::LengthMismatch {

@@ -43,6 +43,14 @@ pub struct System {
 impl System {
     /// A system with Verlet skin `skin` (0.3 r̄ is a good default for
     /// quasi-static work).
+    ///
+    /// Errors (typed, never a panic or a NaN later): invalid contact
+    /// parameters or skin, a cell or particle set that fails
+    /// [`Cell::validate`] or [`Particles::validate`], a cell narrower than
+    /// the largest disk diameter plus the skin
+    /// ([`CoreError::CellTooSmall`]), a disk more than 2^20 cell lengths
+    /// outside the cell, and two disks at the same position
+    /// ([`CoreError::CoincidentDisks`]).
     pub fn new(
         cell: Cell,
         particles: Particles,
@@ -50,6 +58,8 @@ impl System {
         skin: Real,
     ) -> Result<System, CoreError> {
         params.validate()?;
+        cell.validate()?;
+        particles.validate()?;
         let mut sys = System {
             cell,
             particles,
@@ -200,12 +210,14 @@ impl System {
     ) -> Result<AffineMap, CoreError> {
         let mut cell = self.cell.clone();
         let map = step(&mut cell)?;
+        // The relabelling (which may fail) first, so that an error leaves
+        // the system unchanged; it does not depend on the positions.
+        if let Some(flip) = &map.flip {
+            self.neighbors.apply_flip(flip, &mut self.particles)?;
+        }
         self.cell = cell;
         for r in self.particles.positions_mut() {
             *r = map.apply(*r);
-        }
-        if let Some(flip) = &map.flip {
-            self.neighbors.apply_flip(flip, &mut self.particles);
         }
         self.neighbors.refresh_offsets(&self.cell);
         Ok(map)
@@ -250,6 +262,12 @@ impl System {
 
     /// Rebuilds a system from stored parts: cell, disks (with their wrap
     /// counters) and contact history.
+    ///
+    /// Stored parts may be corrupt, and deserialisation skips the
+    /// constructors' checks, so everything is checked as [`System::new`]
+    /// checks it, and the history with [`ContactHistory::validate`]
+    /// (indices i < j < N, finite ξ, unit normals, no duplicates): any
+    /// violation is a typed error, never a panic or a NaN later.
     pub fn from_parts(
         cell: Cell,
         particles: Particles,
@@ -258,9 +276,11 @@ impl System {
         history: &[ContactHistory],
     ) -> Result<System, CoreError> {
         params.validate()?;
+        cell.validate()?;
+        particles.validate()?;
         let mut neighbors = NeighborList::new(skin)?;
         let mut particles = particles;
-        neighbors.restore_history(history, &particles);
+        neighbors.restore_history(history, &particles)?;
         neighbors.theta_ref = particles.angles().to_vec();
         neighbors.rebuild(&cell, &mut particles)?;
         Ok(System {
