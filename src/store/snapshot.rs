@@ -276,7 +276,7 @@ impl Snapshot {
 
     /// Whether the content can be a state of the protocol: the disks, cell
     /// and springs are finite and consistent ([`Particles::validate`],
-    /// [`Cell::validate`], [`ContactHistory`] indices within the disks),
+    /// [`Cell::validate`], [`ContactHistory::validate`]),
     /// every disk lies within a cell length of the cell, γ
     /// is the cell's strain, and the logs are consistent with the stage (a
     /// shear state `k` carries the records of states 0 … k in order; the
@@ -309,15 +309,8 @@ impl Snapshot {
                 r.x, r.y
             ));
         }
-        let n = self.particles.len();
-        for (c, h) in self.history.iter().enumerate() {
-            if h.i as usize >= n || h.j as usize >= n || !h.xi.is_finite() {
-                return Err(format!(
-                    "contact history entry {c} ({} – {}, ξ = {}) does not fit {n} disks with a finite spring",
-                    h.i, h.j, h.xi
-                ));
-            }
-        }
+        ContactHistory::validate(&self.history, &self.particles)
+            .map_err(|e| format!("its contact history is invalid: {e}"))?;
         if self.gamma.to_bits() != self.cell.pure_shear_strain().to_bits() {
             return Err(format!(
                 "γ = {} is not its cell's strain {}",
