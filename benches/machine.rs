@@ -2,7 +2,7 @@
 //! time a cache line takes from one core to the other (two threads passing
 //! one atomic counter back and forth) and whether compute-bound work runs
 //! as fast on two threads as on one (independent multiply-add chains). The
-//! explanation of the two-thread figures in docs/ARCHITECTURE.md rests on
+//! explanation of the two-thread figures in docs/performance.md rests on
 //! these two numbers.
 //!
 //! Run: `cargo bench --bench machine`.

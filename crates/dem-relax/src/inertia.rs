@@ -20,7 +20,7 @@
 //! [`MASS_REFRESH_INTERVAL`] iterations, so a disk that gains contacts does
 //! not stay too light for its springs.
 //!
-//! Measured (docs/ARCHITECTURE.md, "FIRE: what was measured"): 10–27 %
+//! Measured (docs/performance.md, "FIRE: what was measured"): 10–27 %
 //! fewer iterations than with the disks' own masses over whole compression
 //! and shear protocols of 10 000 and 20 000 disks; 4–11 % fewer on the
 //! relax bench's steps, whose slowest got 15 % shorter.
