@@ -7,11 +7,18 @@
 //! lower-left corner is the origin. LAMMPS' density column is mass over the
 //! *sphere* volume; softshear's disks have m = π R² whatever it says, and the
 //! writer puts the density that gives LAMMPS the same mass, 3/(4R).
+//!
+//! The reader trusts nothing in the file: counts are checked against the
+//! file's size before anything is allocated, repeated header lines and
+//! sections are errors (not silent overwrites), and every number must be
+//! finite and in range (box, positions within 2^20 box lengths, image
+//! flags, diameters, velocities), each error a [`CoreError::Parse`] naming
+//! the line (see [`parse_data`]).
 
 use std::io::Write;
 use std::path::Path;
 
-use dem_box::Cell;
+use dem_box::{Cell, CellError};
 
 use crate::math::{Image, Real, Vector};
 use crate::{CoreError, Particles};
@@ -104,6 +111,16 @@ pub fn read_data_file(path: impl AsRef<Path>) -> Result<LammpsData, CoreError> {
     parse_data(&text, path)
 }
 
+/// Fewest bytes an `Atoms` line can take: the six fields the reader needs
+/// (`id type diameter density x y`), one character each, five separators
+/// and a newline. A header count above `text.len() / MIN_ATOM_LINE` (plus
+/// the last line's missing newline) cannot be true.
+const MIN_ATOM_LINE: usize = 12;
+
+/// Largest number of box lengths an atom may lie outside the box (2^20, as
+/// the neighbour list allows): beyond that a position is corrupt.
+const MAX_BOX_LENGTHS: Real = 1_048_576.0;
+
 /// Parses the text of a LAMMPS data file; `path` names it in errors.
 ///
 /// ```
@@ -113,14 +130,35 @@ pub fn read_data_file(path: impl AsRef<Path>) -> Result<LammpsData, CoreError> {
 /// assert_eq!(d.ids, vec![1, 2]);
 /// assert_eq!(d.particles.radii(), &[1.0, 0.5]);
 /// ```
+///
+/// Every error is a [`CoreError::Parse`] naming the line: besides
+/// malformed lines, a header count the file is too short to hold (checked
+/// before anything is allocated), a header line or a section given twice, a
+/// degenerate box (see [`Cell::new`]), non-finite numbers, a position more
+/// than 2^20 box lengths outside the box, image flags beyond
+/// ±[`Particles::MAX_IMAGE`], a diameter whose mass or inertia is not a
+/// normal number, velocities whose kinetic energy overflows, and a
+/// `Velocities` section that does not list every atom exactly once.
 pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     lines.next(); // first line is a comment
-    let mut natoms: Option<usize> = None;
-    let mut x: Option<(Real, Real)> = None;
-    let mut y: Option<(Real, Real)> = None;
-    let mut tilt = 0.0;
+    let mut natoms: Option<(usize, usize)> = None;
+    let mut x: Option<(usize, Real, Real)> = None;
+    let mut y: Option<(usize, Real, Real)> = None;
+    let mut tilt: Option<(usize, Real)> = None;
     let mut section: Option<(usize, String)> = None;
+    let mut seen_header: Vec<(&'static str, usize)> = Vec::new();
+    let mut once = |what: &'static str, ln: usize| match seen_header.iter().find(|s| s.0 == what) {
+        Some(&(_, first)) => Err(parse_err(
+            path,
+            ln,
+            format!("second `{what}` header line (the first is line {first})"),
+        )),
+        None => {
+            seen_header.push((what, ln));
+            Ok(())
+        }
+    };
     for (ln, raw) in lines.by_ref() {
         let l = raw.split('#').next().unwrap_or("").trim();
         if l.is_empty() {
@@ -128,22 +166,30 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
         }
         let t: Vec<&str> = l.split_whitespace().collect();
         if l.ends_with("atoms") && t.len() == 2 {
-            natoms = Some(field(&t, 0, "atoms", path, ln)?);
+            once("atoms", ln)?;
+            natoms = Some((ln, field(&t, 0, "atoms", path, ln)?));
         } else if l.ends_with("atom types") {
             // one type is all softshear uses; nothing to keep
+            once("atom types", ln)?;
         } else if l.ends_with("xlo xhi") {
+            once("xlo xhi", ln)?;
             x = Some((
-                field(&t, 0, "xlo", path, ln)?,
-                field(&t, 1, "xhi", path, ln)?,
+                ln,
+                finite(field(&t, 0, "xlo", path, ln)?, "xlo", path, ln)?,
+                finite(field(&t, 1, "xhi", path, ln)?, "xhi", path, ln)?,
             ));
         } else if l.ends_with("ylo yhi") {
+            once("ylo yhi", ln)?;
             y = Some((
-                field(&t, 0, "ylo", path, ln)?,
-                field(&t, 1, "yhi", path, ln)?,
+                ln,
+                finite(field(&t, 0, "ylo", path, ln)?, "ylo", path, ln)?,
+                finite(field(&t, 1, "yhi", path, ln)?, "yhi", path, ln)?,
             ));
         } else if l.ends_with("zlo zhi") {
+            once("zlo zhi", ln)?;
         } else if l.ends_with("xy xz yz") {
-            tilt = field(&t, 0, "xy", path, ln)?;
+            once("xy xz yz", ln)?;
+            tilt = Some((ln, finite(field(&t, 0, "xy", path, ln)?, "xy", path, ln)?));
         } else if is_section(t[0]) {
             section = Some((ln, t[0].to_string()));
             break;
@@ -155,10 +201,37 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
             ));
         }
     }
-    let n = natoms.ok_or_else(|| parse_err(path, 1, "header has no `N atoms` line"))?;
-    let (xlo, xhi) = x.ok_or_else(|| parse_err(path, 1, "header has no `xlo xhi` line"))?;
-    let (ylo, yhi) = y.ok_or_else(|| parse_err(path, 1, "header has no `ylo yhi` line"))?;
-    let cell = Cell::new(xhi - xlo, yhi - ylo, tilt)?;
+    let (n_line, n) = natoms.ok_or_else(|| parse_err(path, 1, "header has no `N atoms` line"))?;
+    // Each atom needs a line of at least MIN_ATOM_LINE bytes: a count the
+    // text cannot hold is an error before anything is allocated for it.
+    let room = (text.len() + 1) / MIN_ATOM_LINE;
+    if n > room {
+        return Err(parse_err(
+            path,
+            n_line,
+            format!(
+                "header says {n} atoms, but the file's {} bytes hold at most {room} atom lines",
+                text.len()
+            ),
+        ));
+    }
+    let (x_line, xlo, xhi) = x.ok_or_else(|| parse_err(path, 1, "header has no `xlo xhi` line"))?;
+    let (y_line, ylo, yhi) = y.ok_or_else(|| parse_err(path, 1, "header has no `ylo yhi` line"))?;
+    let cell = {
+        let (tilt_line, xy) = tilt.unwrap_or((x_line, 0.0));
+        Cell::new(xhi - xlo, yhi - ylo, xy).map_err(|e| {
+            let line = match &e {
+                CellError::NonPositiveLength { name: "ly", .. }
+                | CellError::NotFinite { name: "ly", .. }
+                | CellError::LengthOutOfRange { name: "ly", .. } => y_line,
+                CellError::TiltOutOfRange { .. } | CellError::NotFinite { name: "tilt", .. } => {
+                    tilt_line
+                }
+                _ => x_line,
+            };
+            parse_err(path, line, format!("invalid box: {e}"))
+        })?
+    };
     let origin = Vector::new(xlo, ylo);
 
     let mut ids = Vec::with_capacity(n);
@@ -167,8 +240,16 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
     let mut images = Vec::with_capacity(n);
     let mut vel: Vec<Option<(Vector, Real)>> = Vec::new();
     let mut index_of = std::collections::HashMap::new();
-    let mut have_atoms = false;
+    let mut seen_sections: Vec<(String, usize)> = Vec::new();
     while let Some((sec_line, name)) = section.take() {
+        if let Some((_, first)) = seen_sections.iter().find(|s| s.0 == name) {
+            return Err(parse_err(
+                path,
+                sec_line,
+                format!("second `{name}` section (the first starts at line {first})"),
+            ));
+        }
+        seen_sections.push((name.clone(), sec_line));
         let mut count = 0;
         let mut next = None;
         for (ln, raw) in lines.by_ref() {
@@ -186,9 +267,10 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
                 "Atoms" => {
                     let id: u64 = field(&t, 0, "id", path, ln)?;
                     let d: Real = field(&t, 2, "diameter", path, ln)?;
-                    let _density: Real = field(&t, 3, "density", path, ln)?;
-                    let px: Real = field(&t, 4, "x", path, ln)?;
-                    let py: Real = field(&t, 5, "y", path, ln)?;
+                    let density: Real = field(&t, 3, "density", path, ln)?;
+                    finite(density, "density", path, ln)?;
+                    let px = finite(field(&t, 4, "x", path, ln)?, "x", path, ln)?;
+                    let py = finite(field(&t, 5, "y", path, ln)?, "y", path, ln)?;
                     let img = if t.len() >= 10 {
                         Image::new(field(&t, 7, "ix", path, ln)?, field(&t, 8, "iy", path, ln)?)
                     } else {
@@ -201,19 +283,48 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
                             format!("diameter {d} must be positive"),
                         ));
                     }
+                    let (m, inertia) = disk_mass_inertia(0.5 * d);
+                    if !(m.is_normal() && inertia.is_normal()) {
+                        return Err(parse_err(
+                            path,
+                            ln,
+                            format!(
+                                "diameter {d} is out of range: the disk's mass or moment of inertia would underflow or overflow"
+                            ),
+                        ));
+                    }
+                    let r = Vector::new(px, py) - origin;
+                    let s = cell.to_fractional(r);
+                    if !(s.is_finite() && s.abs().max_element() <= MAX_BOX_LENGTHS) {
+                        return Err(parse_err(
+                            path,
+                            ln,
+                            format!(
+                                "position ({px}, {py}) is more than 2^20 box lengths outside the box"
+                            ),
+                        ));
+                    }
+                    let limit = Particles::MAX_IMAGE.unsigned_abs();
+                    if img.x.unsigned_abs() > limit || img.y.unsigned_abs() > limit {
+                        return Err(parse_err(
+                            path,
+                            ln,
+                            format!("image flags ({}, {}) are beyond ±2^28", img.x, img.y),
+                        ));
+                    }
                     if index_of.insert(id, ids.len()).is_some() {
                         return Err(parse_err(path, ln, format!("duplicate atom id {id}")));
                     }
                     ids.push(id);
-                    pos.push(Vector::new(px, py) - origin);
+                    pos.push(r);
                     radii.push(0.5 * d);
                     images.push(img);
                 }
                 "Velocities" => {
                     let id: u64 = field(&t, 0, "id", path, ln)?;
-                    let vx: Real = field(&t, 1, "vx", path, ln)?;
-                    let vy: Real = field(&t, 2, "vy", path, ln)?;
-                    let wz: Real = field(&t, 6, "wz", path, ln)?;
+                    let vx = finite(field(&t, 1, "vx", path, ln)?, "vx", path, ln)?;
+                    let vy = finite(field(&t, 2, "vy", path, ln)?, "vy", path, ln)?;
+                    let wz = finite(field(&t, 6, "wz", path, ln)?, "wz", path, ln)?;
                     let Some(&k) = index_of.get(&id) else {
                         return Err(parse_err(
                             path,
@@ -221,10 +332,29 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
                             format!("velocity for unknown atom id {id}"),
                         ));
                     };
-                    if vel.is_empty() {
-                        vel = vec![None; n];
+                    let (m, inertia) = disk_mass_inertia(radii[k]);
+                    let v = Vector::new(vx, vy);
+                    if !(0.5 * m * v.length_squared()).is_finite()
+                        || !(0.5 * inertia * wz * wz).is_finite()
+                    {
+                        return Err(parse_err(
+                            path,
+                            ln,
+                            format!(
+                                "velocity ({vx}, {vy}, w = {wz}) of atom {id} is so large that its kinetic energy overflows"
+                            ),
+                        ));
                     }
-                    vel[k] = Some((Vector::new(vx, vy), wz));
+                    if vel.is_empty() {
+                        vel = vec![None; ids.len()];
+                    }
+                    if vel[k].replace((v, wz)).is_some() {
+                        return Err(parse_err(
+                            path,
+                            ln,
+                            format!("second velocity for atom id {id}"),
+                        ));
+                    }
                 }
                 "Masses" => {} // softshear's masses are π R²
                 other => {
@@ -237,19 +367,26 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
             }
             count += 1;
         }
-        if name == "Atoms" {
-            have_atoms = true;
-            if count != n {
-                return Err(parse_err(
-                    path,
-                    sec_line,
-                    format!("Atoms section has {count} lines, header says {n} atoms"),
-                ));
-            }
+        if name == "Atoms" && count != n {
+            return Err(parse_err(
+                path,
+                sec_line,
+                format!("Atoms section has {count} lines, header says {n} atoms"),
+            ));
+        }
+        if name == "Velocities" && count != ids.len() {
+            return Err(parse_err(
+                path,
+                sec_line,
+                format!(
+                    "Velocities section has {count} lines, but there are {} atoms",
+                    ids.len()
+                ),
+            ));
         }
         section = next;
     }
-    if !have_atoms {
+    if !seen_sections.iter().any(|s| s.0 == "Atoms") {
         return Err(parse_err(path, 1, "no Atoms section"));
     }
     let mut particles = Particles::new(pos, radii)?;
@@ -266,6 +403,26 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
         ids,
         particles,
     })
+}
+
+/// Mass π R² and moment of inertia m R²/2 of a disk of radius `r`, as
+/// [`Particles::new`] computes them.
+fn disk_mass_inertia(r: Real) -> (Real, Real) {
+    let m = std::f64::consts::PI * r * r;
+    (m, 0.5 * m * r * r)
+}
+
+/// `value` if it is finite, else a parse error naming `name` and the line.
+fn finite(value: Real, name: &str, path: &Path, line: usize) -> Result<Real, CoreError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(parse_err(
+            path,
+            line,
+            format!("field `{name}` = {value} is not finite"),
+        ))
+    }
 }
 
 /// Writes the text of a LAMMPS data file for `particles` in `cell` (origin
