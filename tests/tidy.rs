@@ -1,10 +1,18 @@
-//! The repository stands alone: no source file refers to a path outside it.
+//! Tidy checks, as ordinary tests:
 //!
-//! A bare clone must build, test and bench, so no test, bench, example or
-//! build file may read the steering directory beside the repository or any
-//! other path above the repository root. The one exception is `.ci/run`,
-//! which may start a test *service* from the tools directory beside the
-//! repository (tests that need the service say why they skip without it).
+//! - the repository stands alone: no source file refers to a path outside
+//!   it. A bare clone must build, test and bench, so no test, bench,
+//!   example or build file may read the steering directory beside the
+//!   repository or any other path above the repository root. The one
+//!   exception is `.ci/run`, which may start a test *service* from the
+//!   tools directory beside the repository (tests that need the service say
+//!   why they skip without it);
+//! - every Rust source file starts with a module doc (`//!`);
+//! - no fused multiply-add in dem-core (`mul_add`, FMA intrinsics): results
+//!   are bit-identical across builds (native AVX2/AVX-512 and portable
+//!   x86-64) because Rust never fuses a·b + c by itself, so an explicit FMA
+//!   would have to be part of that contract — a line that means it says
+//!   `bit-identity:` in a comment.
 
 use std::path::{Component, Path, PathBuf};
 
@@ -196,4 +204,76 @@ fn shipped_packings_are_in_the_repository() {
         let meta = std::fs::metadata(root.join(p)).unwrap_or_else(|e| panic!("{p}: {e}"));
         assert!(meta.len() > 100_000, "{p} is {} bytes", meta.len());
     }
+}
+
+/// The Rust files of the repository.
+fn rust_files() -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    source_files(&repo_root(), &mut files);
+    files.retain(|f| f.extension().is_some_and(|e| e == "rs"));
+    files
+}
+
+/// Whether `text` starts, after blank lines, with a module doc.
+fn starts_with_module_doc(text: &str) -> bool {
+    text.lines()
+        .find(|l| !l.trim().is_empty())
+        .is_some_and(|l| l.trim_start().starts_with("//!"))
+}
+
+#[test]
+fn every_rust_file_starts_with_a_module_doc() {
+    let root = repo_root();
+    let files = rust_files();
+    assert!(files.len() > 50, "the walk found the sources");
+    let bad: Vec<String> = files
+        .iter()
+        .filter(|f| !starts_with_module_doc(&std::fs::read_to_string(f).unwrap()))
+        .map(|f| f.strip_prefix(&root).unwrap().display().to_string())
+        .collect();
+    assert!(bad.is_empty(), "without a module doc:\n{}", bad.join("\n"));
+    assert!(starts_with_module_doc("\n//! What this is.\nuse x;"));
+    assert!(!starts_with_module_doc("use x;\n//! late"));
+    assert!(!starts_with_module_doc("/// an item doc\nfn f() {}"));
+}
+
+/// The lines of `text` that ask for a fused multiply-add without saying so.
+fn fused_multiply_adds(text: &str) -> Vec<usize> {
+    let needles = [
+        ["mul", "_add("].concat(),
+        ["_fm", "add"].concat(),
+        [".f", "ma("].concat(),
+    ];
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| {
+            needles.iter().any(|n| l.contains(n.as_str())) && !l.contains("bit-identity:")
+        })
+        .map(|(k, _)| k + 1)
+        .collect()
+}
+
+#[test]
+fn dem_core_has_no_undeclared_fused_multiply_add() {
+    let root = repo_root();
+    let kernel = root.join("crates/dem-core/src");
+    let bad: Vec<String> = rust_files()
+        .iter()
+        .filter(|f| f.starts_with(&kernel))
+        .flat_map(|f| {
+            let rel = f.strip_prefix(&root).unwrap().display().to_string();
+            fused_multiply_adds(&std::fs::read_to_string(f).unwrap())
+                .into_iter()
+                .map(move |k| format!("{rel}:{k}"))
+        })
+        .collect();
+    assert!(bad.is_empty(), "fused multiply-adds:\n{}", bad.join("\n"));
+    let fma = ["a.mul", "_add(b, c)"].concat();
+    assert_eq!(
+        fused_multiply_adds(&format!("x\nlet y = {fma};\n")),
+        vec![2]
+    );
+    assert!(
+        fused_multiply_adds(&format!("let y = {fma}; // bit-identity: both builds")).is_empty()
+    );
 }
