@@ -22,7 +22,10 @@
 //! assert_eq!(set.branch().unwrap()[0], [1.755, 0.959]);
 //! ```
 //!
-//! Errors name the one-based line and the column.
+//! Errors name the one-based line and the column: malformed rows,
+//! non-finite numbers, a negative `f_n`, a zero or overflowing branch
+//! vector, and a row at which the sum of `f_n`, `|f_t|` or `F·l` (what the
+//! means and the stress add up) overflows.
 
 use crate::error::{ForcestatError, Result};
 use crate::sample::ContactSet;
@@ -193,6 +196,16 @@ pub fn read_csv_with<R: Read>(
     let mut cols: Option<(Columns, usize, Vec<Option<usize>>)> = None;
     let (mut f_n, mut f_t, mut alpha, mut branch) = (vec![], vec![], vec![], vec![]);
     let mut extras: Vec<Vec<f64>> = vec![Vec::new(); extra.len()];
+    // Running sums of what the estimators sum: a file whose mean force or
+    // stress would overflow is an error at the row where it does.
+    let (mut sum_fn, mut sum_ft, mut sum_fl) = (0.0f64, 0.0f64, 0.0f64);
+    let overflow = |line_no, field: &str, what: &str| {
+        csv_err(
+            line_no,
+            field,
+            format!("the sum of {what} up to this row overflows f64 (values too large to average)"),
+        )
+    };
     for record in rows.records() {
         // The line of a byte offset, counted in the text itself (the csv
         // crate does not count skipped blank lines).
@@ -236,8 +249,17 @@ pub fn read_csv_with<R: Read>(
                 format!("normal force {fnv} is negative"),
             ));
         }
+        let ftv = parse_field(line_no, "f_t", &record[c.f_t])?;
+        sum_fn += fnv;
+        if !sum_fn.is_finite() {
+            return Err(overflow(line_no, "f_n", "f_n"));
+        }
+        sum_ft += ftv.abs();
+        if !sum_ft.is_finite() {
+            return Err(overflow(line_no, "f_t", "|f_t|"));
+        }
         f_n.push(fnv);
-        f_t.push(parse_field(line_no, "f_t", &record[c.f_t])?);
+        f_t.push(ftv);
         let a_name = if c.alpha_deg { "alpha_deg" } else { "alpha" };
         let a = parse_field(line_no, a_name, &record[c.alpha])?;
         alpha.push(if c.alpha_deg { a.to_radians() } else { a });
@@ -248,6 +270,14 @@ pub fn read_csv_with<R: Read>(
             ];
             if l == [0.0, 0.0] {
                 return Err(csv_err(line_no, "l_x", "branch vector has zero length"));
+            }
+            let norm = l[0].hypot(l[1]);
+            if !norm.is_finite() {
+                return Err(csv_err(line_no, "l_x", "branch vector length overflows"));
+            }
+            sum_fl += (fnv + ftv.abs()) * norm;
+            if !sum_fl.is_finite() {
+                return Err(overflow(line_no, "l_x", "F·l (the stress)"));
             }
             branch.push(l);
         }

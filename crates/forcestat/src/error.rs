@@ -20,6 +20,16 @@ pub enum ForcestatError {
         /// Why it was rejected.
         reason: &'static str,
     },
+    /// The values are finite but so large that a sum over the contacts (a
+    /// mean force, the stress) overflows `f64`: every normalised force
+    /// would be 0 and the anisotropies NaN.
+    #[error("the sum of `{quantity}` overflows at contact {index}: values too large to average")]
+    Overflow {
+        /// The quantity summed (`f_n`, `|f_t|`, `F·l`, `f`).
+        quantity: &'static str,
+        /// Zero-based index of the contact at which the sum overflows.
+        index: usize,
+    },
     /// Input slices that must have equal lengths do not.
     #[error("input `{field}` has length {got}, expected {expected}")]
     LengthMismatch {

@@ -202,6 +202,18 @@ fn initial_guesses(f: &[f64]) -> Vec<StretchedExp> {
     .collect()
 }
 
+/// That the running sum of `values` stays finite (what a sample mean needs).
+pub(crate) fn check_sum_finite(quantity: &'static str, values: &[f64]) -> Result<()> {
+    let mut sum = 0.0;
+    for (index, v) in values.iter().enumerate() {
+        sum += v;
+        if !sum.is_finite() {
+            return Err(ForcestatError::Overflow { quantity, index });
+        }
+    }
+    Ok(())
+}
+
 /// Fits `f^ν exp(−|(f − b)/(2w)|^δ)/N` to `samples` by unbinned maximum
 /// likelihood (samples `≤ 0` are left out and counted).
 ///
@@ -226,6 +238,7 @@ pub fn fit_stretched_exp(samples: &[f64], options: &BinFitOptions) -> Result<Str
         });
     }
     let f: Vec<f64> = samples.iter().cloned().filter(|&v| v > 0.0).collect();
+    check_sum_finite("f", &f)?;
     let excluded = samples.len() - f.len();
     let needed = options.min_samples.max(10);
     if f.len() < needed {
@@ -369,6 +382,17 @@ pub fn fit_angular_bins_slices(
             got: alpha.len(),
         });
     }
+    for (i, (&v, &a)) in f.iter().zip(alpha).enumerate() {
+        if !v.is_finite() || !a.is_finite() {
+            return Err(ForcestatError::InvalidContact {
+                index: i,
+                field: if v.is_finite() { "alpha" } else { "f" },
+                value: if v.is_finite() { a } else { v },
+                reason: "not finite",
+            });
+        }
+    }
+    check_sum_finite("f", f)?;
     let bins = split_by_bin(f, alpha, &options.binning);
     let b = &options.binning;
     Ok(bins

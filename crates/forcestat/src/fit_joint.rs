@@ -323,6 +323,7 @@ pub fn fit_joint_slices(f: &[f64], alpha: &[f64], options: &JointFitOptions) -> 
     }
     let fv: Vec<f64> = keep.iter().map(|&i| f[i]).collect();
     let av: Vec<f64> = keep.iter().map(|&i| fold_angle(alpha[i])).collect();
+    crate::fit_bin::check_sum_finite("f", &fv)?;
     let n = fv.len();
     let sample_mean = fv.iter().sum::<f64>() / n as f64;
     let target = options.target_mean.unwrap_or(sample_mean);

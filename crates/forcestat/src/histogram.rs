@@ -278,6 +278,20 @@ impl AngularBinning {
     }
 }
 
+/// Orientations have no "out of range": a non-finite one (which would
+/// silently land in bin 0) is an error.
+fn check_angles(alpha: &[f64]) -> Result<()> {
+    match alpha.iter().position(|a| !a.is_finite()) {
+        Some(index) => Err(ForcestatError::InvalidContact {
+            index,
+            field: "alpha",
+            value: alpha[index],
+            reason: "not finite",
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Orientation histogram `P(α)`, normalised over the full circle.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AngleHistogram {
@@ -307,6 +321,7 @@ pub struct AngleHistogram {
 /// ```
 pub fn angle_histogram(alpha: &[f64], binning: &AngularBinning) -> Result<AngleHistogram> {
     binning.validate()?;
+    check_angles(alpha)?;
     let nb = binning.bins;
     let mut counts = vec![0u64; nb];
     for &a in alpha {
@@ -379,6 +394,7 @@ pub fn joint_histogram(
             got: alpha.len(),
         });
     }
+    check_angles(alpha)?;
     let edges = f_binning.edges()?;
     let nf = edges.len() - 1;
     let na = angular.bins;

@@ -1,5 +1,7 @@
 //! Contact samples: normal force, signed tangential force, orientation and an
-//! optional branch vector, validated once so every estimator can trust them.
+//! optional branch vector, validated once so every estimator can trust them:
+//! every value finite, and every sum the estimators take (the mean forces,
+//! the stress) finite too.
 
 use crate::error::{ForcestatError, Result};
 use serde::{Deserialize, Serialize};
@@ -39,7 +41,11 @@ pub struct Contact {
 /// A validated set of contacts of one state (structure of arrays).
 ///
 /// Invariants: `f_n` finite and `≥ 0`, `f_t` finite, `alpha` finite and folded
-/// into `[0, π)`, branch vectors (if any) finite and non-zero. A branch vector
+/// into `[0, π)`, branch vectors (if any) finite and non-zero with a finite
+/// length, and the sums Σ F_n, Σ |f_t| and Σ (|F_n| + |f_t|)|l| finite, so
+/// that means, normalised forces and the stress never overflow (values of
+/// 1e308 made the mean infinite, every normalised force 0 and the
+/// anisotropies NaN; that is [`ForcestatError::Overflow`] now). A branch vector
 /// need not be parallel to the normal n(α): in experiments (photoelastic
 /// disks, non-spherical grains) the contact point is off the centre line.
 #[derive(Clone, Debug, Serialize)]
@@ -83,6 +89,62 @@ fn check_finite(index: usize, field: &'static str, v: f64) -> Result<()> {
     }
 }
 
+/// Checks that the running sum of `values` stays finite,
+/// naming the first contact at which it overflows.
+fn check_sum(quantity: &'static str, values: impl Iterator<Item = f64>) -> Result<()> {
+    let mut sum = 0.0;
+    for (index, v) in values.enumerate() {
+        sum += v;
+        if !sum.is_finite() {
+            return Err(ForcestatError::Overflow { quantity, index });
+        }
+    }
+    Ok(())
+}
+
+/// The sums every estimator takes: Σ F_n and Σ |f_t| (the means the forces
+/// are normalised by) must be finite.
+fn check_force_sums(f_n: &[f64], f_t: &[f64]) -> Result<()> {
+    check_sum("f_n", f_n.iter().copied())?;
+    check_sum("|f_t|", f_t.iter().map(|x| x.abs()))
+}
+
+/// A branch vector must be finite with a finite, non-zero length.
+fn check_branch(i: usize, l: [f64; 2]) -> Result<f64> {
+    check_finite(i, "l_x", l[0])?;
+    check_finite(i, "l_y", l[1])?;
+    let norm = l[0].hypot(l[1]);
+    if norm == 0.0 {
+        return Err(ForcestatError::InvalidContact {
+            index: i,
+            field: "l_x",
+            value: l[0],
+            reason: "branch vector has zero length",
+        });
+    }
+    if !norm.is_finite() {
+        return Err(ForcestatError::InvalidContact {
+            index: i,
+            field: "l_x",
+            value: l[0],
+            reason: "branch vector length overflows",
+        });
+    }
+    Ok(norm)
+}
+
+/// The stress σ = (1/A) Σ l ⊗ F is bounded by Σ (|F_n| + |f_t|) |l|, which
+/// must be finite.
+fn check_stress_sum(f_n: &[f64], f_t: &[f64], norms: &[f64]) -> Result<()> {
+    check_sum(
+        "F·l",
+        f_n.iter()
+            .zip(f_t)
+            .zip(norms)
+            .map(|((a, b), l)| (a.abs() + b.abs()) * l),
+    )
+}
+
 fn check_len(field: &'static str, expected: usize, got: usize) -> Result<()> {
     if expected == got {
         Ok(())
@@ -114,6 +176,7 @@ impl ContactSet {
             check_finite(i, "f_t", f_t[i])?;
             check_finite(i, "alpha", alpha[i])?;
         }
+        check_force_sums(f_n, f_t)?;
         Ok(Self {
             f_n: f_n.to_vec(),
             f_t: f_t.to_vec(),
@@ -137,19 +200,11 @@ impl ContactSet {
     /// ```
     pub fn with_branch_vectors(mut self, branch: &[[f64; 2]]) -> Result<Self> {
         check_len("branch", self.len(), branch.len())?;
+        let mut norms = Vec::with_capacity(branch.len());
         for (i, l) in branch.iter().enumerate() {
-            check_finite(i, "l_x", l[0])?;
-            check_finite(i, "l_y", l[1])?;
-            let norm = l[0].hypot(l[1]);
-            if norm == 0.0 {
-                return Err(ForcestatError::InvalidContact {
-                    index: i,
-                    field: "l_x",
-                    value: l[0],
-                    reason: "branch vector has zero length",
-                });
-            }
+            norms.push(check_branch(i, *l)?);
         }
+        check_stress_sum(&self.f_n, &self.f_t, &norms)?;
         self.branch = Some(branch.to_vec());
         Ok(self)
     }
@@ -171,27 +226,23 @@ impl ContactSet {
         let mut f_n = Vec::with_capacity(forces.len());
         let mut f_t = Vec::with_capacity(forces.len());
         let mut alpha = Vec::with_capacity(forces.len());
+        let mut norms = Vec::with_capacity(forces.len());
         for (i, (f, l)) in forces.iter().zip(branch).enumerate() {
             check_finite(i, "F_x", f[0])?;
             check_finite(i, "F_y", f[1])?;
-            check_finite(i, "l_x", l[0])?;
-            check_finite(i, "l_y", l[1])?;
-            let d = l[0].hypot(l[1]);
-            if d == 0.0 {
-                return Err(ForcestatError::InvalidContact {
-                    index: i,
-                    field: "l_x",
-                    value: l[0],
-                    reason: "branch vector has zero length",
-                });
-            }
+            let d = check_branch(i, *l)?;
             let (nx, ny) = (l[0] / d, l[1] / d);
             let fnv = f[0] * nx + f[1] * ny;
             check_fn(i, fnv)?;
+            let ftv = -f[0] * ny + f[1] * nx;
+            check_finite(i, "f_t", ftv)?;
             f_n.push(fnv);
-            f_t.push(-f[0] * ny + f[1] * nx);
+            f_t.push(ftv);
             alpha.push(fold_angle(ny.atan2(nx)));
+            norms.push(d);
         }
+        check_force_sums(&f_n, &f_t)?;
+        check_stress_sum(&f_n, &f_t, &norms)?;
         Ok(Self {
             f_n,
             f_t,
@@ -344,6 +395,15 @@ impl ContactSet {
             for v in row {
                 *v /= area;
             }
+        }
+        // The sums are finite (checked at construction); a tiny area can
+        // still overflow the division.
+        if s.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(ForcestatError::InvalidParameter {
+                name: "area",
+                value: area,
+                reason: "so small that the stress overflows",
+            });
         }
         Ok(s)
     }
