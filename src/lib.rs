@@ -57,9 +57,7 @@ pub use config::{
 };
 pub use error::{Error, Result};
 pub use packing::{PackingParams, random_packing};
-pub use protocol::{
-    CompressionRecord, CompressionState, Control, Observer, ShearRecord, Silent, run,
-};
+pub use protocol::{Control, Observer, Silent, run};
 #[cfg(feature = "figures")]
 pub use report::{ReportFiles, write_report};
 
@@ -73,4 +71,4 @@ pub fn write_results(run_dir: &std::path::Path, analysis: &RunAnalysis) -> Resul
     tables::write_tables(analysis, &run_dir.join("analysis"))?;
     Ok(())
 }
-pub use store::{RunDir, Snapshot, Stage};
+pub use store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};

@@ -28,9 +28,11 @@ use crate::{Error, Result, RunConfig};
 pub mod audit;
 mod fault;
 mod lock;
+mod records;
 pub mod snapshot;
 
 pub use lock::{LockHolder, LockState, RunLock, host_name};
+pub use records::{CompressionRecord, CompressionState, ShearRecord};
 pub use snapshot::{FORMAT_VERSION, SNAPSHOT_MAGIC, Snapshot, SnapshotHeader, Stage};
 
 /// Writes `bytes` to `path` through a temporary file and a rename.

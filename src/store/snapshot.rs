@@ -43,7 +43,7 @@ use dem_core::{ContactHistory, Particles, System};
 use dem_relax::RelaxReport;
 use serde::{Deserialize, Serialize};
 
-use crate::protocol::{CompressionState, ShearRecord};
+use super::{CompressionState, ShearRecord};
 use crate::{Error, Result, RunConfig};
 
 /// Version of the snapshot format; bumped on incompatible changes

@@ -1,0 +1,89 @@
+//! The records a run persists beside its states: one line of the
+//! compression log, the compression's adaptive-step state, one line of the
+//! shear log. They are fields of every [`super::Snapshot`] (so the
+//! snapshots alone rebuild the CSV logs) and the rows of `compression.csv`
+//! and `shear.csv`, whose headers are their field names
+//! ([`super::write_csv`]).
+
+use dem_relax::StopReason;
+use serde::{Deserialize, Serialize};
+
+/// One line of the compression log.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CompressionRecord {
+    /// Step number (accepted and rejected steps count).
+    pub step: usize,
+    /// Packing fraction φ after the step.
+    pub packing_fraction: f64,
+    /// Relative step dφ/φ tried.
+    pub relative_step: f64,
+    /// Pressure after relaxation.
+    pub pressure: f64,
+    /// Coordination number Z over all disks.
+    pub z: f64,
+    /// Coordination number without rattlers.
+    pub z_without_rattlers: f64,
+    /// Mean overlap ⟨δ⟩.
+    pub mean_overlap: f64,
+    /// Relaxation iterations.
+    pub iterations: usize,
+    /// Whether the step was kept (false: overshot the target, undone).
+    pub accepted: bool,
+}
+
+/// The compression's adaptive-step state and log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct CompressionState {
+    /// Steps tried so far.
+    pub steps: usize,
+    /// Relative step to try next.
+    pub next_step: f64,
+    /// Last accepted jammed state (φ, ⟨δ⟩), for the linear extrapolation.
+    pub last_jammed: Option<(f64, f64)>,
+    /// Whether the target is reached.
+    pub done: bool,
+    /// Every step tried.
+    pub log: Vec<CompressionRecord>,
+}
+
+/// Summary of one stored shear state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShearRecord {
+    /// State number.
+    pub step: usize,
+    /// Strain γ = (1 − a²)/(2a) of the cell.
+    pub gamma: f64,
+    /// Aspect ratio a = L_y/L_x.
+    pub aspect: f64,
+    /// Pressure p.
+    pub pressure: f64,
+    /// Shear stress τ.
+    pub shear_stress: f64,
+    /// τ/p.
+    pub stress_ratio: f64,
+    /// Direction of the major principal stress, degrees from x.
+    pub major_axis_deg: f64,
+    /// Coordination number Z.
+    pub z: f64,
+    /// Coordination without rattlers.
+    pub z_without_rattlers: f64,
+    /// Mean overlap.
+    pub mean_overlap: f64,
+    /// Fraction of sliding contacts.
+    pub sliding_fraction: f64,
+    /// Relaxation iterations (0 for the compressed state's record).
+    pub iterations: usize,
+    /// Final force residual max|F|/⟨f_n⟩.
+    pub residual_force: f64,
+    /// Final torque residual max|T|/R/⟨f_n⟩.
+    pub residual_torque: f64,
+    /// Whether the state is jammed ([`crate::jamming::is_jammed`], against
+    /// the pressure of state 0).
+    pub jammed: bool,
+    /// Which convergence criterion its relaxation met
+    /// ([`dem_relax::Residuals::criterion`]): `converged` (relative
+    /// residuals within the tolerance), `force-floor` (forces at the
+    /// rounding level: such a state is never jammed, see
+    /// [`crate::jamming`]) or `no-contacts`; empty if not known.
+    pub criterion: Option<StopReason>,
+}
