@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use crate::analysis::RunAnalysis;
 use crate::figures::{self, FigureFiles};
 use crate::store::write_atomic;
-use crate::tables::{self, Summary};
+use crate::tables::{self, Summary, Table};
 use crate::{Result, figures::Figure};
 
 /// What [`write_report`] wrote.
@@ -49,36 +49,77 @@ pub fn write_report(run_dir: &Path, a: &RunAnalysis) -> Result<ReportFiles> {
     })
 }
 
+/// How a column of a table is reduced to one reported number (over its
+/// finite values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reduction {
+    /// The smallest value.
+    Min,
+    /// The largest value.
+    Max,
+    /// The lower median.
+    Median,
+    /// For [`Table::Pft`]'s `density`: the largest L1 distance
+    /// `Σ|P_γ(f̃_t) − P_0(f̃_t)| Δf` of any state from the first.
+    MaxL1FromFirst,
+}
+
+impl Reduction {
+    /// Every reduction.
+    pub const ALL: [Reduction; 4] = [
+        Reduction::Min,
+        Reduction::Max,
+        Reduction::Median,
+        Reduction::MaxL1FromFirst,
+    ];
+
+    /// Its name in a report key.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reduction::Min => "min",
+            Reduction::Max => "max",
+            Reduction::Median => "median",
+            Reduction::MaxL1FromFirst => "max_l1_from_first",
+        }
+    }
+}
+
 /// Where a reported number is found in the tables.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ValueSource {
     /// A field of `summary.json`, as a dotted path (`stress_ratio_fit.m`).
     Summary(String),
-    /// A reduction over the finite values of one column of a CSV table:
-    /// `file.csv:column:min|max|median`, or for `fig7_pft.csv` the largest
-    /// L1 distance `Σ|P_γ(f̃_t) − P_0(f̃_t)| Δf` of any state from the first
-    /// (`fig7_pft.csv:density:max_l1_from_first`).
+    /// A reduction of one column of a CSV table.
     Table {
-        /// File name in `<run>/analysis/`.
-        file: String,
-        /// Column name.
-        column: String,
-        /// `min`, `max`, `median` (lower median) or `max_l1_from_first`.
-        reduction: String,
+        /// The table.
+        table: Table,
+        /// One of its [`Table::columns`].
+        column: &'static str,
+        /// How the column is reduced.
+        reduction: Reduction,
     },
 }
 
 impl ValueSource {
-    /// Parses the key printed in the report.
+    /// Parses a key printed in the report: a `summary.json` path, or
+    /// `file.csv:column:reduction` naming a table, one of its columns and
+    /// a [`Reduction`]. `None` for anything else.
     pub fn parse(key: &str) -> Option<ValueSource> {
         let parts: Vec<&str> = key.split(':').collect();
         match parts.as_slice() {
             [path] => Some(ValueSource::Summary((*path).to_string())),
-            [file, column, reduction] => Some(ValueSource::Table {
-                file: (*file).to_string(),
-                column: (*column).to_string(),
-                reduction: (*reduction).to_string(),
-            }),
+            [file, column, reduction] => {
+                let table = Table::ALL.into_iter().find(|t| t.file() == *file)?;
+                let column = table.columns().iter().find(|c| *c == column)?;
+                let reduction = Reduction::ALL
+                    .into_iter()
+                    .find(|r| r.name() == *reduction)?;
+                Some(ValueSource::Table {
+                    table,
+                    column,
+                    reduction,
+                })
+            }
             _ => None,
         }
     }
@@ -88,10 +129,10 @@ impl ValueSource {
         match self {
             ValueSource::Summary(p) => p.clone(),
             ValueSource::Table {
-                file,
+                table,
                 column,
                 reduction,
-            } => format!("{file}:{column}:{reduction}"),
+            } => format!("{}:{column}:{}", table.file(), reduction.name()),
         }
     }
 }
@@ -180,10 +221,26 @@ fn summary_value(quantity: &str, path: &str, value: f64, paper: &str) -> ReportV
     }
 }
 
-fn table_value(quantity: &str, key: &str, value: f64, paper: &str) -> ReportValue {
+/// A value reduced from a table's column. A column the table does not
+/// have is a bug of the report, caught by the tests (`debug_assert`).
+fn table_value(
+    quantity: &str,
+    (table, column, reduction): (Table, &'static str, Reduction),
+    value: f64,
+    paper: &str,
+) -> ReportValue {
+    debug_assert!(
+        table.has_column(column),
+        "{} has no column {column}",
+        table.file()
+    );
     ReportValue {
         quantity: quantity.into(),
-        source: ValueSource::parse(key).unwrap_or(ValueSource::Summary(key.into())),
+        source: ValueSource::Table {
+            table,
+            column,
+            reduction,
+        },
         value,
         paper: paper.into(),
     }
@@ -309,19 +366,19 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
     v.extend([
         table_value(
             "⟨|f_t|⟩/⟨f_n⟩, smallest over states",
-            "fig7_ft_ratio.csv:ft_over_fn:min",
+            (Table::FtRatio, "ft_over_fn", Reduction::Min),
             fin_min(st.iter().map(|s| s.ft_over_fn)),
             "—",
         ),
         table_value(
             "⟨|f_t|⟩/⟨f_n⟩, largest over states",
-            "fig7_ft_ratio.csv:ft_over_fn:max",
+            (Table::FtRatio, "ft_over_fn", Reduction::Max),
             fin_max(st.iter().map(|s| s.ft_over_fn)),
             "—",
         ),
         table_value(
             "largest ∫|P_γ(f̃_t) − P_0(f̃_t)| df over states",
-            "fig7_pft.csv:density:max_l1_from_first",
+            (Table::Pft, "density", Reduction::MaxL1FromFirst),
             pft_max_l1_from_first(a),
             "nearly invariant",
         ),
@@ -345,43 +402,43 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
     v.extend([
         table_value(
             "joint fits: median KS distance",
-            "fig5_params_vs_gamma.csv:ks_distance:median",
+            (Table::ParamsVsGamma, "ks_distance", Reduction::Median),
             median(jks.iter().copied()),
             "—",
         ),
         table_value(
             "joint fits: largest KS distance",
-            "fig5_params_vs_gamma.csv:ks_distance:max",
+            (Table::ParamsVsGamma, "ks_distance", Reduction::Max),
             fin_max(jks.iter().copied()),
             "—",
         ),
         table_value(
             "joint fits: median χ²/dof",
-            "fig5_params_vs_gamma.csv:chi2_per_dof:median",
+            (Table::ParamsVsGamma, "chi2_per_dof", Reduction::Median),
             median(jchi.iter().copied()),
             "—",
         ),
         table_value(
             "joint fits: largest χ²/dof",
-            "fig5_params_vs_gamma.csv:chi2_per_dof:max",
+            (Table::ParamsVsGamma, "chi2_per_dof", Reduction::Max),
             fin_max(jchi.iter().copied()),
             "—",
         ),
         table_value(
             "per-bin fits: median KS distance",
-            "fig4_params_vs_alpha.csv:ks_distance:median",
+            (Table::ParamsVsAlpha, "ks_distance", Reduction::Median),
             median(bks.iter().copied()),
             "—",
         ),
         table_value(
             "per-bin fits: median χ²/dof",
-            "fig4_params_vs_alpha.csv:chi2_per_dof:median",
+            (Table::ParamsVsAlpha, "chi2_per_dof", Reduction::Median),
             median(bchi.iter().copied()),
             "—",
         ),
         table_value(
             "per-bin fits: largest χ²/dof",
-            "fig4_params_vs_alpha.csv:chi2_per_dof:max",
+            (Table::ParamsVsAlpha, "chi2_per_dof", Reduction::Max),
             fin_max(bchi.iter().copied()),
             "—",
         ),

@@ -91,19 +91,174 @@ fn row(s: &mut String, vals: &[f64]) {
     s.push('\n');
 }
 
-/// The file names written by [`write_tables`], in figure order.
-pub const TABLES: [&str; 10] = [
-    "fig1_anisotropies.csv",
-    "fig1_polar.csv",
-    "fig2_pfn.csv",
-    "fig3_conditional.csv",
-    "fig4_params_vs_alpha.csv",
-    "fig5_params_vs_gamma.csv",
-    "fig6_an.csv",
-    "fig7_pft.csv",
-    "fig7_ft_ratio.csv",
-    "summary.json",
-];
+/// One file of `<run>/analysis/`: its name and, for a CSV table, its
+/// columns in order. The one schema of the tables: [`write_tables`] writes
+/// their headers from it and the report names its values by it
+/// ([`crate::report::ValueSource`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Table {
+    /// Fig. 1: anisotropies, τ/p and its first-order check, per state: `fig1_anisotropies.csv`.
+    Anisotropies,
+    /// Fig. 1: mean normal force against contact direction (polar plot): `fig1_polar.csv`.
+    Polar,
+    /// Fig. 2: P(f_n) with the joint fit's integral and the Bessel forms: `fig2_pfn.csv`.
+    Pfn,
+    /// Fig. 3: the conditional P(f_n | α′) with the per-bin fits: `fig3_conditional.csv`.
+    Conditional,
+    /// Fig. 4: per-bin stretched-exponential parameters against α′: `fig4_params_vs_alpha.csv`.
+    ParamsVsAlpha,
+    /// Fig. 5: joint-fit parameters against γ: `fig5_params_vs_gamma.csv`.
+    ParamsVsGamma,
+    /// Fig. 6: measured and implied a_n: `fig6_an.csv`.
+    ImpliedAn,
+    /// Fig. 7: P(f̃_t) per state: `fig7_pft.csv`.
+    Pft,
+    /// Fig. 7: ⟨|f_t|⟩/⟨f_n⟩ per state: `fig7_ft_ratio.csv`.
+    FtRatio,
+    /// The run's [`Summary`] (JSON): `summary.json`.
+    Summary,
+}
+
+impl Table {
+    /// Every file, in figure order.
+    pub const ALL: [Table; 10] = [
+        Table::Anisotropies,
+        Table::Polar,
+        Table::Pfn,
+        Table::Conditional,
+        Table::ParamsVsAlpha,
+        Table::ParamsVsGamma,
+        Table::ImpliedAn,
+        Table::Pft,
+        Table::FtRatio,
+        Table::Summary,
+    ];
+
+    /// The file name.
+    pub fn file(self) -> &'static str {
+        match self {
+            Table::Anisotropies => "fig1_anisotropies.csv",
+            Table::Polar => "fig1_polar.csv",
+            Table::Pfn => "fig2_pfn.csv",
+            Table::Conditional => "fig3_conditional.csv",
+            Table::ParamsVsAlpha => "fig4_params_vs_alpha.csv",
+            Table::ParamsVsGamma => "fig5_params_vs_gamma.csv",
+            Table::ImpliedAn => "fig6_an.csv",
+            Table::Pft => "fig7_pft.csv",
+            Table::FtRatio => "fig7_ft_ratio.csv",
+            Table::Summary => "summary.json",
+        }
+    }
+
+    /// The columns of a CSV table, in order (none for `summary.json`).
+    pub fn columns(self) -> &'static [&'static str] {
+        match self {
+            Table::Anisotropies => &[
+                "step",
+                "gamma",
+                "a",
+                "a_n",
+                "a_t",
+                "half_sum",
+                "stress_ratio",
+                "pressure",
+                "shear_stress",
+                "axis_rotation_deg",
+                "z",
+                "z_without_rattlers",
+                "fourier_a",
+                "fourier_a_n",
+                "fourier_a_t",
+                "sliding_fraction",
+            ],
+            Table::Polar => &["step", "gamma", "alpha_deg", "mean_f"],
+            Table::Pfn => &[
+                "step",
+                "gamma",
+                "f",
+                "density",
+                "sigma",
+                "joint_integrated",
+                "bessel_paper",
+                "bessel_paper_renormalised",
+                "bessel_exact",
+            ],
+            Table::Conditional => &[
+                "step",
+                "gamma",
+                "bin",
+                "alpha_deg",
+                "f",
+                "conditional",
+                "sigma",
+                "fit_pdf",
+            ],
+            Table::ParamsVsAlpha => &[
+                "step",
+                "gamma",
+                "bin",
+                "alpha_deg",
+                "n",
+                "mean_f",
+                "nu",
+                "nu_err",
+                "b",
+                "b_err",
+                "w",
+                "w_err",
+                "delta",
+                "delta_err",
+                "ks_distance",
+                "chi2_per_dof",
+            ],
+            Table::ParamsVsGamma => &[
+                "step",
+                "gamma",
+                "nu",
+                "nu_err",
+                "b",
+                "b_err",
+                "w",
+                "w_err",
+                "delta",
+                "delta_err",
+                "a_b",
+                "a_b_err",
+                "theta_b_deg",
+                "ks_distance",
+                "chi2_per_dof",
+                "a_b_bins",
+                "a_b_bins_err",
+                "theta_b_bins_deg",
+            ],
+            Table::ImpliedAn => &[
+                "step",
+                "gamma",
+                "a_n_measured",
+                "a_n_implied",
+                "a_measured",
+                "a_implied",
+                "fourier_a_n_measured",
+                "fourier_a_n_implied",
+            ],
+            Table::Pft => &["step", "gamma", "f", "density", "sigma"],
+            Table::FtRatio => &["step", "gamma", "ft_over_fn"],
+            Table::Summary => &[],
+        }
+    }
+
+    /// Whether the table has the column `name`.
+    pub fn has_column(self, name: &str) -> bool {
+        self.columns().contains(&name)
+    }
+
+    /// The CSV header line.
+    fn header(self) -> String {
+        let mut h = self.columns().join(",");
+        h.push('\n');
+        h
+    }
+}
 
 /// Computes the [`Summary`] of an analysis.
 pub fn summary(a: &RunAnalysis) -> Summary {
@@ -170,16 +325,22 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
     let sel = a.selected();
     let st = &a.states;
     let mut out = Vec::new();
-    let mut put = |name: &str, text: String| -> Result<()> {
-        let p = dir.join(name);
+    let mut put = |table: Table, text: String| -> Result<()> {
+        debug_assert!(
+            table.columns().is_empty()
+                || text
+                    .lines()
+                    .all(|l| l.split(',').count() == table.columns().len()),
+            "{}: rows and header differ in length",
+            table.file()
+        );
+        let p = dir.join(table.file());
         write_atomic(&p, text.as_bytes())?;
         out.push(p);
         Ok(())
     };
 
-    let mut t = String::from(
-        "step,gamma,a,a_n,a_t,half_sum,stress_ratio,pressure,shear_stress,axis_rotation_deg,z,z_without_rattlers,fourier_a,fourier_a_n,fourier_a_t,sliding_fraction\n",
-    );
+    let mut t = Table::Anisotropies.header();
     for s in st {
         row(
             &mut t,
@@ -203,9 +364,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         );
     }
-    put(TABLES[0], t)?;
+    put(Table::Anisotropies, t)?;
 
-    let mut t = String::from("step,gamma,alpha_deg,mean_f\n");
+    let mut t = Table::Polar.header();
     for k in [sel.zero, sel.mid, sel.saturated] {
         let s = &st[k];
         for b in &s.bin_fits {
@@ -220,11 +381,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(TABLES[1], t)?;
+    put(Table::Polar, t)?;
 
-    let mut t = String::from(
-        "step,gamma,f,density,sigma,joint_integrated,bessel_paper,bessel_paper_renormalised,bessel_exact\n",
-    );
+    let mut t = Table::Pfn.header();
     for s in st {
         for (m, &f) in s.p_fn.centers.iter().enumerate() {
             let j = s.integrated.get(m).copied().unwrap_or(f64::NAN);
@@ -250,9 +409,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(TABLES[2], t)?;
+    put(Table::Pfn, t)?;
 
-    let mut t = String::from("step,gamma,bin,alpha_deg,f,conditional,sigma,fit_pdf\n");
+    let mut t = Table::Conditional.header();
     let s = &st[sel.mid];
     let c = &s.conditional;
     for (k, bin) in s.bin_fits.iter().enumerate() {
@@ -273,11 +432,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(TABLES[3], t)?;
+    put(Table::Conditional, t)?;
 
-    let mut t = String::from(
-        "step,gamma,bin,alpha_deg,n,mean_f,nu,nu_err,b,b_err,w,w_err,delta,delta_err,ks_distance,chi2_per_dof\n",
-    );
+    let mut t = Table::ParamsVsAlpha.header();
     for s in st {
         for b in &s.bin_fits {
             let (p, e, g) = match &b.fit {
@@ -311,11 +468,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(TABLES[4], t)?;
+    put(Table::ParamsVsAlpha, t)?;
 
-    let mut t = String::from(
-        "step,gamma,nu,nu_err,b,b_err,w,w_err,delta,delta_err,a_b,a_b_err,theta_b_deg,ks_distance,chi2_per_dof,a_b_bins,a_b_bins_err,theta_b_bins_deg\n",
-    );
+    let mut t = Table::ParamsVsGamma.header();
     for s in st {
         let j = s.joint.as_ref();
         let jp = j.map_or([f64::NAN; 13], |j| {
@@ -347,11 +502,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
         v.extend_from_slice(&bf);
         row(&mut t, &v);
     }
-    put(TABLES[5], t)?;
+    put(Table::ParamsVsGamma, t)?;
 
-    let mut t = String::from(
-        "step,gamma,a_n_measured,a_n_implied,a_measured,a_implied,fourier_a_n_measured,fourier_a_n_implied\n",
-    );
+    let mut t = Table::ImpliedAn.header();
     for s in st {
         let imp = s.joint.as_ref().map(|j| j.implied);
         row(
@@ -368,9 +521,9 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         );
     }
-    put(TABLES[6], t)?;
+    put(Table::ImpliedAn, t)?;
 
-    let mut t = String::from("step,gamma,f,density,sigma\n");
+    let mut t = Table::Pft.header();
     for s in st {
         for (m, &f) in s.p_ft.centers.iter().enumerate() {
             row(
@@ -385,16 +538,16 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(TABLES[7], t)?;
+    put(Table::Pft, t)?;
 
-    let mut t = String::from("step,gamma,ft_over_fn\n");
+    let mut t = Table::FtRatio.header();
     for s in st {
         row(&mut t, &[s.step as f64, s.gamma, s.ft_over_fn]);
     }
-    put(TABLES[8], t)?;
+    put(Table::FtRatio, t)?;
 
     let mut json = serde_json::to_string_pretty(&summary(a)).expect("summary serialises");
     let _ = writeln!(json);
-    put(TABLES[9], json)?;
+    put(Table::Summary, json)?;
     Ok(out)
 }

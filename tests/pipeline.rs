@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use softshear::figures::{self, Style};
-use softshear::report::{ValueSource, write_report};
-use softshear::tables::TABLES;
+use softshear::report::{Reduction, ValueSource, write_report};
+use softshear::tables::Table;
 use softshear::{AnalysisOptions, RunConfig, RunDir, Silent, analyse_run, run};
 
 fn pool() -> rayon::ThreadPool {
@@ -93,19 +93,19 @@ fn table_value(analysis_dir: &Path, summary: &serde_json::Value, key: &str) -> f
             v.as_f64().unwrap_or(f64::NAN)
         }
         ValueSource::Table {
-            file,
+            table,
             column,
             reduction,
         } => {
-            let cols = read_csv(&analysis_dir.join(&file));
-            let col = &cols[&column];
+            let cols = read_csv(&analysis_dir.join(table.file()));
+            let col = &cols[column];
             let mut fin: Vec<f64> = col.iter().copied().filter(|v| v.is_finite()).collect();
             fin.sort_by(f64::total_cmp);
-            match reduction.as_str() {
-                "min" => fin[0],
-                "max" => fin[fin.len() - 1],
-                "median" => fin[(fin.len() - 1) / 2],
-                "max_l1_from_first" => {
+            match reduction {
+                Reduction::Min => fin[0],
+                Reduction::Max => fin[fin.len() - 1],
+                Reduction::Median => fin[(fin.len() - 1) / 2],
+                Reduction::MaxL1FromFirst => {
                     let steps = &cols["step"];
                     let f = &cols["f"];
                     let first: Vec<f64> = col
@@ -124,7 +124,6 @@ fn table_value(analysis_dir: &Path, summary: &serde_json::Value, key: &str) -> f
                     }
                     by_step.values().copied().fold(0.0, f64::max)
                 }
-                other => panic!("unknown reduction {other}"),
             }
         }
     }
@@ -137,8 +136,9 @@ fn pipeline_writes_every_table_and_figure_and_the_report_matches_the_tables() {
     let analysis = dir.join("analysis");
 
     // Every table, non-empty.
-    assert_eq!(files.tables.len(), TABLES.len());
-    for name in TABLES {
+    assert_eq!(files.tables.len(), Table::ALL.len());
+    for table in Table::ALL {
+        let name = table.file();
         let p = analysis.join(name);
         let len = std::fs::metadata(&p).unwrap().len();
         assert!(len > 20, "{name} is empty");

@@ -56,7 +56,7 @@ fn a_small_run_reproduces_its_pinned_hash() {
             fnv1a(&mut hash, &std::fs::read(&p).unwrap());
         }
     }
-    assert_eq!(names.len(), 8 + tables::TABLES.len(), "{names:?}");
+    assert_eq!(names.len(), 8 + tables::Table::ALL.len(), "{names:?}");
     assert_eq!(
         hash, PINNED,
         "the results of the pinned small run changed: if deliberate, set PINNED = {hash:#018x}"
