@@ -1,7 +1,6 @@
 //! Tables of an analysed run: one CSV per figure of the paper and a JSON
 //! summary, written atomically into `<run>/analysis/`.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -322,10 +321,9 @@ pub fn summary(a: &RunAnalysis) -> Summary {
 
 /// Writes every table into `dir` (usually `<run>/analysis`); returns the paths.
 pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
-    let sel = a.selected();
-    let st = &a.states;
     let mut out = Vec::new();
-    let mut put = |table: Table, text: String| -> Result<()> {
+    for table in Table::ALL {
+        let text = table.text(a);
         debug_assert!(
             table.columns().is_empty()
                 || text
@@ -337,13 +335,43 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
         let p = dir.join(table.file());
         write_atomic(&p, text.as_bytes())?;
         out.push(p);
-        Ok(())
-    };
+    }
+    Ok(out)
+}
 
-    let mut t = Table::Anisotropies.header();
+impl Table {
+    /// The file's content for the analysis `a`: header and rows, or the
+    /// JSON of its [`Summary`].
+    fn text(self, a: &RunAnalysis) -> String {
+        let rows: fn(&RunAnalysis, &mut String) = match self {
+            Table::Anisotropies => anisotropies_rows,
+            Table::Polar => polar_rows,
+            Table::Pfn => pfn_rows,
+            Table::Conditional => conditional_rows,
+            Table::ParamsVsAlpha => params_vs_alpha_rows,
+            Table::ParamsVsGamma => params_vs_gamma_rows,
+            Table::ImpliedAn => implied_an_rows,
+            Table::Pft => pft_rows,
+            Table::FtRatio => ft_ratio_rows,
+            Table::Summary => {
+                let mut json =
+                    serde_json::to_string_pretty(&summary(a)).expect("summary serialises");
+                json.push('\n');
+                return json;
+            }
+        };
+        let mut t = self.header();
+        rows(a, &mut t);
+        t
+    }
+}
+
+/// The rows of [`Table::Anisotropies`].
+fn anisotropies_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
         row(
-            &mut t,
+            t,
             &[
                 s.step as f64,
                 s.gamma,
@@ -364,14 +392,17 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         );
     }
-    put(Table::Anisotropies, t)?;
+}
 
-    let mut t = Table::Polar.header();
+/// The rows of [`Table::Polar`].
+fn polar_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
+    let sel = a.selected();
     for k in [sel.zero, sel.mid, sel.saturated] {
         let s = &st[k];
         for b in &s.bin_fits {
             row(
-                &mut t,
+                t,
                 &[
                     s.step as f64,
                     s.gamma,
@@ -381,9 +412,11 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(Table::Polar, t)?;
+}
 
-    let mut t = Table::Pfn.header();
+/// The rows of [`Table::Pfn`].
+fn pfn_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
         for (m, &f) in s.p_fn.centers.iter().enumerate() {
             let j = s.integrated.get(m).copied().unwrap_or(f64::NAN);
@@ -394,7 +427,7 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
                     (b.paper[m], b.paper_renormalised[m], b.exact[m])
                 });
             row(
-                &mut t,
+                t,
                 &[
                     s.step as f64,
                     s.gamma,
@@ -409,16 +442,19 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(Table::Pfn, t)?;
+}
 
-    let mut t = Table::Conditional.header();
+/// The rows of [`Table::Conditional`].
+fn conditional_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
+    let sel = a.selected();
     let s = &st[sel.mid];
     let c = &s.conditional;
     for (k, bin) in s.bin_fits.iter().enumerate() {
         for (m, &f) in c.f_centers.iter().enumerate() {
             let fit = bin.fit.as_ref().map_or(f64::NAN, |x| x.params.pdf(f));
             row(
-                &mut t,
+                t,
                 &[
                     s.step as f64,
                     s.gamma,
@@ -432,9 +468,11 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(Table::Conditional, t)?;
+}
 
-    let mut t = Table::ParamsVsAlpha.header();
+/// The rows of [`Table::ParamsVsAlpha`].
+fn params_vs_alpha_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
         for b in &s.bin_fits {
             let (p, e, g) = match &b.fit {
@@ -446,7 +484,7 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
                 None => ([f64::NAN; 4], [f64::NAN; 4], [f64::NAN; 2]),
             };
             row(
-                &mut t,
+                t,
                 &[
                     s.step as f64,
                     s.gamma,
@@ -468,9 +506,11 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(Table::ParamsVsAlpha, t)?;
+}
 
-    let mut t = Table::ParamsVsGamma.header();
+/// The rows of [`Table::ParamsVsGamma`].
+fn params_vs_gamma_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
         let j = s.joint.as_ref();
         let jp = j.map_or([f64::NAN; 13], |j| {
@@ -500,15 +540,17 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut v = vec![s.step as f64, s.gamma];
         v.extend_from_slice(&jp);
         v.extend_from_slice(&bf);
-        row(&mut t, &v);
+        row(t, &v);
     }
-    put(Table::ParamsVsGamma, t)?;
+}
 
-    let mut t = Table::ImpliedAn.header();
+/// The rows of [`Table::ImpliedAn`].
+fn implied_an_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
         let imp = s.joint.as_ref().map(|j| j.implied);
         row(
-            &mut t,
+            t,
             &[
                 s.step as f64,
                 s.gamma,
@@ -521,13 +563,15 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         );
     }
-    put(Table::ImpliedAn, t)?;
+}
 
-    let mut t = Table::Pft.header();
+/// The rows of [`Table::Pft`].
+fn pft_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
         for (m, &f) in s.p_ft.centers.iter().enumerate() {
             row(
-                &mut t,
+                t,
                 &[
                     s.step as f64,
                     s.gamma,
@@ -538,16 +582,12 @@ pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
             );
         }
     }
-    put(Table::Pft, t)?;
+}
 
-    let mut t = Table::FtRatio.header();
+/// The rows of [`Table::FtRatio`].
+fn ft_ratio_rows(a: &RunAnalysis, t: &mut String) {
+    let st = &a.states;
     for s in st {
-        row(&mut t, &[s.step as f64, s.gamma, s.ft_over_fn]);
+        row(t, &[s.step as f64, s.gamma, s.ft_over_fn]);
     }
-    put(Table::FtRatio, t)?;
-
-    let mut json = serde_json::to_string_pretty(&summary(a)).expect("summary serialises");
-    let _ = writeln!(json);
-    put(Table::Summary, json)?;
-    Ok(out)
 }
