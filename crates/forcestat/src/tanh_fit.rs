@@ -348,7 +348,7 @@ mod tests {
     /// saturation, refused with too few points or too few saturated ones.
     #[test]
     fn determined_needs_enough_points_spanning_the_saturation() {
-        let (m, g0) = (0.2, 0.004);
+        let (m, g0) = (0.2, 0.0035);
         let fit_of = |x: &[f64]| {
             let y: Vec<f64> = x.iter().map(|g| m * (g / g0).tanh()).collect();
             fit_tanh(x, &y, None).unwrap()
@@ -361,7 +361,7 @@ mod tests {
         let e = fit_of(&[0.0, 2e-3, 6e-3, 1e-2]).determined().unwrap_err();
         assert!(e.contains("only 4 points"), "{e}");
         // Seven points, one of them at γ ≥ γ₀.
-        let x: Vec<f64> = (0..7).map(|i| i as f64 * 7e-4).collect();
+        let x: Vec<f64> = (0..7).map(|i| i as f64 * 6e-4).collect();
         let fit = fit_of(&x);
         assert_eq!(fit.saturated_points, 1, "{fit:?}");
         let e = fit.determined().unwrap_err();
