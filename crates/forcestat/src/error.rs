@@ -30,6 +30,21 @@ pub enum ForcestatError {
         /// Zero-based index of the contact at which the sum overflows.
         index: usize,
     },
+    /// A data point of a fit (not a contact: a strain and a fitted value, a
+    /// binned angle and its standard error) is invalid.
+    #[error("{fit}: point {index}: `{field}` = {value} is invalid: {reason}")]
+    InvalidPoint {
+        /// Which fit (`tanh fit`, `harmonic fit`).
+        fit: &'static str,
+        /// Zero-based index of the point.
+        index: usize,
+        /// Name of the offending input (`x`, `y`, `sigma`).
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// Why it was rejected.
+        reason: &'static str,
+    },
     /// Input slices that must have equal lengths do not.
     #[error("input `{field}` has length {got}, expected {expected}")]
     LengthMismatch {

@@ -67,7 +67,8 @@ pub fn fit_harmonic(
         });
     }
     if let Some(i) = sigma.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
-        return Err(ForcestatError::InvalidContact {
+        return Err(ForcestatError::InvalidPoint {
+            fit: "harmonic fit",
             index: i,
             field: "sigma",
             value: sigma[i],

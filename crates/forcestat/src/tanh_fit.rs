@@ -154,7 +154,8 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             });
         }
         if let Some(i) = s.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(ForcestatError::InvalidContact {
+            return Err(ForcestatError::InvalidPoint {
+                fit: "tanh fit",
                 index: i,
                 field: "sigma",
                 value: s[i],
@@ -164,7 +165,8 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
     }
     for (i, (&a, &b)) in x.iter().zip(y).enumerate() {
         if !(a.is_finite() && b.is_finite()) {
-            return Err(ForcestatError::InvalidContact {
+            return Err(ForcestatError::InvalidPoint {
+                fit: "tanh fit",
                 index: i,
                 field: if a.is_finite() { "y" } else { "x" },
                 value: if a.is_finite() { b } else { a },
@@ -431,6 +433,23 @@ mod tests {
     fn rejects_bad_input() {
         assert!(fit_tanh(&[0.0, 1.0], &[0.0, 1.0], None).is_err());
         assert!(fit_tanh(&[0.0, 1.0, 2.0], &[0.0, 1.0], None).is_err());
-        assert!(fit_tanh(&[0.0, 1.0, 2.0], &[0.0, f64::NAN, 1.0], None).is_err());
+        let e = fit_tanh(&[0.0, 1.0, 2.0], &[0.0, f64::NAN, 1.0], None).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ForcestatError::InvalidPoint {
+                    fit: "tanh fit",
+                    index: 1,
+                    field: "y",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = fit_tanh(&[0.0, 1.0, 2.0], &[0.0, 0.5, 1.0], Some(&[1.0, 0.0, 1.0])).unwrap_err();
+        assert!(
+            e.to_string().starts_with("tanh fit: point 1: `sigma`"),
+            "{e}"
+        );
     }
 }
