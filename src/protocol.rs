@@ -208,144 +208,180 @@ fn compress(
     store: &RunDir,
     obs: &mut dyn Observer,
 ) -> Result<Option<Snapshot>> {
-    let c = &config.compression;
-    let ckpt = store.compression_path();
-    let mut events = Vec::new();
-    let checkpoint = store.trusted_checkpoint(config, &mut events)?;
-    events.iter().for_each(|e| obs.integrity(e));
-    let mut snap = if let Some(snap) = checkpoint {
-        for log in store.write_logs(&snap)? {
-            obs.integrity(&IntegrityEvent::RewroteLog(log));
-        }
-        snap
-    } else {
-        let (cell, particles) = random_packing(&config.packing)?;
-        let mut sys = System::new(cell, particles, config.compression_contact(), config.skin)?;
-        let report = relax(&mut sys, &config.relaxer, || "the random packing".into())?;
-        let state = CompressionState {
-            next_step: c.initial_step,
-            ..Default::default()
-        };
-        Snapshot::of(
-            &sys,
-            config,
-            Stage::Compression { step: 0 },
-            &state,
-            &[],
-            Some(report),
-        )
-    };
+    let mut snap = compression_start(config, store, obs)?;
     obs.compression_start(
         snap.particles.disk_area() / snap.cell.area(),
-        c.target_overlap,
+        config.compression.target_overlap,
     );
-    let target = c.target_overlap;
     while !snap.compression.done {
-        if snap.compression.steps >= c.max_steps {
-            return Err(Error::Compression {
-                step: snap.compression.steps,
-                message: format!(
-                    "did not reach ⟨δ⟩ = {target} within max_steps = {} steps (⟨δ⟩ = {:.4e} at φ = {:.6}); \
-                     a packing compressed to so small an overlap is barely jammed (each step needs \
-                     tens of thousands of iterations and ⟨δ⟩ jumps by orders of magnitude): use a \
-                     larger target_overlap, or raise compression.max_steps",
-                    c.max_steps,
-                    snap_overlap(&snap),
-                    snap.particles.disk_area() / snap.cell.area(),
-                ),
-            });
-        }
-        let mut state = snap.compression.clone();
-        let mut sys = snap.system()?;
-        let phi0 = sys.packing_fraction();
-        let mut rel = state.next_step;
-        // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
-        if let Some((phi_j, delta_j)) = state.last_jammed {
-            let delta_now = sys.summary().mean_overlap;
-            if delta_now > 0.0 && phi0 > phi_j && delta_now > delta_j {
-                let slope = (delta_now - delta_j) / (phi0 - phi_j);
-                rel = rel.min((target - delta_now) / slope / phi0);
-            } else if delta_now > 0.0 && delta_now < target {
-                rel = rel.min(c.max_step);
-            }
-        }
-        let rel = rel.clamp(c.min_step, c.max_step);
-        // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
-        sys.deform(|cell| cell.scale(1.0 / (1.0 + rel).sqrt()))?;
-        state.steps += 1;
-        let step = state.steps;
-        let report = relax(&mut sys, &config.relaxer, || {
-            format!("compression step {step}")
-        })?;
-        let s = sys.summary();
-        let overshoot = s.mean_overlap > target * (1.0 + c.overlap_tolerance);
-        let record = CompressionRecord {
-            step,
-            packing_fraction: sys.packing_fraction(),
-            relative_step: rel,
-            pressure: s.stress.pressure,
-            z: s.coordination.z,
-            z_without_rattlers: s.coordination.z_without_rattlers,
-            mean_overlap: s.mean_overlap,
-            iterations: report.iterations,
-            accepted: !overshoot,
-        };
-        state.log.push(record);
-        if overshoot {
-            if rel <= c.min_step {
-                return Err(Error::Compression {
-                    step,
-                    message: format!(
-                        "cannot approach ⟨δ⟩ = {target}: reached {:.4e} at the smallest step dφ/φ = min_step = {:e}",
-                        s.mean_overlap, c.min_step
-                    ),
-                });
-            }
-            // Undo: keep the previous state, retry with half the step.
-            state.next_step = 0.5 * rel;
-            snap.compression = state;
-        } else {
-            let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
-            if jammed {
-                state.last_jammed = Some((phi0, snap_overlap(&snap)));
-            }
-            state.done = s.mean_overlap >= target * (1.0 - c.overlap_tolerance);
-            state.next_step = if jammed {
-                rel.max(c.min_step)
-            } else {
-                (1.5 * rel).min(c.max_step)
-            };
-            snap = Snapshot::of(
-                &sys,
-                config,
-                Stage::Compression { step },
-                &state,
-                &[],
-                Some(report),
-            );
-        }
-        snap.save(&ckpt)?;
+        check_step_budget(config, &snap)?;
+        let record = compression_step(config, &mut snap)?;
+        snap.save(&store.compression_path())?;
         store.write_logs(&snap)?;
         if obs.compression_step(&record) == Control::Stop {
             return Ok(None);
         }
     }
-    // The compressed state is shear state 0, with the shear's friction.
+    let state0 = shear_state_zero(config, snap)?;
+    state0.save(&store.state_path(0))?;
+    store.write_logs(&state0)?;
+    obs.shear_state(&state0.shear_log[0]);
+    Ok(Some(state0))
+}
+
+/// The compression's starting point: the trusted checkpoint (its log
+/// rewritten to match), or the relaxed random packing.
+fn compression_start(
+    config: &RunConfig,
+    store: &RunDir,
+    obs: &mut dyn Observer,
+) -> Result<Snapshot> {
+    let mut events = Vec::new();
+    let checkpoint = store.trusted_checkpoint(config, &mut events)?;
+    events.iter().for_each(|e| obs.integrity(e));
+    if let Some(snap) = checkpoint {
+        for log in store.write_logs(&snap)? {
+            obs.integrity(&IntegrityEvent::RewroteLog(log));
+        }
+        return Ok(snap);
+    }
+    let (cell, particles) = random_packing(&config.packing)?;
+    let mut sys = System::new(cell, particles, config.compression_contact(), config.skin)?;
+    let report = relax(&mut sys, &config.relaxer, || "the random packing".into())?;
+    let state = CompressionState {
+        next_step: config.compression.initial_step,
+        ..Default::default()
+    };
+    Ok(Snapshot::of(
+        &sys,
+        config,
+        Stage::Compression { step: 0 },
+        &state,
+        &[],
+        Some(report),
+    ))
+}
+
+/// [`Error::Compression`] once `max_steps` steps were tried.
+fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
+    let c = &config.compression;
+    if snap.compression.steps < c.max_steps {
+        return Ok(());
+    }
+    Err(Error::Compression {
+        step: snap.compression.steps,
+        message: format!(
+            "did not reach ⟨δ⟩ = {} within max_steps = {} steps (⟨δ⟩ = {:.4e} at φ = {:.6}); \
+             a packing compressed to so small an overlap is barely jammed (each step needs \
+             tens of thousands of iterations and ⟨δ⟩ jumps by orders of magnitude): use a \
+             larger target_overlap, or raise compression.max_steps",
+            c.target_overlap,
+            c.max_steps,
+            snap_overlap(snap),
+            snap.particles.disk_area() / snap.cell.area(),
+        ),
+    })
+}
+
+/// The relative step dφ/φ to try from `sys`: the adaptive step, and once
+/// jammed at most the linear extrapolation of ⟨δ⟩(φ) to the target.
+fn relative_step(config: &RunConfig, state: &CompressionState, sys: &System) -> f64 {
+    let c = &config.compression;
+    let phi0 = sys.packing_fraction();
+    let mut rel = state.next_step;
+    // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
+    if let Some((phi_j, delta_j)) = state.last_jammed {
+        let delta_now = sys.summary().mean_overlap;
+        if delta_now > 0.0 && phi0 > phi_j && delta_now > delta_j {
+            let slope = (delta_now - delta_j) / (phi0 - phi_j);
+            rel = rel.min((c.target_overlap - delta_now) / slope / phi0);
+        } else if delta_now > 0.0 && delta_now < c.target_overlap {
+            rel = rel.min(c.max_step);
+        }
+    }
+    rel.clamp(c.min_step, c.max_step)
+}
+
+/// One compression step from `snap`: compress by [`relative_step`], relax,
+/// and keep the state (or, past the target, undo it and halve the step).
+/// Returns the step's log record.
+fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<CompressionRecord> {
+    let c = &config.compression;
+    let target = c.target_overlap;
+    let mut state = snap.compression.clone();
+    let mut sys = snap.system()?;
+    let phi0 = sys.packing_fraction();
+    let rel = relative_step(config, &state, &sys);
+    // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
+    sys.deform(|cell| cell.scale(1.0 / (1.0 + rel).sqrt()))?;
+    state.steps += 1;
+    let step = state.steps;
+    let report = relax(&mut sys, &config.relaxer, || {
+        format!("compression step {step}")
+    })?;
+    let s = sys.summary();
+    let overshoot = s.mean_overlap > target * (1.0 + c.overlap_tolerance);
+    let record = CompressionRecord {
+        step,
+        packing_fraction: sys.packing_fraction(),
+        relative_step: rel,
+        pressure: s.stress.pressure,
+        z: s.coordination.z,
+        z_without_rattlers: s.coordination.z_without_rattlers,
+        mean_overlap: s.mean_overlap,
+        iterations: report.iterations,
+        accepted: !overshoot,
+    };
+    state.log.push(record);
+    if overshoot {
+        if rel <= c.min_step {
+            return Err(Error::Compression {
+                step,
+                message: format!(
+                    "cannot approach ⟨δ⟩ = {target}: reached {:.4e} at the smallest step dφ/φ = min_step = {:e}",
+                    s.mean_overlap, c.min_step
+                ),
+            });
+        }
+        // Undo: keep the previous state, retry with half the step.
+        state.next_step = 0.5 * rel;
+        snap.compression = state;
+    } else {
+        let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
+        if jammed {
+            state.last_jammed = Some((phi0, snap_overlap(snap)));
+        }
+        state.done = s.mean_overlap >= target * (1.0 - c.overlap_tolerance);
+        state.next_step = if jammed {
+            rel.max(c.min_step)
+        } else {
+            (1.5 * rel).min(c.max_step)
+        };
+        *snap = Snapshot::of(
+            &sys,
+            config,
+            Stage::Compression { step },
+            &state,
+            &[],
+            Some(report),
+        );
+    }
+    Ok(record)
+}
+
+/// The compressed state as shear state 0, with the shear's friction.
+fn shear_state_zero(config: &RunConfig, mut snap: Snapshot) -> Result<Snapshot> {
     snap.stage = Stage::Shear { step: 0 };
     let sys = snap.system()?;
     let record = shear_record(&sys, 0, snap.relax.as_ref(), None);
-    let state0 = Snapshot::of(
+    Ok(Snapshot::of(
         &sys,
         config,
         Stage::Shear { step: 0 },
         &snap.compression,
         &[record],
         snap.relax,
-    );
-    state0.save(&store.state_path(0))?;
-    store.write_logs(&state0)?;
-    obs.shear_state(&record);
-    Ok(Some(state0))
+    ))
 }
 
 fn snap_overlap(snap: &Snapshot) -> f64 {
