@@ -56,7 +56,7 @@ pub use config::{
     SpringLoading,
 };
 pub use error::{Error, Result};
-pub use packing::{PackingParams, random_packing};
+pub use packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
 pub use protocol::{Control, Observer, Silent, run};
 #[cfg(feature = "figures")]
 pub use report::{ReportFiles, write_report};

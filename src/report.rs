@@ -151,7 +151,7 @@ pub struct ReportValue {
 }
 
 /// Formats with 4 significant digits (plain decimals where readable).
-pub fn format_value(v: f64) -> String {
+pub(crate) fn format_value(v: f64) -> String {
     if !v.is_finite() {
         return "NaN".into();
     }
@@ -171,7 +171,7 @@ pub fn format_value(v: f64) -> String {
 }
 
 /// Lower median of the finite values (NaN if none).
-pub fn median(values: impl IntoIterator<Item = f64>) -> f64 {
+pub(crate) fn median(values: impl IntoIterator<Item = f64>) -> f64 {
     let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return f64::NAN;
@@ -193,7 +193,7 @@ fn fin_max(v: impl IntoIterator<Item = f64>) -> f64 {
 }
 
 /// The largest L1 distance of any state's P(f̃_t) from the first state's.
-pub fn pft_max_l1_from_first(a: &RunAnalysis) -> f64 {
+pub(crate) fn pft_max_l1_from_first(a: &RunAnalysis) -> f64 {
     let Some(first) = a.states.first() else {
         return f64::NAN;
     };
@@ -248,9 +248,24 @@ fn table_value(
 
 /// The measured values of the report, computed from the analysis (the
 /// `summary.json` ones through [`tables::summary`]).
+/// The measured values of the report, computed from the analysis (the
+/// `summary.json` ones through [`tables::summary`]).
 pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
     let sm: Summary = tables::summary(a);
-    let mut v = vec![
+    [
+        size_values(&sm),
+        stress_ratio_values(&sm),
+        ab_values(&sm),
+        saturation_values(&sm),
+        tangential_values(a),
+        goodness_values(a, &sm),
+    ]
+    .concat()
+}
+
+/// The size of the run.
+fn size_values(sm: &Summary) -> Vec<ReportValue> {
+    vec![
         summary_value("disks", "disks", sm.disks as f64, "≈ 20 000"),
         summary_value("analysed states", "states", sm.states as f64, "—"),
         summary_value(
@@ -259,10 +274,14 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
             sm.mean_contacts,
             "—",
         ),
-    ];
+    ]
+}
+
+/// The τ/p fit across states.
+fn stress_ratio_values(sm: &Summary) -> Vec<ReportValue> {
     let nan = f64::NAN;
     let sr = sm.stress_ratio_fit.as_ref();
-    v.extend([
+    vec![
         summary_value(
             "τ/p = m tanh(γ/γ₀): m",
             "stress_ratio_fit.m",
@@ -293,9 +312,14 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
             sr.map_or(nan, |f| f.residual_rms),
             "—",
         ),
-    ]);
+    ]
+}
+
+/// The a_b fit across states (joint fits).
+fn ab_values(sm: &Summary) -> Vec<ReportValue> {
+    let nan = f64::NAN;
     let ab = sm.ab_fit.as_ref();
-    v.extend([
+    vec![
         summary_value(
             "a_b = m tanh(nγ), joint fits: m",
             "ab_fit.m",
@@ -316,9 +340,14 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
             ab.map_or(nan, |f| f.residual_rms),
             "—",
         ),
-    ]);
+    ]
+}
+
+/// The a_b fit of the per-bin b, and the values at saturation.
+fn saturation_values(sm: &Summary) -> Vec<ReportValue> {
+    let nan = f64::NAN;
     let abb = sm.ab_bins_fit.as_ref();
-    v.extend([
+    vec![
         summary_value(
             "a_b = m tanh(nγ), per-bin b: m",
             "ab_bins_fit.m",
@@ -361,9 +390,13 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
             sm.max_stress_ratio_deviation,
             "very small",
         ),
-    ]);
+    ]
+}
+
+/// The tangential forces over the states.
+fn tangential_values(a: &RunAnalysis) -> Vec<ReportValue> {
     let st = &a.states;
-    v.extend([
+    vec![
         table_value(
             "⟨|f_t|⟩/⟨f_n⟩, smallest over states",
             (Table::FtRatio, "ft_over_fn", Reduction::Min),
@@ -382,7 +415,12 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
             pft_max_l1_from_first(a),
             "nearly invariant",
         ),
-    ]);
+    ]
+}
+
+/// The goodness of the per-state fits.
+fn goodness_values(a: &RunAnalysis, sm: &Summary) -> Vec<ReportValue> {
+    let st = &a.states;
     // Goodness of the per-state fits.
     let joint = |f: &dyn Fn(&forcestat::JointFit) -> f64| -> Vec<f64> {
         st.iter()
@@ -399,7 +437,7 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
     let jchi = joint(&|j| j.goodness.chi2_per_dof);
     let bks = bins(&|b| b.goodness.ks_distance);
     let bchi = bins(&|b| b.goodness.chi2_per_dof);
-    v.extend([
+    vec![
         table_value(
             "joint fits: median KS distance",
             (Table::ParamsVsGamma, "ks_distance", Reduction::Median),
@@ -448,8 +486,7 @@ pub fn report_values(a: &RunAnalysis) -> Vec<ReportValue> {
             sm.failed_fits as f64,
             "—",
         ),
-    ]);
-    v
+    ]
 }
 
 /// The text of `report.md` for `a`, with figures linked relative to `run_dir`.
