@@ -14,10 +14,12 @@ use serde::{Deserialize, Serialize};
 
 use rayon::prelude::*;
 
-use crate::forces::{Prepass, serial};
+use crate::error::CoreError;
+use crate::forces::DiskUpdate;
 use crate::math::Real;
 use crate::particles::ParticlesMut;
-use crate::{CoreError, Dashpots, System};
+use crate::schedule::runs_serially;
+use crate::system::{Dashpots, System};
 
 /// Settings of the damped velocity-Verlet integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -119,7 +121,7 @@ fn closing_kick(sys: &mut System, dt: Real, drag: Real) {
     let n = sys.particles().len();
     let chunks = sys.particles_mut().view_mut().into_chunks(CHUNK);
     let pass = |mut q: ParticlesMut<'_>| chunk_pass::<1, false>(dt, drag, &mut q);
-    if serial(n) {
+    if runs_serially(n) {
         chunks.into_iter().for_each(pass);
     } else {
         chunks.into_par_iter().for_each(pass);
@@ -143,8 +145,8 @@ impl System {
         let opening = move |q: &mut ParticlesMut<'_>| chunk_pass::<1, true>(dt, drag, q);
         let between = move |q: &mut ParticlesMut<'_>| chunk_pass::<2, true>(dt, drag, q);
         for step in 0..steps {
-            let prepass: &Prepass = if step == 0 { &opening } else { &between };
-            self.advance_and_compute_forces(Some(prepass), dashpots)?;
+            let update: &DiskUpdate = if step == 0 { &opening } else { &between };
+            self.update_and_compute_forces(Some(update), dashpots)?;
         }
         if steps > 0 {
             closing_kick(self, dt, drag);

@@ -39,19 +39,52 @@
 //! scattered into its disks in pair order, pairs across blocks go through a
 //! per-pair buffer and a fixed-order gather, and one thread runs exactly the
 //! same tasks as several (see the `forces` module).
+//!
+//! ## Modules, and who owns what
+//! One module owns each concept, with its invariants documented beside it:
+//!
+//! | module | owns | invariant |
+//! |---|---|---|
+//! | `math` | the scalar and vector types | f64 everywhere |
+//! | `error` | [`CoreError`] | every failure is typed, none panics |
+//! | [`reduce`] | fixed-order sums and maxima | the same bits on any pool |
+//! | `particles` | [`Particles`] (structure of arrays) | equal lengths, m = π R², I = m R²/2 |
+//! | [`contact_law`] | the law: parameters, equations once, scalar and 4-lane forms | both forms give the same bits |
+//! | `search` | the pair search by bins | every pair within the cut-off, once, sorted by (i, j, k) |
+//! | `history` | [`ContactHistory`] (keyed by (i, j, K)), its carry-over across rebuilds, the disks' reference angles | history exactly while touching, keys image-invariant |
+//! | `pair_list` | the pairs in block order (`BLOCK`, `Layout`), their kernel records and [`NeighborPair`] | the layout describes the records; untouched pairs have ξ = 0 |
+//! | `schedule` | parallel passes that keep each thread on its disks | results in task order, whichever thread ran a task |
+//! | `neighbors` | [`NeighborList`]: the Verlet skin, the rebuild criterion, the rebuild | no pair within reach is missing until the bound reaches the skin |
+//! | `forces` | the evaluation: packing pass, kernel, gather, and the kernel's workspace | bit-identical forces for any thread count |
+//! | `system` | [`System`]: cell, disks, law, list and evaluator together | a system is checked where it enters |
+//! | `dynamics` | damped velocity Verlet | the fused update equals separate passes bit for bit |
+//! | [`observables`] | contact list, stress, coordination of one state | elastic forces at rest |
+//! | [`lammps`] | LAMMPS data files | — |
+//!
+//! The modules, from the bottom up, each using only modules before it in
+//! this list (the `use crate::…` lines of each file; no cycles):
+//! `math`, `error`, `reduce`, `particles`, `contact_law`, `search`,
+//! `history`, `pair_list`, `schedule`, `neighbors`, `forces`, `system`,
+//! `dynamics`, `observables`, `lammps`. Inside `contact_law`: `params`,
+//! `equations`, then `scalar` and `lanes`; inside `forces`: `shuffle` and
+//! `pack`, `kernel`, then the module itself. Submodules never use their
+//! parent, whose file only declares and re-exports them (or, in `forces`,
+//! composes them).
 
 pub mod contact_law;
 mod dynamics;
 mod error;
 mod forces;
+mod history;
 pub mod lammps;
-mod lanes;
 pub mod math;
 mod neighbors;
 pub mod observables;
+mod pair_list;
 mod particles;
 pub mod reduce;
 mod schedule;
+mod search;
 mod system;
 
 pub use contact_law::{
@@ -61,7 +94,9 @@ pub use contact_law::{
 pub use dynamics::DynamicsParams;
 pub use error::CoreError;
 pub use forces::ForceTotals;
+pub use history::ContactHistory;
 pub use math::{Image, Real, Vector};
-pub use neighbors::{ContactHistory, NeighborList, PairSlot};
+pub use neighbors::NeighborList;
+pub use pair_list::NeighborPair;
 pub use particles::{Particles, ParticlesMut};
 pub use system::{Dashpots, System};

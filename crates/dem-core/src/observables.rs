@@ -7,9 +7,9 @@
 use glam::DMat2;
 use serde::{Deserialize, Serialize};
 
-use crate::System;
 use crate::contact_law::{ContactGeometry, contact_force, effective_mass};
 use crate::math::{Image, Real, Vector};
+use crate::system::System;
 
 /// Relative tolerance on the mobilisation |f_t|/(μ f_n) to count a contact
 /// as sliding: the Coulomb cap leaves it at 1 up to rounding.

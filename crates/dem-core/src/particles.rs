@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::CoreError;
+use crate::error::CoreError;
 use crate::math::{Image, Real, Vector};
 
 /// Disks as a structure of arrays: positions, velocities, angles, angular

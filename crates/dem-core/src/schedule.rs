@@ -1,24 +1,41 @@
-//! Parallel passes that keep each thread on the same disks from pass to pass.
+//! Parallel passes that keep each thread on the same disks from pass to
+//! pass, and when a pass is not worth splitting ([`runs_serially`]).
 //!
 //! A damped step makes three parallel passes over the same disks (packing
 //! with the integrator's kicks, the contact kernel, the cross-pair gather).
 //! Data that one core wrote and another reads next moves between their
-//! caches; on the project machine, whose two cores exchange a cache line in
-//! ≈ 165 ns (they share no cache), a work-stealing split that hands the
-//! blocks to whichever thread is free made the packing pass 20 % slower per
-//! chunk on two threads than on one. [`run_segmented`] instead cuts each
-//! pass's task list (in disk order) into one contiguous segment per thread,
-//! of equal cost, and a thread always takes the same segment (the calling
-//! thread the first, as in rayon's own splitting), so the disks a thread
-//! packs are, but for the segments' ends and stolen tasks, the disks whose
-//! pairs it evaluates and whose forces it gathers. Threads that finish early help from the back of the segment
-//! with the most tasks left, where each segment keeps its cheapest tasks.
+//! caches, which is slow when the cores share no cache, and a work-stealing
+//! split that hands the blocks to whichever thread is free moves most of
+//! them (docs/performance.md has the measurements). [`run_segmented`]
+//! instead cuts each pass's task list (in disk order) into one contiguous
+//! segment per thread, of equal cost, and a thread always takes the same
+//! segment (the calling thread the first, as in rayon's own splitting), so
+//! the disks a thread packs are, but for the segments' ends and stolen
+//! tasks, the disks whose pairs it evaluates and whose forces it gathers.
+//! Threads that finish early help from the back of the segment with the
+//! most tasks left, where each segment keeps its cheapest tasks.
 //!
+//! ## Invariant
 //! Which thread runs a task does not change its result, and results are
-//! returned in task order, so passes stay bit-identical for any pool.
+//! returned in task order, so passes are bit-identical for any pool.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::pair_list::BLOCK;
+
+/// Below this many disks a pass runs on the calling thread even in a larger
+/// pool: waking the workers for the four short phases of an evaluation
+/// costs more than they save on so few disks (docs/performance.md has the
+/// measurement). The tasks are the same either way, so the results are too.
+const PARALLEL_MIN_DISKS: usize = 3 * BLOCK;
+
+/// Whether a pass over `disks` disks runs serially on the calling thread:
+/// below [`PARALLEL_MIN_DISKS`], or in a pool of one thread.
+#[inline]
+pub(crate) fn runs_serially(disks: usize) -> bool {
+    disks < PARALLEL_MIN_DISKS || rayon::current_num_threads() == 1
+}
 
 /// A segment's remaining tasks `front..back`, packed in one atomic word
 /// (front in the low half).

@@ -1,14 +1,23 @@
-//! A simulation state: cell, disks, contact law and neighbour list.
+//! A simulation state: cell, disks, contact law, neighbour list and the
+//! force evaluator, each the owner of its part.
+//!
+//! ## Invariants
+//! - Everything a system is built from is checked on the way in
+//!   ([`System::new`], [`System::from_parts`]): no corrupt value reaches the
+//!   force kernel.
+//! - The list belongs to these disks: their indices, wrap counters and
+//!   angles are the ones its pairs and history refer to.
 
 use dem_box::{AffineMap, Cell, CellError};
 use serde::{Deserialize, Serialize};
 
 use crate::contact_law::ContactParams;
-use crate::forces::{self, ForceTotals, Prepass};
+use crate::error::CoreError;
+use crate::forces::{DiskUpdate, Evaluator, ForceTotals};
+use crate::history::ContactHistory;
 use crate::math::Real;
-use crate::neighbors::{ContactHistory, NeighborList};
-use crate::particles::ParticlesMut;
-use crate::{CoreError, Particles};
+use crate::neighbors::NeighborList;
+use crate::particles::{Particles, ParticlesMut};
 
 /// Whether the contact dashpots act in a force evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -38,6 +47,9 @@ pub struct System {
     particles: Particles,
     params: ContactParams,
     neighbors: NeighborList,
+    /// The force evaluator's workspace (scratch, rebuilt on demand).
+    #[serde(skip)]
+    forces: Evaluator,
 }
 
 impl System {
@@ -65,6 +77,7 @@ impl System {
             particles,
             params,
             neighbors: NeighborList::new(skin)?,
+            forces: Evaluator::default(),
         };
         sys.neighbors.rebuild(&sys.cell, &mut sys.particles)?;
         Ok(sys)
@@ -128,7 +141,7 @@ impl System {
     /// Returns the number of contacts and the sum of their normal forces,
     /// reduced in a fixed order (bit-identical for any thread count).
     pub fn compute_forces(&mut self, dashpots: Dashpots) -> Result<ForceTotals, CoreError> {
-        self.advance_and_compute_forces(None, dashpots)
+        self.update_and_compute_forces(None, dashpots)
     }
 
     /// Moves every disk by r ← r + Δt v, θ ← θ + Δt ω with its current
@@ -169,26 +182,26 @@ impl System {
                 *th += dt * *w;
             }
         };
-        self.advance_and_compute_forces(Some(&drift), dashpots)
+        self.update_and_compute_forces(Some(&drift), dashpots)
     }
 
-    /// Applies `prepass` to every disk (in chunks, inside the packing pass
+    /// Applies `update` to every disk (in chunks, inside the packing pass
     /// of the evaluation) and evaluates the forces.
-    pub(crate) fn advance_and_compute_forces(
+    pub(crate) fn update_and_compute_forces(
         &mut self,
-        prepass: Option<&Prepass>,
+        update: Option<&DiskUpdate>,
         dashpots: Dashpots,
     ) -> Result<ForceTotals, CoreError> {
         let params = match dashpots {
             Dashpots::On => self.params,
             Dashpots::Off => self.params.without_damping(),
         };
-        forces::evaluate(
+        self.forces.evaluate(
             &mut self.neighbors,
             &self.cell,
             &mut self.particles,
             &params,
-            prepass,
+            update,
         )
     }
 
@@ -278,16 +291,15 @@ impl System {
         params.validate()?;
         cell.validate()?;
         particles.validate()?;
-        let mut neighbors = NeighborList::new(skin)?;
         let mut particles = particles;
-        neighbors.restore_history(history, &particles)?;
-        neighbors.theta_ref = particles.angles().to_vec();
+        let mut neighbors = NeighborList::restored(skin, history, &particles)?;
         neighbors.rebuild(&cell, &mut particles)?;
         Ok(System {
             cell,
             particles,
             params,
             neighbors,
+            forces: Evaluator::default(),
         })
     }
 

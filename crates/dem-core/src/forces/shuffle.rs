@@ -1,4 +1,4 @@
-//! Records of four pairs or disks loaded into SIMD lanes.
+//! Moving bits between records and SIMD lanes, for the force kernel.
 //!
 //! The contact law works on four contacts at once, one per lane of an
 //! `f64x4`. Its inputs sit in records of four `f64` (a disk's
@@ -6,11 +6,14 @@
 //! four records are a 4 × 4 block whose columns are the lanes wanted. With
 //! AVX the block is loaded as four vectors and transposed in registers
 //! (eight shuffles), instead of gathering every field lane by lane (four
-//! loads and three inserts per field); the damped step on `pack20k` is 3–4 %
-//! faster on one and on two threads. The kernel's first pass also moves the
-//! touching pairs of four to the front of a vector ([`compress`]) to store
-//! them compacted. All of this only moves bits, so every build gives the
-//! same numbers.
+//! loads and three inserts per field). The kernel's first pass also moves
+//! the touching pairs of four to the front of a vector ([`compress`]) to
+//! store them compacted.
+//!
+//! ## Invariant
+//! Everything here only moves bits (or, without AVX, does the scalar
+//! operations on whole rows), so every build gives the same numbers; the
+//! tests below compare each build's form with the portable one.
 
 use wide::f64x4;
 

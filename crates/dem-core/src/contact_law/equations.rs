@@ -1,0 +1,246 @@
+//! The contact law's equations, written once.
+//!
+//! Every function here is generic over [`Num`], which is either one contact
+//! ([`Real`], the scalar law of `scalar.rs`) or four contacts in SIMD lanes
+//! (`wide::f64x4`, the force kernel's form in `lanes.rs`). A function is
+//! the IEEE operations of its equation in a fixed order; both forms run the
+//! same operations lane by lane, so they give the same bits, and a change of
+//! the physics is an edit here only. Branches are [`Num::select`]s: the
+//! scalar form picks one value, the lanes form blends.
+//!
+//! Rust never contracts a·b + c into a fused multiply-add by itself, and
+//! nothing here asks for one (which would change the bits).
+
+use std::ops::{Add, BitAnd, Div, Mul, Sub};
+
+use super::params::ContactParams;
+use crate::math::Real;
+
+/// What the equations compute with: one number or four SIMD lanes, with
+/// IEEE arithmetic (no fused multiply-add) and lane-wise comparisons.
+pub(crate) trait Num:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    /// The outcome of a comparison (a `bool`, or a lane mask).
+    type Mask: Copy + BitAnd<Output = Self::Mask>;
+    /// Zero in every lane.
+    const ZERO: Self;
+    /// `x` in every lane.
+    fn splat(x: Real) -> Self;
+    /// |x|.
+    fn abs(self) -> Self;
+    /// max(x, y) as `f64::max` (the other operand when one is NaN).
+    fn max(self, other: Self) -> Self;
+    /// The magnitude of `self` with the sign of `sign`.
+    fn copysign(self, sign: Self) -> Self;
+    /// self < other.
+    fn less_than(self, other: Self) -> Self::Mask;
+    /// self > other.
+    fn greater_than(self, other: Self) -> Self::Mask;
+    /// self ≤ other.
+    fn at_most(self, other: Self) -> Self::Mask;
+    /// `if_true` where `mask` holds, `if_false` elsewhere.
+    fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
+    /// `self` where `keep` holds, `s.atan2(c)` elsewhere (atan2 is computed
+    /// only where needed: it is rare and costly).
+    fn or_atan2(self, keep: Self::Mask, s: Self, c: Self) -> Self;
+}
+
+/// The geometry of a touching pair (see [`super::ContactGeometry`], its
+/// scalar and public form).
+#[derive(Clone, Copy)]
+pub(crate) struct Geometry<T> {
+    /// Unit normal n = r_ij/d.
+    pub(crate) nx: T,
+    pub(crate) ny: T,
+    /// Centre distance d.
+    pub(crate) distance: T,
+    /// Overlap δ = R_i + R_j − d.
+    pub(crate) overlap: T,
+    /// Lever arms ρ_i = R_i − δ/2 and ρ_j = R_j − δ/2.
+    pub(crate) lever_i: T,
+    pub(crate) lever_j: T,
+}
+
+/// The geometry of a pair at separation (r_x, r_y) = r_i − r_j with
+/// distance d = |r|, its inverse 1/d and radii R_i, R_j.
+#[inline(always)]
+pub(crate) fn geometry<T: Num>(
+    rx: T,
+    ry: T,
+    distance: T,
+    inv_distance: T,
+    ri: T,
+    rj: T,
+) -> Geometry<T> {
+    let overlap = (ri + rj) - distance;
+    let half = T::splat(0.5);
+    Geometry {
+        nx: rx * inv_distance,
+        ny: ry * inv_distance,
+        distance,
+        overlap,
+        lever_i: ri - half * overlap,
+        lever_j: rj - half * overlap,
+    }
+}
+
+/// Largest |sin Δφ| for which [`turn_angle`] takes the arcsine series
+/// (with cos Δφ > 0); consecutive evaluations turn a contact far less.
+const SERIES_MAX_SINE: Real = 1e-2;
+
+/// asin s = s + s³/6 + 3s⁵/40 + 5s⁷/112 for |s| < [`SERIES_MAX_SINE`]; the
+/// next term is below 1e-17·s there.
+#[inline(always)]
+fn arcsine_series<T: Num>(s: T) -> T {
+    let s2 = s * s;
+    let tail = T::splat(1.0 / 6.0) + s2 * (T::splat(3.0 / 40.0) + s2 * T::splat(5.0 / 112.0));
+    s * (T::splat(1.0) + s2 * tail)
+}
+
+/// The signed angle from the unit vector a to the unit vector b: the
+/// arcsine series of sin = a × b for the small turns of consecutive
+/// evaluations (no division), atan2 for the rare others.
+#[inline(always)]
+pub(crate) fn turn_angle<T: Num>(ax: T, ay: T, bx: T, by: T) -> T {
+    let s = ax * by - ay * bx;
+    let c = ax * bx + ay * by;
+    let small = c.greater_than(T::ZERO) & s.abs().less_than(T::splat(SERIES_MAX_SINE));
+    arcsine_series(s).or_atan2(small, s, c)
+}
+
+/// The spring increment Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j) of a contact whose
+/// normal turned by `angle` = Δφ while the disks turned by Δθ_i, Δθ_j (see
+/// [`super::spring_increment`]).
+#[inline(always)]
+pub(crate) fn spring_increment<T: Num>(g: &Geometry<T>, angle: T, dthi: T, dthj: T) -> T {
+    g.distance * angle - (g.lever_i * dthi + g.lever_j * dthj)
+}
+
+/// The relative velocities (v_n, v_t) at the contact point of disks with
+/// relative velocity v_ij = (v_x, v_y) and angular velocities ω_i, ω_j:
+/// v_n = v_ij·n, v_t = v_ij·t − (ρ_i ω_i + ρ_j ω_j) with t = (−n_y, n_x),
+/// v_ij·t written v_y n_x − v_x n_y (the same bits as (−v_x n_y) + v_y n_x).
+#[inline(always)]
+pub(crate) fn relative_velocities<T: Num>(g: &Geometry<T>, vx: T, vy: T, wi: T, wj: T) -> (T, T) {
+    let vn = vx * g.nx + vy * g.ny;
+    let vt = (vy * g.nx - vx * g.ny) - (g.lever_i * wi + g.lever_j * wj);
+    (vn, vt)
+}
+
+/// The normal force f_n = k_n δ − γ_n m_eff v_n (positive = repulsive).
+#[inline(always)]
+pub(crate) fn normal_force<T: Num>(p: &ContactParams, overlap: T, vn: T, meff: T) -> T {
+    T::splat(p.kn) * overlap - T::splat(p.gamma_n) * meff * vn
+}
+
+/// The tangential force of a law with friction (k_t > 0, μ > 0): the trial
+/// force f_t = −k_t ξ − γ_t m_eff v_t, capped at μ max(f_n, 0) (Coulomb).
+/// A contact that slides has its spring reset to ξ = −(f_t + γ_t m_eff v_t)/k_t,
+/// written (f_t + γ_t m_eff v_t)/(−k_t), the same bits (division is
+/// sign-symmetric). Returns f_t and whether the contact sticks.
+#[inline(always)]
+pub(crate) fn tangential_force<T: Num>(
+    p: &ContactParams,
+    fn_: T,
+    vt: T,
+    meff: T,
+    xi: &mut T,
+) -> (T, T::Mask) {
+    let kt = p.kt();
+    let damp_t = T::splat(p.gamma_t) * meff * vt;
+    let trial = T::splat(-kt) * *xi - damp_t;
+    let cap = T::splat(p.mu) * fn_.max(T::ZERO);
+    let stick = trial.abs().at_most(cap);
+    let slide = cap.copysign(trial);
+    *xi = T::select(stick, *xi, (slide + damp_t) / T::splat(-kt));
+    (T::select(stick, trial, slide), stick)
+}
+
+/// The force on i, F_ij = f_n n + f_t t with t = (−n_y, n_x), as
+/// (f_n n_x − f_t n_y, f_n n_y + f_t n_x) (the same bits as adding
+/// f_t (−n_y)).
+#[inline(always)]
+pub(crate) fn force_on_i<T: Num>(fn_: T, ft: T, nx: T, ny: T) -> (T, T) {
+    (fn_ * nx - ft * ny, fn_ * ny + ft * nx)
+}
+
+/// What the force kernel knows of a touching pair before the law: the
+/// differences r_ij, v_ij, the distance and its inverse, and the disks'
+/// radii, angular velocities and rotations since the last evaluation.
+#[derive(Clone, Copy)]
+pub(crate) struct PairState<T> {
+    pub(crate) rx: T,
+    pub(crate) ry: T,
+    pub(crate) vx: T,
+    pub(crate) vy: T,
+    pub(crate) distance: T,
+    pub(crate) inv_distance: T,
+    pub(crate) ri: T,
+    pub(crate) rj: T,
+    pub(crate) wi: T,
+    pub(crate) wj: T,
+    pub(crate) dthi: T,
+    pub(crate) dthj: T,
+    /// The normal at the last evaluation.
+    pub(crate) prev_nx: T,
+    pub(crate) prev_ny: T,
+}
+
+/// What the law gives for a touching pair: the new normal, the spring ξ,
+/// f_n, the force on i and the negated torques ρ_i f_t = −T_i and
+/// ρ_j f_t = −T_j.
+#[derive(Clone, Copy)]
+pub(crate) struct ContactResult<T> {
+    pub(crate) nx: T,
+    pub(crate) ny: T,
+    pub(crate) xi: T,
+    pub(crate) fn_: T,
+    pub(crate) fx: T,
+    pub(crate) fy: T,
+    pub(crate) torque_i: T,
+    pub(crate) torque_j: T,
+}
+
+/// The whole law for a touching pair, as the force kernel runs it: the
+/// geometry, the spring increment, the spring `spring(Δξ)` (the stored ξ
+/// plus Δξ for a continuing contact, 0 for a new one: the history is the
+/// kernel's), the relative velocities (with `DAMPED` only; without, the
+/// dashpot terms are those of v = 0 and m_eff = 0), the forces (with
+/// `FRICTION` = `!p.is_frictionless()`; without, f_t = 0 and ξ = 0) and the
+/// torques. `meff` is read only with `DAMPED`.
+#[inline(always)]
+pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool>(
+    p: &ContactParams,
+    s: &PairState<T>,
+    meff: impl FnOnce() -> T,
+    spring: impl FnOnce(T) -> T,
+) -> ContactResult<T> {
+    let g = geometry(s.rx, s.ry, s.distance, s.inv_distance, s.ri, s.rj);
+    let angle = turn_angle(s.prev_nx, s.prev_ny, g.nx, g.ny);
+    let mut xi = spring(spring_increment(&g, angle, s.dthi, s.dthj));
+    let (vn, vt, m) = if DAMPED {
+        let (vn, vt) = relative_velocities(&g, s.vx, s.vy, s.wi, s.wj);
+        (vn, vt, meff())
+    } else {
+        (T::ZERO, T::ZERO, T::ZERO)
+    };
+    let fn_ = normal_force(p, g.overlap, vn, m);
+    let ft = if FRICTION {
+        tangential_force(p, fn_, vt, m, &mut xi).0
+    } else {
+        xi = T::ZERO;
+        T::ZERO
+    };
+    let (fx, fy) = force_on_i(fn_, ft, g.nx, g.ny);
+    ContactResult {
+        nx: g.nx,
+        ny: g.ny,
+        xi,
+        fn_,
+        fx,
+        fy,
+        torque_i: g.lever_i * ft,
+        torque_j: g.lever_j * ft,
+    }
+}

@@ -1,0 +1,244 @@
+//! The contact law for one contact: the public scalar API, built from the
+//! equations of `equations.rs` with [`Real`] as their [`Num`].
+
+use serde::{Deserialize, Serialize};
+
+use super::equations::{self, Num};
+use super::params::ContactParams;
+use crate::math::{Real, Vector, perp};
+
+impl Num for Real {
+    type Mask = bool;
+    const ZERO: Real = 0.0;
+
+    #[inline(always)]
+    fn splat(x: Real) -> Real {
+        x
+    }
+
+    #[inline(always)]
+    fn abs(self) -> Real {
+        Real::abs(self)
+    }
+
+    #[inline(always)]
+    fn max(self, other: Real) -> Real {
+        Real::max(self, other)
+    }
+
+    #[inline(always)]
+    fn copysign(self, sign: Real) -> Real {
+        Real::copysign(self, sign)
+    }
+
+    #[inline(always)]
+    fn less_than(self, other: Real) -> bool {
+        self < other
+    }
+
+    #[inline(always)]
+    fn greater_than(self, other: Real) -> bool {
+        self > other
+    }
+
+    #[inline(always)]
+    fn at_most(self, other: Real) -> bool {
+        self <= other
+    }
+
+    #[inline(always)]
+    fn select(mask: bool, if_true: Real, if_false: Real) -> Real {
+        if mask { if_true } else { if_false }
+    }
+
+    #[inline(always)]
+    fn or_atan2(self, keep: bool, s: Real, c: Real) -> Real {
+        if keep { self } else { s.atan2(c) }
+    }
+}
+
+/// Geometry of one touching pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactGeometry {
+    /// Unit normal n = r_ij/d, from j to i.
+    pub normal: Vector,
+    /// Centre distance d.
+    pub distance: Real,
+    /// Overlap δ = R_i + R_j − d.
+    pub overlap: Real,
+    /// Lever arm ρ_i = R_i − δ/2.
+    pub lever_i: Real,
+    /// Lever arm ρ_j = R_j − δ/2.
+    pub lever_j: Real,
+}
+
+impl ContactGeometry {
+    /// Geometry of a pair with separation `r` (= r_i − r_j) and radii, or
+    /// `None` when the disks do not overlap.
+    #[inline]
+    pub fn new(r: Vector, ri: Real, rj: Real) -> Option<ContactGeometry> {
+        let sum = ri + rj;
+        let d2 = r.length_squared();
+        if d2 >= sum * sum {
+            return None;
+        }
+        let distance = d2.sqrt();
+        Some(ContactGeometry::of(r, distance, 1.0 / distance, ri, rj))
+    }
+
+    /// Geometry from a separation whose length and inverse length are known.
+    #[inline]
+    pub fn from_distance(
+        r: Vector,
+        distance: Real,
+        inv_distance: Real,
+        ri: Real,
+        rj: Real,
+    ) -> Option<ContactGeometry> {
+        if distance >= ri + rj {
+            return None;
+        }
+        Some(ContactGeometry::of(r, distance, inv_distance, ri, rj))
+    }
+
+    /// The geometry of the equations, as the public type.
+    #[inline]
+    fn of(r: Vector, distance: Real, inv_distance: Real, ri: Real, rj: Real) -> ContactGeometry {
+        ContactGeometry::from_equations(&equations::geometry(
+            r.x,
+            r.y,
+            distance,
+            inv_distance,
+            ri,
+            rj,
+        ))
+    }
+
+    #[inline]
+    fn from_equations(g: &equations::Geometry<Real>) -> ContactGeometry {
+        ContactGeometry {
+            normal: Vector::new(g.nx, g.ny),
+            distance: g.distance,
+            overlap: g.overlap,
+            lever_i: g.lever_i,
+            lever_j: g.lever_j,
+        }
+    }
+
+    #[inline]
+    fn to_equations(self) -> equations::Geometry<Real> {
+        equations::Geometry {
+            nx: self.normal.x,
+            ny: self.normal.y,
+            distance: self.distance,
+            overlap: self.overlap,
+            lever_i: self.lever_i,
+            lever_j: self.lever_j,
+        }
+    }
+
+    /// The unit tangent t = ẑ × n.
+    #[inline]
+    pub fn tangent(&self) -> Vector {
+        perp(self.normal)
+    }
+}
+
+/// Forces of one contact.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ContactForce {
+    /// Normal force f_n (positive = repulsive), dashpot included.
+    pub fn_: Real,
+    /// Signed tangential force f_t along t.
+    pub ft: Real,
+    /// Whether the Coulomb cap was hit (the contact slides).
+    pub sliding: bool,
+}
+
+impl ContactForce {
+    /// Force on i, F_ij = f_n n + f_t t.
+    #[inline]
+    pub fn vector(&self, g: &ContactGeometry) -> Vector {
+        let (x, y) = equations::force_on_i(self.fn_, self.ft, g.normal.x, g.normal.y);
+        Vector::new(x, y)
+    }
+}
+
+/// Relative velocities (v_n, v_t) at the contact point.
+#[inline]
+pub fn contact_velocities(g: &ContactGeometry, vij: Vector, wi: Real, wj: Real) -> (Real, Real) {
+    equations::relative_velocities(&g.to_equations(), vij.x, vij.y, wi, wj)
+}
+
+/// The tangential spring increment since the last evaluation, at which the
+/// unit normal was `n_prev`, with rotations Δθ_i, Δθ_j since then:
+///
+/// Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j),
+///
+/// where Δφ is the angle the normal turned through and d = ρ_i + ρ_j the
+/// current distance. To first order d Δφ = t_mid·Δr_ij (the relative
+/// tangential displacement of the contact points); measuring it along the arc
+/// makes the increment exactly zero for a rigid rotation of the pair and for
+/// rolling without slip, where the chord t_mid·Δr_ij would leave an O(Δφ³)
+/// error per step. Small turns take an arcsine series (no division), large
+/// ones atan2.
+///
+/// ```
+/// use dem_core::{ContactGeometry, Vector, spring_increment};
+/// // The normal turned by 0.01 rad; disk i rolled by the matching angle.
+/// let g = ContactGeometry::new(1.9 * Vector::from_angle(0.01), 1.0, 1.0).unwrap();
+/// let xi = spring_increment(&g, Vector::X, 0.0, 0.0);
+/// assert!((xi - 1.9 * 0.01).abs() < 1e-15);
+/// assert!(spring_increment(&g, Vector::X, 1.9 * 0.01 / g.lever_i, 0.0).abs() < 1e-15);
+/// ```
+#[inline]
+pub fn spring_increment(g: &ContactGeometry, n_prev: Vector, dthi: Real, dthj: Real) -> Real {
+    let angle = equations::turn_angle(n_prev.x, n_prev.y, g.normal.x, g.normal.y);
+    equations::spring_increment(&g.to_equations(), angle, dthi, dthj)
+}
+
+/// Evaluates the force law for a touching pair with spring `xi` (updated in
+/// place by the Coulomb cap), relative velocities (v_n, v_t) and effective
+/// mass m_eff.
+///
+/// ```
+/// use dem_core::{ContactGeometry, ContactParams, Vector, contact_force};
+/// let p = ContactParams::default().without_damping();
+/// let g = ContactGeometry::new(Vector::new(1.9, 0.0), 1.0, 1.0).unwrap();
+/// let mut xi = 0.01;
+/// let f = contact_force(&p, &g, 0.0, 0.0, 1.0, &mut xi);
+/// assert!((f.fn_ - 0.1).abs() < 1e-12); // k_n δ
+/// assert!((f.ft + 0.005).abs() < 1e-12); // −k_t ξ, below μ f_n = 0.05
+/// assert!(!f.sliding);
+/// ```
+#[inline]
+pub fn contact_force(
+    p: &ContactParams,
+    g: &ContactGeometry,
+    vn: Real,
+    vt: Real,
+    meff: Real,
+    xi: &mut Real,
+) -> ContactForce {
+    let fn_ = equations::normal_force(p, g.overlap, vn, meff);
+    if p.is_frictionless() {
+        *xi = 0.0;
+        return ContactForce {
+            fn_,
+            ft: 0.0,
+            sliding: false,
+        };
+    }
+    let (ft, stick) = equations::tangential_force(p, fn_, vt, meff, xi);
+    ContactForce {
+        fn_,
+        ft,
+        sliding: !stick,
+    }
+}
+
+/// Effective mass m_i m_j/(m_i + m_j).
+#[inline]
+pub fn effective_mass(mi: Real, mj: Real) -> Real {
+    mi * mj / (mi + mj)
+}
