@@ -67,17 +67,17 @@ pub struct FireParams {
     /// Iteration budget. Default 1 000 000.
     pub max_iterations: usize,
     /// The inertia of FIRE's dynamics and its Δt_max rule. Default
-    /// [`FireInertia::STIFFNESS`] (10–27 % fewer iterations than the
-    /// disks' own masses over whole protocols).
+    /// [`FireInertia::STIFFNESS`] (fewer iterations than the disks' own
+    /// masses over whole protocols; docs/performance.md).
     pub inertia: FireInertia,
     /// Δt_start = ratio · Δt_max. Default 0.2.
     pub dt_start_ratio: Real,
     /// Δt_min = ratio · Δt_max. Default 0.02.
     pub dt_min_ratio: Real,
     /// N_delay: steps with P > 0 before Δt may grow and α shrink. Default 1
-    /// (FIRE 2.0's 20 cost 3–10 % more iterations per quasi-static step at
-    /// 2 000 and 20 000 disks: FIRE restarts 4–8 times per step and each
-    /// restart waited N_delay steps at a reduced Δt).
+    /// (FIRE 2.0's 20 cost more iterations per quasi-static step: FIRE
+    /// restarts several times per step and each restart waited N_delay
+    /// steps at a reduced Δt; docs/performance.md).
     pub n_delay: usize,
     /// Δt growth factor f_inc. Default 1.1.
     pub f_inc: Real,
@@ -85,8 +85,8 @@ pub struct FireParams {
     /// cause of a restart below the stability edge; 0.5 cost a few
     /// iterations per restart).
     pub f_dec: Real,
-    /// α_start. Default 0.2 (with the stiffness-scaled inertia; 0.25 and
-    /// 0.3 cost 5–20 % more iterations).
+    /// α_start. Default 0.2 (with the stiffness-scaled inertia, larger
+    /// values cost more iterations; docs/performance.md).
     pub alpha_start: Real,
     /// α shrink factor f_α. Default 0.99.
     pub f_alpha: Real,
@@ -231,9 +231,8 @@ pub struct FireState {
     /// The absolute force floor in use ([`crate::effective_floor`]).
     pub force_floor: Real,
     /// The sums of the next iteration at the current state, computed in the
-    /// residuals' pass: Σ(F·v + Tω), Σ|v|², Σ|F|², Σω², ΣT², Σ(m|v|² + Iω²),
-    /// Σ(|F|²/m + T²/I), with FIRE's masses m and I ([`FireState::mass`]).
-    pub sums: [Real; 7],
+    /// residuals' pass.
+    pub sums: FireSums,
     /// The masses FIRE integrates with, per disk ([`FireInertia::masses`]).
     pub mass: Vec<Real>,
     /// The moments of inertia FIRE integrates with, per disk.
@@ -242,6 +241,90 @@ pub struct FireState {
     pub masses_contacts: usize,
     /// The iteration after which the masses were taken (0: at the start).
     pub masses_iteration: usize,
+}
+
+/// The sums over the disks that a FIRE iteration starts from, taken at the
+/// current state in the pass that measures the residuals (in a fixed order,
+/// so the same bits on any pool); m and I are FIRE's masses
+/// ([`FireState::mass`], [`FireState::inertia`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct FireSums {
+    /// The power P = Σ (F·v + T ω): downhill while positive.
+    pub power: Real,
+    /// Σ |v|².
+    pub velocity_sq: Real,
+    /// Σ |F|².
+    pub force_sq: Real,
+    /// Σ ω².
+    pub omega_sq: Real,
+    /// Σ T².
+    pub torque_sq: Real,
+    /// Σ (m |v|² + I ω²), the velocity in the mass metric.
+    pub weighted_velocity_sq: Real,
+    /// Σ (|F|²/m + T²/I), the force in the mass metric.
+    pub weighted_force_sq: Real,
+}
+
+impl FireSums {
+    /// Number of sums.
+    const COUNT: usize = 7;
+
+    /// The terms of disk `i` (force `f`, torque `t`, velocity `v`, angular
+    /// velocity `w`, FIRE's mass `m` and inertia `inr`), in the order of
+    /// [`FireSums::from_totals`].
+    #[inline(always)]
+    fn terms(f: Vector, t: Real, v: Vector, w: Real, m: Real, inr: Real) -> [Real; Self::COUNT] {
+        [
+            f.dot(v) + t * w,
+            v.length_squared(),
+            f.length_squared(),
+            w * w,
+            t * t,
+            m * v.length_squared() + inr * w * w,
+            f.length_squared() / m + t * t / inr,
+        ]
+    }
+
+    /// The sums of the terms of [`FireSums::terms`], named.
+    fn from_totals(
+        [
+            power,
+            velocity_sq,
+            force_sq,
+            omega_sq,
+            torque_sq,
+            weighted_velocity_sq,
+            weighted_force_sq,
+        ]: [Real; Self::COUNT],
+    ) -> FireSums {
+        FireSums {
+            power,
+            velocity_sq,
+            force_sq,
+            omega_sq,
+            torque_sq,
+            weighted_velocity_sq,
+            weighted_force_sq,
+        }
+    }
+}
+
+/// The velocity mixing of one FIRE step: v ← keep v + force_gain F (or F/m
+/// in the mass metric), ω ← keep ω + torque_gain T (or T/I).
+#[derive(Debug, Clone, Copy)]
+struct MixCoefficients {
+    keep: Real,
+    force_gain: Real,
+    torque_gain: Real,
+}
+
+impl MixCoefficients {
+    /// No mixing (the step after a restart).
+    const NONE: MixCoefficients = MixCoefficients {
+        keep: 1.0,
+        force_gain: 0.0,
+        torque_gain: 0.0,
+    };
 }
 
 /// The FIRE 2.0 relaxer, shaped like an argmin solver:
@@ -256,7 +339,7 @@ pub struct Fire {
 /// The residuals of the forces just evaluated and FIRE's sums for the next
 /// iteration with masses `m` and moments of inertia `inr`, in one pass over
 /// the disks.
-fn measure(sys: &System, totals: &ForceTotals, m: &[Real], inr: &[Real]) -> (Residuals, [Real; 7]) {
+fn measure(sys: &System, totals: &ForceTotals, m: &[Real], inr: &[Real]) -> (Residuals, FireSums) {
     let q = sys.particles();
     let (f, t, v, w) = (
         q.forces(),
@@ -267,19 +350,14 @@ fn measure(sys: &System, totals: &ForceTotals, m: &[Real], inr: &[Real]) -> (Res
     let residual_terms = crate::criterion::maxima_terms(q);
     let (sums, maxima) = fixed_order_sum_max(q.len(), |i| {
         (
-            [
-                f[i].dot(v[i]) + t[i] * w[i],
-                v[i].length_squared(),
-                f[i].length_squared(),
-                w[i] * w[i],
-                t[i] * t[i],
-                m[i] * v[i].length_squared() + inr[i] * w[i] * w[i],
-                f[i].length_squared() / m[i] + t[i] * t[i] / inr[i],
-            ],
+            FireSums::terms(f[i], t[i], v[i], w[i], m[i], inr[i]),
             residual_terms(i),
         )
     });
-    (Residuals::from_squared_maxima(totals, maxima), sums)
+    (
+        Residuals::from_squared_maxima(totals, maxima),
+        FireSums::from_totals(sums),
+    )
 }
 
 impl Fire {
@@ -328,6 +406,11 @@ impl Fire {
     /// previous iteration on the same, otherwise unmodified system: it
     /// carries the sums FIRE measured there with the residuals (a system of
     /// another size is [`RelaxError::StateMismatch`]).
+    ///
+    /// The steps, in order: the power test (Δt and α grow while downhill, a
+    /// restart stops the disks otherwise), the kick with velocity mixing,
+    /// the drift limited to `max_step` and the new forces, the masses
+    /// retaken if the contacts changed, and the sums of the next iteration.
     pub fn next_iter(&self, sys: &mut System, state: &mut FireState) -> Result<(), RelaxError> {
         if state.mass.len() != sys.particles().len() {
             return Err(RelaxError::StateMismatch {
@@ -335,46 +418,72 @@ impl Fire {
                 system_disks: sys.particles().len(),
             });
         }
-        let p = &self.params;
-        let mass_weighted = p.mixing == Mixing::MassWeighted;
-        let [power, v2, f2, w2, t2, mv2, fm2] = state.sums;
-        let mix = power > 0.0;
-        if mix {
-            state.n_positive += 1;
-            state.n_negative = 0;
-            if state.n_positive > p.n_delay {
-                state.dt = (state.dt * p.f_inc).min(state.dt_max);
-                state.alpha *= p.f_alpha;
-            }
+        let downhill = state.sums.power > 0.0;
+        let mix = if downhill {
+            self.speed_up(state);
+            self.mix_coefficients(state)
         } else {
-            state.n_positive = 0;
-            state.n_negative += 1;
-            state.restarts += 1;
-            if state.n_negative > p.max_uphill {
-                return Err(RelaxError::Stuck {
-                    uphill: state.n_negative,
-                    report: self.report(sys, state, StopReason::Stuck),
-                });
-            }
-            if !(p.initial_delay && state.iteration < p.n_delay) {
-                state.alpha = p.alpha_start;
-                if state.dt * p.f_dec >= state.dt_min {
-                    state.dt *= p.f_dec;
-                }
-            }
-            let back = 0.5 * state.dt;
-            let q = sys.particles_mut().view_mut();
-            for i in 0..q.pos.len() {
-                if p.half_step_back {
-                    q.pos[i] -= back * q.vel[i];
-                    q.theta[i] -= back * q.omega[i];
-                }
-                q.vel[i] = Vector::ZERO;
-                q.omega[i] = 0.0;
+            self.restart(sys, state)?;
+            MixCoefficients::NONE
+        };
+        let vmax = self.kick_and_mix(sys, state, mix);
+        let dt = self.limited_step(state.dt, vmax);
+        // The drift runs inside the packing pass of the evaluation.
+        let totals = sys.drift_and_compute_forces(dt, Dashpots::Off)?;
+        state.iteration += 1;
+        self.refresh_masses(sys, state, &totals);
+        (state.residuals, state.sums) = measure(sys, &totals, &state.mass, &state.inertia);
+        Ok(())
+    }
+
+    /// A downhill step (P > 0): after N_delay of them in a row Δt grows
+    /// towards Δt_max and α shrinks.
+    fn speed_up(&self, state: &mut FireState) {
+        let p = &self.params;
+        state.n_positive += 1;
+        state.n_negative = 0;
+        if state.n_positive > p.n_delay {
+            state.dt = (state.dt * p.f_inc).min(state.dt_max);
+            state.alpha *= p.f_alpha;
+        }
+    }
+
+    /// An uphill step (P ≤ 0): a restart, which resets α and shrinks Δt
+    /// (not during the initial delay), optionally steps half back, and stops
+    /// every disk. Too many uphill steps in a row are [`RelaxError::Stuck`].
+    fn restart(&self, sys: &mut System, state: &mut FireState) -> Result<(), RelaxError> {
+        let p = &self.params;
+        state.n_positive = 0;
+        state.n_negative += 1;
+        state.restarts += 1;
+        if state.n_negative > p.max_uphill {
+            return Err(RelaxError::Stuck {
+                uphill: state.n_negative,
+                report: self.report(sys, state, StopReason::Stuck),
+            });
+        }
+        if !(p.initial_delay && state.iteration < p.n_delay) {
+            state.alpha = p.alpha_start;
+            if state.dt * p.f_dec >= state.dt_min {
+                state.dt *= p.f_dec;
             }
         }
-        let dt = state.dt;
-        // Mixing v ← c₁ v + c_v F (or F/m), ω ← c₁ ω + c_ω T (or T/I).
+        let back = 0.5 * state.dt;
+        let q = sys.particles_mut().view_mut();
+        for i in 0..q.pos.len() {
+            if p.half_step_back {
+                q.pos[i] -= back * q.vel[i];
+                q.theta[i] -= back * q.omega[i];
+            }
+            q.vel[i] = Vector::ZERO;
+            q.omega[i] = 0.0;
+        }
+        Ok(())
+    }
+
+    /// The mixing of a downhill step with the current α, in the metric of
+    /// [`FireParams::mixing`].
+    fn mix_coefficients(&self, state: &FireState) -> MixCoefficients {
         let ratio = |num: Real, den: Real| {
             if den > 1e-300 {
                 (num / den).sqrt()
@@ -382,27 +491,43 @@ impl Fire {
                 0.0
             }
         };
-        let (c1, cv, cw) = if mix {
-            let a = state.alpha;
-            match p.mixing {
-                Mixing::Plain => {
-                    let r = ratio(v2 + w2, f2 + t2);
-                    (1.0 - a, a * r, a * r)
-                }
-                Mixing::MassWeighted => {
-                    let r = ratio(mv2, fm2);
-                    (1.0 - a, a * r, a * r)
-                }
-                Mixing::Separate => (1.0 - a, a * ratio(v2, f2), a * ratio(w2, t2)),
+        let s = &state.sums;
+        let a = state.alpha;
+        let (force_gain, torque_gain) = match self.params.mixing {
+            Mixing::Plain => {
+                let r = ratio(s.velocity_sq + s.omega_sq, s.force_sq + s.torque_sq);
+                (a * r, a * r)
             }
-        } else {
-            (1.0, 0.0, 0.0)
+            Mixing::MassWeighted => {
+                let r = ratio(s.weighted_velocity_sq, s.weighted_force_sq);
+                (a * r, a * r)
+            }
+            Mixing::Separate => (
+                a * ratio(s.velocity_sq, s.force_sq),
+                a * ratio(s.omega_sq, s.torque_sq),
+            ),
         };
+        MixCoefficients {
+            keep: 1.0 - a,
+            force_gain,
+            torque_gain,
+        }
+    }
+
+    /// The kick v ← v + Δt F/m, ω ← ω + Δt T/I with the mixing `mix`,
+    /// element-wise (deterministic in parallel); returns the largest
+    /// contact-point speed |v| + R |ω|, from the same pass.
+    fn kick_and_mix(&self, sys: &mut System, state: &FireState, mix: MixCoefficients) -> Real {
+        let dt = state.dt;
+        let mass_weighted = self.params.mixing == Mixing::MassWeighted;
+        let MixCoefficients {
+            keep: c1,
+            force_gain: cv,
+            torque_gain: cw,
+        } = mix;
         let q = sys.particles_mut().view_mut();
         let (force, torque, radius) = (q.force, q.torque, q.radius);
         let (mass, inertia) = (&state.mass[..], &state.inertia[..]);
-        // Kick and mix, element-wise (deterministic in parallel); the largest
-        // contact-point speed comes out of the same pass.
         let kick = |c: usize, vel: &mut [Vector], omega: &mut [Real]| {
             let mut vmax: Real = 0.0;
             for (k, (v, w)) in vel.iter_mut().zip(omega.iter_mut()).enumerate() {
@@ -423,7 +548,7 @@ impl Fire {
             }
             vmax
         };
-        let vmax = if parallel(q.pos.len()) {
+        if parallel(q.pos.len()) {
             q.vel
                 .par_chunks_mut(PASS_CHUNK)
                 .zip(q.omega.par_chunks_mut(PASS_CHUNK))
@@ -437,19 +562,26 @@ impl Fire {
                 .enumerate()
                 .map(|(c, (v, w))| kick(c, v, w))
                 .fold(0.0, Real::max)
-        };
-        let dtx = if vmax * dt > p.max_step {
-            p.max_step / vmax
+        }
+    }
+
+    /// The drift's time step: Δt, shortened so that no contact point moves
+    /// by more than `max_step` at the largest contact-point speed `vmax`.
+    fn limited_step(&self, dt: Real, vmax: Real) -> Real {
+        let max_step = self.params.max_step;
+        if vmax * dt > max_step {
+            max_step / vmax
         } else {
             dt
-        };
-        // The drift runs inside the packing pass of the evaluation.
-        let totals = sys.drift_and_compute_forces(dtx, Dashpots::Off)?;
-        // Stiffness-scaled masses follow the contacts (a disk that gained
-        // springs must not stay light for them), at most every
-        // MASS_REFRESH_INTERVAL iterations (taking them costs a pass over the
-        // list, and the contact count flickers).
-        state.iteration += 1;
+        }
+    }
+
+    /// Retakes the stiffness-scaled masses when the contacts changed: a disk
+    /// that gained springs must not stay light for them. At most every
+    /// [`MASS_REFRESH_INTERVAL`] iterations: taking them costs a pass over
+    /// the list, and the contact count flickers.
+    fn refresh_masses(&self, sys: &System, state: &mut FireState, totals: &ForceTotals) {
+        let p = &self.params;
         if matches!(p.inertia, FireInertia::Stiffness { .. })
             && totals.contacts != state.masses_contacts
             && state.iteration >= state.masses_iteration + MASS_REFRESH_INTERVAL
@@ -457,8 +589,6 @@ impl Fire {
             (state.mass, state.inertia) = p.inertia.masses(sys);
             (state.masses_contacts, state.masses_iteration) = (totals.contacts, state.iteration);
         }
-        (state.residuals, state.sums) = measure(sys, &totals, &state.mass, &state.inertia);
-        Ok(())
     }
 
     fn report(&self, sys: &System, state: &FireState, reason: StopReason) -> RelaxReport {

@@ -20,10 +20,9 @@
 //! [`MASS_REFRESH_INTERVAL`] iterations, so a disk that gains contacts does
 //! not stay too light for its springs.
 //!
-//! Measured (docs/performance.md, "FIRE: what was measured"): 10–27 %
-//! fewer iterations than with the disks' own masses over whole compression
-//! and shear protocols of 10 000 and 20 000 disks; 4–11 % fewer on the
-//! relax bench's steps, whose slowest got 15 % shorter.
+//! It takes fewer iterations than the disks' own masses over whole
+//! compression and shear protocols (docs/performance.md, "FIRE: what was
+//! measured", has the figures).
 
 use dem_core::{Real, System};
 use serde::{Deserialize, Serialize};
