@@ -138,6 +138,29 @@ impl TanhFit {
 /// assert!((fit.gamma0 - 0.005).abs() < 1e-12);
 /// ```
 pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> {
+    check_points(x, y, sigma)?;
+    let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if xmax == 0.0 {
+        return Err(ForcestatError::InvalidParameter {
+            name: "x",
+            value: 0.0,
+            reason: "need some x ≠ 0 to fit a strain scale",
+        });
+    }
+    let model = TanhModel {
+        x,
+        y,
+        wts: match sigma {
+            Some(s) => s.iter().map(|v| 1.0 / v).collect(),
+            None => vec![1.0; x.len()],
+        },
+    };
+    let lm = levenberg_marquardt(&model, starting_point(x, y, xmax));
+    Ok(summarise(&model, &lm, sigma.is_some(), xmax))
+}
+
+/// Equal lengths, finite points, positive finite σ, at least 3 points.
+fn check_points(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<()> {
     if x.len() != y.len() {
         return Err(ForcestatError::LengthMismatch {
             field: "y",
@@ -181,19 +204,12 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             got: x.len(),
         });
     }
-    let wts: Vec<f64> = match sigma {
-        Some(s) => s.iter().map(|v| 1.0 / v).collect(),
-        None => vec![1.0; x.len()],
-    };
-    let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if xmax == 0.0 {
-        return Err(ForcestatError::InvalidParameter {
-            name: "x",
-            value: 0.0,
-            reason: "need some x ≠ 0 to fit a strain scale",
-        });
-    }
-    // Start: m from the largest |y|, γ₀ where |y| first reaches tanh(1) m.
+    Ok(())
+}
+
+/// The start (m, ln γ₀): m from the largest |y|, γ₀ where |y| first
+/// reaches tanh(1) m (or 0.3 of the largest |x|).
+fn starting_point(x: &[f64], y: &[f64], xmax: f64) -> [f64; 2] {
     let (imax, _) = y.iter().enumerate().fold((0, 0.0f64), |(bi, bv), (i, v)| {
         if v.abs() > bv { (i, v.abs()) } else { (bi, bv) }
     });
@@ -204,7 +220,7 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
         .filter(|(_, v)| v.abs() >= 0.76 * m0.abs())
         .map(|(a, _)| a.abs())
         .fold(f64::INFINITY, f64::min);
-    let mut p = [
+    [
         m0,
         if g0.is_finite() && g0 > 0.0 {
             g0
@@ -212,8 +228,21 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             0.3 * xmax
         }
         .ln(),
-    ];
-    let resid = |p: &[f64; 2]| -> (Vec<f64>, Vec<[f64; 2]>) {
+    ]
+}
+
+/// The weighted model y ≈ m tanh(x/γ₀) in the parameters (m, ln γ₀).
+struct TanhModel<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    /// 1/σ per point (1 without σ).
+    wts: Vec<f64>,
+}
+
+impl TanhModel<'_> {
+    /// Weighted residuals and their Jacobian at `p`.
+    fn residuals(&self, p: &[f64; 2]) -> (Vec<f64>, Vec<[f64; 2]>) {
+        let (x, y, wts) = (self.x, self.y, &self.wts);
         let g0 = p[1].exp();
         let mut r = Vec::with_capacity(x.len());
         let mut j = Vec::with_capacity(x.len());
@@ -225,11 +254,29 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             j.push([-wts[i] * th, wts[i] * p[0] * sech2 * t]);
         }
         (r, j)
-    };
-    let ssq = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    }
+}
+
+/// Where Levenberg–Marquardt ended.
+struct LmResult {
+    p: [f64; 2],
+    j: Vec<[f64; 2]>,
+    cost: f64,
+    iterations: usize,
+    converged: bool,
+}
+
+fn sum_of_squares(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum::<f64>()
+}
+
+/// Levenberg–Marquardt from `p` (at most 500 steps, 30 damping increases
+/// per step): converged when the relative step falls below 1e-12 or no
+/// step lowers χ².
+fn levenberg_marquardt(model: &TanhModel<'_>, mut p: [f64; 2]) -> LmResult {
     let mut lambda = 1e-3;
-    let (mut r, mut j) = resid(&p);
-    let mut cost = ssq(&r);
+    let (mut r, mut j) = model.residuals(&p);
+    let mut cost = sum_of_squares(&r);
     let mut iterations = 0;
     let mut converged = false;
     for it in 0..500 {
@@ -260,8 +307,8 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
                 -(-m[1][0] * g[0] + m[0][0] * g[1]) / det,
             ];
             let trial = [p[0] + step[0], p[1] + step[1]];
-            let (rt, jt) = resid(&trial);
-            let ct = ssq(&rt);
+            let (rt, jt) = model.residuals(&trial);
+            let ct = sum_of_squares(&rt);
             if ct.is_finite() && ct <= cost {
                 let rel = (step[0] / (p[0].abs() + 1e-300)).abs().max(step[1].abs());
                 p = trial;
@@ -282,20 +329,28 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             break;
         }
     }
+    LmResult {
+        p,
+        j,
+        cost,
+        iterations,
+        converged,
+    }
+}
+
+/// The fit with its covariance (scaled by χ²/dof without σ) and goodness.
+fn summarise(model: &TanhModel<'_>, lm: &LmResult, weighted: bool, xmax: f64) -> TanhFit {
+    let (x, y, p, cost) = (model.x, model.y, lm.p, lm.cost);
     let dof = x.len() - 2;
     let mut jtj = vec![vec![0.0; 2]; 2];
-    for ji in &j {
+    for ji in &lm.j {
         for k in 0..2 {
             for l in 0..2 {
                 jtj[k][l] += ji[k] * ji[l];
             }
         }
     }
-    let scale = if sigma.is_some() {
-        1.0
-    } else {
-        cost / dof as f64
-    };
+    let scale = if weighted { 1.0 } else { cost / dof as f64 };
     let cov = invert(&jtj).unwrap_or_else(|| vec![vec![f64::NAN; 2]; 2]);
     let g0 = p[1].exp();
     let m_err = (cov[0][0] * scale).sqrt();
@@ -307,7 +362,7 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
         .sum::<f64>()
         / x.len() as f64)
         .sqrt();
-    Ok(TanhFit {
+    TanhFit {
         m: p[0],
         gamma0: g0,
         rate: 1.0 / g0,
@@ -318,8 +373,8 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
         dof,
         chi2_per_dof: cost / dof as f64,
         residual_rms: rms,
-        iterations,
-        converged,
+        iterations: lm.iterations,
+        converged: lm.converged,
         x_first: x
             .iter()
             .map(|v| v.abs())
@@ -327,7 +382,7 @@ pub fn fit_tanh(x: &[f64], y: &[f64], sigma: Option<&[f64]>) -> Result<TanhFit> 
             .fold(f64::INFINITY, f64::min),
         x_last: xmax,
         saturated_points: x.iter().filter(|v| v.abs() >= g0).count(),
-    })
+    }
 }
 
 #[cfg(test)]
