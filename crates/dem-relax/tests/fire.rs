@@ -253,7 +253,9 @@ fn overlaps_at_the_rounding_level_count_as_relaxed() {
     let floor = dem_relax::effective_floor(&sys, 1e-14);
     assert!((floor - 32.0 * f64::EPSILON * 400.0).abs() < 1e-25);
     let r = Fire::default().relax(&mut sys).unwrap();
-    assert_eq!((r.reason, r.iterations), (StopReason::Converged, 0));
+    // Relaxed by the floor, and reported as such: the relative residual
+    // (max|F|/⟨f_n⟩ = 1) is far above the tolerance.
+    assert_eq!((r.reason, r.iterations), (StopReason::ForceFloor, 0));
     // A real overlap is not mistaken for rounding.
     let p = Particles::new(vec![c, c + Vector::new(2.0 - 1e-6, 0.0)], vec![1.0, 1.0]).unwrap();
     let mut sys = System::new(
