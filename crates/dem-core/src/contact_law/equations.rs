@@ -5,8 +5,9 @@
 //! (`wide::f64x4`, the force kernel's form in `lanes.rs`). A function is
 //! the IEEE operations of its equation in a fixed order; both forms run the
 //! same operations lane by lane, so they give the same bits, and a change of
-//! the physics is an edit here only. Branches are [`Num::select`]s: the
-//! scalar form picks one value, the lanes form blends.
+//! the physics is an edit here only. Branches are [`Num::select_or`]s: the
+//! scalar form branches (computing only the side it takes), the lanes form
+//! computes both sides and blends.
 //!
 //! Rust never contracts a·b + c into a fused multiply-add by itself, and
 //! nothing here asks for one (which would change the bits).
@@ -39,8 +40,10 @@ pub(crate) trait Num:
     fn greater_than(self, other: Self) -> Self::Mask;
     /// self ≤ other.
     fn at_most(self, other: Self) -> Self::Mask;
-    /// `if_true` where `mask` holds, `if_false` elsewhere.
-    fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
+    /// `if_true` where `mask` holds, `if_false()` elsewhere; the scalar
+    /// form computes `if_false()` only when it is taken (a branch), the
+    /// lanes form always (a blend).
+    fn select_or(mask: Self::Mask, if_true: Self, if_false: impl FnOnce() -> Self) -> Self;
     /// `self` where `keep` holds, `s.atan2(c)` elsewhere (atan2 is computed
     /// only where needed: it is rare and costly).
     fn or_atan2(self, keep: Self::Mask, s: Self, c: Self) -> Self;
@@ -105,8 +108,9 @@ fn arcsine_series<T: Num>(s: T) -> T {
 pub(crate) fn turn_angle<T: Num>(ax: T, ay: T, bx: T, by: T) -> T {
     let s = ax * by - ay * bx;
     let c = ax * bx + ay * by;
+    let series = arcsine_series(s);
     let small = c.greater_than(T::ZERO) & s.abs().less_than(T::splat(SERIES_MAX_SINE));
-    arcsine_series(s).or_atan2(small, s, c)
+    series.or_atan2(small, s, c)
 }
 
 /// The spring increment Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j) of a contact whose
@@ -152,9 +156,10 @@ pub(crate) fn tangential_force<T: Num>(
     let trial = T::splat(-kt) * *xi - damp_t;
     let cap = T::splat(p.mu) * fn_.max(T::ZERO);
     let stick = trial.abs().at_most(cap);
-    let slide = cap.copysign(trial);
-    *xi = T::select(stick, *xi, (slide + damp_t) / T::splat(-kt));
-    (T::select(stick, trial, slide), stick)
+    let ft = T::select_or(stick, trial, || cap.copysign(trial));
+    // Where the contact slides f_t is the capped force.
+    *xi = T::select_or(stick, *xi, || (ft + damp_t) / T::splat(-kt));
+    (ft, stick)
 }
 
 /// The force on i, F_ij = f_n n + f_t t with t = (−n_y, n_x), as
@@ -165,26 +170,16 @@ pub(crate) fn force_on_i<T: Num>(fn_: T, ft: T, nx: T, ny: T) -> (T, T) {
     (fn_ * nx - ft * ny, fn_ * ny + ft * nx)
 }
 
-/// What the force kernel knows of a touching pair before the law: the
-/// differences r_ij, v_ij, the distance and its inverse, and the disks'
-/// radii, angular velocities and rotations since the last evaluation.
+/// How the disks of a touching pair move: the relative velocity v_ij, the
+/// angular velocities, and the rotations since the last evaluation.
 #[derive(Clone, Copy)]
-pub(crate) struct PairState<T> {
-    pub(crate) rx: T,
-    pub(crate) ry: T,
+pub(crate) struct PairMotion<T> {
     pub(crate) vx: T,
     pub(crate) vy: T,
-    pub(crate) distance: T,
-    pub(crate) inv_distance: T,
-    pub(crate) ri: T,
-    pub(crate) rj: T,
     pub(crate) wi: T,
     pub(crate) wj: T,
     pub(crate) dthi: T,
     pub(crate) dthj: T,
-    /// The normal at the last evaluation.
-    pub(crate) prev_nx: T,
-    pub(crate) prev_ny: T,
 }
 
 /// What the law gives for a touching pair: the new normal, the spring ξ,
@@ -202,25 +197,28 @@ pub(crate) struct ContactResult<T> {
     pub(crate) torque_j: T,
 }
 
-/// The whole law for a touching pair, as the force kernel runs it: the
-/// geometry, the spring increment, the spring `spring(Δξ)` (the stored ξ
-/// plus Δξ for a continuing contact, 0 for a new one: the history is the
-/// kernel's), the relative velocities (with `DAMPED` only; without, the
-/// dashpot terms are those of v = 0 and m_eff = 0), the forces (with
-/// `FRICTION` = `!p.is_frictionless()`; without, f_t = 0 and ξ = 0) and the
-/// torques. `meff` is read only with `DAMPED`.
+/// The whole law for a touching pair of geometry `g` (see [`geometry`]),
+/// as the force kernel runs it: the spring increment from the normal
+/// (`prev_nx`, `prev_ny`) of the last evaluation and the rotations, the
+/// spring `spring(Δξ)` (the stored ξ plus Δξ for a continuing contact, 0
+/// for a new one: the history is the kernel's), the relative velocities
+/// (with `DAMPED` only; without, the dashpot terms are those of v = 0 and
+/// m_eff = 0), the forces (with `FRICTION` = `!p.is_frictionless()`;
+/// without, f_t = 0 and ξ = 0) and the torques. `meff` is called only with
+/// `DAMPED`.
 #[inline(always)]
 pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool>(
     p: &ContactParams,
-    s: &PairState<T>,
-    meff: impl FnOnce() -> T,
+    g: &Geometry<T>,
+    motion: &PairMotion<T>,
+    (prev_nx, prev_ny): (T, T),
     spring: impl FnOnce(T) -> T,
+    meff: impl FnOnce() -> T,
 ) -> ContactResult<T> {
-    let g = geometry(s.rx, s.ry, s.distance, s.inv_distance, s.ri, s.rj);
-    let angle = turn_angle(s.prev_nx, s.prev_ny, g.nx, g.ny);
-    let mut xi = spring(spring_increment(&g, angle, s.dthi, s.dthj));
+    let angle = turn_angle(prev_nx, prev_ny, g.nx, g.ny);
+    let mut xi = spring(spring_increment(g, angle, motion.dthi, motion.dthj));
     let (vn, vt, m) = if DAMPED {
-        let (vn, vt) = relative_velocities(&g, s.vx, s.vy, s.wi, s.wj);
+        let (vn, vt) = relative_velocities(g, motion.vx, motion.vy, motion.wi, motion.wj);
         (vn, vt, meff())
     } else {
         (T::ZERO, T::ZERO, T::ZERO)

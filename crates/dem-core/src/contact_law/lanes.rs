@@ -50,8 +50,8 @@ impl Num for f64x4 {
     }
 
     #[inline(always)]
-    fn select(mask: f64x4, if_true: f64x4, if_false: f64x4) -> f64x4 {
-        mask.blend(if_true, if_false)
+    fn select_or(mask: f64x4, if_true: f64x4, if_false: impl FnOnce() -> f64x4) -> f64x4 {
+        mask.blend(if_true, if_false())
     }
 
     /// The lanes outside `keep` one by one (the large turns atan2 is for

@@ -40,7 +40,7 @@ mod lanes;
 mod params;
 mod scalar;
 
-pub(crate) use equations::{ContactResult, PairState, touching_pair};
+pub(crate) use equations::{ContactResult, PairMotion, geometry, touching_pair};
 pub use params::ContactParams;
 pub use scalar::{
     ContactForce, ContactGeometry, contact_force, contact_velocities, effective_mass,

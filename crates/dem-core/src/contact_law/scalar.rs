@@ -47,8 +47,8 @@ impl Num for Real {
     }
 
     #[inline(always)]
-    fn select(mask: bool, if_true: Real, if_false: Real) -> Real {
-        if mask { if_true } else { if_false }
+    fn select_or(mask: bool, if_true: Real, if_false: impl FnOnce() -> Real) -> Real {
+        if mask { if_true } else { if_false() }
     }
 
     #[inline(always)]

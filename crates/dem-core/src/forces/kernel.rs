@@ -11,7 +11,9 @@
 //! 2. the contact law on the touching pairs only, four at a time in SIMD
 //!    lanes (`wide::f64x4`, safe code; the four disk and pair records loaded
 //!    as 4 × 4 transposes, see `shuffle`), square roots and divisions
-//!    included.
+//!    included; those are taken one group of four ahead, so that their
+//!    latency overlaps the law of the group before (which of the two the
+//!    compiler schedules first otherwise depends on details of the code).
 //!
 //! In both passes the last pairs of a sub-chunk (fewer than four) are taken
 //! one by one. The law itself is `contact_law::touching_pair`, the same
@@ -30,7 +32,7 @@ use wide::{CmpLt, f64x4};
 
 use super::pack::PackedDisk;
 use super::shuffle::{compress, compress_lanes, select_signed, transpose};
-use crate::contact_law::{ContactParams, ContactResult, PairState, touching_pair};
+use crate::contact_law::{ContactParams, ContactResult, PairMotion, geometry, touching_pair};
 use crate::math::{Real, Vector};
 use crate::pair_list::PairRecord;
 
@@ -87,8 +89,9 @@ pub(crate) struct CrossResult {
 struct Compacted {
     /// Slots of the touching pairs.
     touching: [u32; SUB],
-    /// |r|² of the touching pairs.
-    touching_d2: [Real; SUB],
+    /// |r|² of the touching pairs (and [`LANES`] spare entries, which pass 2
+    /// reads one group of four ahead of the last).
+    touching_d2: [Real; SUB + LANES],
     /// Slots of the pairs whose disks are apart.
     apart: [u32; SUB],
 }
@@ -97,7 +100,7 @@ impl Compacted {
     fn new() -> Compacted {
         Compacted {
             touching: [0; SUB],
-            touching_d2: [0.0; SUB],
+            touching_d2: [0.0; SUB + LANES],
             apart: [0; SUB],
         }
     }
@@ -131,13 +134,15 @@ struct LaneOut {
 }
 
 /// The contact law for the [`LANES`] compacted touching pairs
-/// `t..t + LANES` of `s`, one per lane: the disks' and the pairs' records
+/// `t..t + LANES` of `s`, one per lane, whose distances and inverse
+/// distances are given ([`distances`]): the disks' and the pairs' records
 /// are loaded as 4 × 4 transposes and handed to `contact_law::touching_pair`.
 #[inline(always)]
 fn touching_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     p: &ContactParams,
     s: &Compacted,
     t: usize,
+    (distance, inv_distance): (f64x4, f64x4),
     sub: &[PairRecord],
     meff: &[Real],
     d: &[PackedDisk],
@@ -150,36 +155,30 @@ fn touching_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     let slots: [&PairRecord; LANES] = std::array::from_fn(|l| &sub[s.touching[t + l] as usize]);
     let bi: [&PackedDisk; LANES] = std::array::from_fn(|l| &d[slots[l].i as usize]);
     let bj: [&PackedDisk; LANES] = std::array::from_fn(|l| &d[slots[l].j() as usize]);
-    let distance = f64x4::new(std::array::from_fn(|l| s.touching_d2[t + l])).sqrt();
     // The separation and the radii are recomputed from the disks (as in
     // pass 1) rather than kept in the scratch.
     let [rx, ry, vx, vy] = differences::<OFFSET>(bi, bj, |l| off[s.touching[t + l] as usize]);
     let [ri, wi, dthi, _] = transpose(bi.map(|b| b.rotation));
     let [rj, wj, dthj, _] = transpose(bj.map(|b| b.rotation));
+    let g = geometry(rx, ry, distance, inv_distance, ri, rj);
     let [was_touching, prev_nx, prev_ny, xi_prev] = transpose(slots.map(PairRecord::as_lanes));
-    let state = PairState {
-        rx,
-        ry,
+    let motion = PairMotion {
         vx,
         vy,
-        distance,
-        inv_distance: f64x4::ONE / distance,
-        ri,
-        rj,
         wi,
         wj,
         dthi,
         dthj,
-        prev_nx,
-        prev_ny,
     };
     let r: ContactResult<f64x4> = touching_pair::<_, DAMPED, FRICTION>(
         p,
-        &state,
-        || gather(|l| meff[s.touching[t + l] as usize]),
+        &g,
+        &motion,
+        (prev_nx, prev_ny),
         // A continuing contact adds the increment, a new one starts at 0
         // (the touching bit is the sign bit of the record's first lane).
         |inc| select_signed(was_touching, xi_prev + inc),
+        || gather(|l| meff[s.touching[t + l] as usize]),
     );
     let arrays = [r.nx, r.ny, r.xi, r.fn_, r.fx, r.fy, r.torque_i, r.torque_j].map(f64x4::to_array);
     std::array::from_fn(|l| LaneOut {
@@ -190,6 +189,15 @@ fn touching_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
         torque_i: arrays[6][l],
         torque_j: arrays[7][l],
     })
+}
+
+/// The distances |r| = √(|r|²) of the compacted touching pairs `t..t + 4`
+/// of `s` and their inverses 1/|r| (`t` may be the end: the spare entries
+/// give harmless values that are not used).
+#[inline(always)]
+fn distances(s: &Compacted, t: usize) -> (f64x4, f64x4) {
+    let distance = f64x4::new(std::array::from_fn(|l| s.touching_d2[t + l])).sqrt();
+    (distance, f64x4::ONE / distance)
 }
 
 /// Where [`eval_pairs`] puts its results.
@@ -282,28 +290,28 @@ pub(crate) fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET:
             }
         }
         totals.contacts += touching;
-        let mut contact = |k: usize, slot: &mut PairRecord, o: &LaneOut| {
-            slot.set_touching();
-            slot.n_prev = o.normal;
-            slot.xi = o.xi;
-            totals.normal_force_sum += o.fn_;
-            sink.contact(
-                first + k,
-                slot.i as usize,
-                slot.j() as usize,
-                o.force,
-                o.torque_i,
-                o.torque_j,
-            );
-        };
         // Pass 2: the touching pairs four at a time, the rest one by one.
         let quads = touching / LANES * LANES;
+        // The distances and their inverses, the long chain that the law of
+        // four pairs waits for, are taken one group ahead, so that they run
+        // while the group before is evaluated.
+        let mut ahead = distances(&s, 0);
         for t in (0..quads).step_by(LANES) {
-            let out =
-                touching_lanes::<DAMPED, FRICTION, OFFSET>(p, &s, t, sub, &meff[first..], d, off);
+            let now = ahead;
+            ahead = distances(&s, t + LANES);
+            let out = touching_lanes::<DAMPED, FRICTION, OFFSET>(
+                p,
+                &s,
+                t,
+                now,
+                sub,
+                &meff[first..],
+                d,
+                off,
+            );
             for (l, o) in out.iter().enumerate() {
                 let k = s.touching[t + l] as usize;
-                contact(k, &mut sub[k], o);
+                record_contact(&mut sub[k], first + k, o, &mut totals, &mut sink);
             }
         }
         for (&k, &d2) in s.touching[quads..touching]
@@ -311,19 +319,37 @@ pub(crate) fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET:
             .zip(&s.touching_d2[quads..touching])
         {
             let k = k as usize;
-            let o = touching_single::<DAMPED, FRICTION, OFFSET>(
-                p,
-                &sub[k],
-                k,
-                d2,
-                meff[first + k],
-                d,
-                off,
-            );
-            contact(k, &mut sub[k], &o);
+            let meff = if DAMPED { meff[first + k] } else { 0.0 };
+            let o = touching_single::<DAMPED, FRICTION, OFFSET>(p, &sub[k], k, d2, meff, d, off);
+            record_contact(&mut sub[k], first + k, &o, &mut totals, &mut sink);
         }
     }
     totals
+}
+
+/// Stores the law's result `o` for the touching pair `slot` (pair `k` of the
+/// task) as its history, adds its f_n to `totals` and hands its force and
+/// torques to `sink`.
+#[inline(always)]
+fn record_contact(
+    slot: &mut PairRecord,
+    k: usize,
+    o: &LaneOut,
+    totals: &mut ForceTotals,
+    sink: &mut impl Sink,
+) {
+    slot.set_touching();
+    slot.n_prev = o.normal;
+    slot.xi = o.xi;
+    totals.normal_force_sum += o.fn_;
+    sink.contact(
+        k,
+        slot.i as usize,
+        slot.j() as usize,
+        o.force,
+        o.torque_i,
+        o.torque_j,
+    );
 }
 
 /// Pass 1 of [`eval_pairs`] on the sub-chunk `sub` (lattice vectors `off`):
@@ -372,8 +398,8 @@ fn sort_by_touch<const OFFSET: bool>(
 }
 
 /// The contact law for the touching pair `slot` in slot `k` (|r|² = `d2`,
-/// effective mass `meff`), alone: the arithmetic of one lane of
-/// [`touching_lanes`].
+/// effective mass `meff`, read only with `DAMPED`), alone: the arithmetic
+/// of one lane of [`touching_lanes`].
 #[inline(always)]
 fn touching_single<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
     p: &ContactParams,
@@ -388,28 +414,23 @@ fn touching_single<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>
     let (bi, bj) = (&d[slot.i as usize], &d[slot.j() as usize]);
     let r = separation::<OFFSET>(bi, bj, off, k);
     let v = bi.vel() - bj.vel();
-    let state = PairState {
-        rx: r.x,
-        ry: r.y,
+    let g = geometry(r.x, r.y, distance, 1.0 / distance, bi.radius(), bj.radius());
+    let motion = PairMotion {
         vx: v.x,
         vy: v.y,
-        distance,
-        inv_distance: 1.0 / distance,
-        ri: bi.radius(),
-        rj: bj.radius(),
         wi: bi.omega(),
         wj: bj.omega(),
         dthi: bi.dtheta(),
         dthj: bj.dtheta(),
-        prev_nx: slot.n_prev.x,
-        prev_ny: slot.n_prev.y,
     };
     let (touching, xi_prev) = (slot.touching(), slot.xi);
     let o: ContactResult<Real> = touching_pair::<_, DAMPED, FRICTION>(
         p,
-        &state,
-        || meff,
+        &g,
+        &motion,
+        (slot.n_prev.x, slot.n_prev.y),
         |inc| if touching { xi_prev + inc } else { 0.0 },
+        || meff,
     );
     LaneOut {
         normal: Vector::new(o.nx, o.ny),
