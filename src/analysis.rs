@@ -21,7 +21,7 @@ use forcestat::{
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::jamming::is_jammed;
+use crate::jamming::is_jammed_state;
 use dem_core::observables::Stress;
 use dem_relax::StopReason;
 
@@ -457,8 +457,7 @@ pub fn analyse_series(
 ) -> RunAnalysis {
     let p0 = states.first().map_or(f64::NAN, |s| s.pressure);
     for s in &mut states {
-        s.jammed = is_jammed(s.pressure, p0, s.z_without_rattlers)
-            && s.criterion.is_none_or(|c| c == StopReason::Converged);
+        s.jammed = is_jammed_state(s.pressure, p0, s.z_without_rattlers, s.criterion);
     }
     let unjammed_at = states.iter().find(|s| !s.jammed).map(|s| s.gamma);
     let (all, fit_failures) = CrossStateFits::with_failures(&states, f64::INFINITY);

@@ -45,3 +45,26 @@ pub fn is_jammed(pressure: f64, p0: f64, z_without_rattlers: f64) -> bool {
         && pressure >= JAMMED_PRESSURE_FRACTION * p0
         && (z_without_rattlers.is_nan() || z_without_rattlers >= JAMMED_MIN_COORDINATION)
 }
+
+/// Whether a stored state is jammed: [`is_jammed`], and its relaxation met
+/// the relative criterion (`criterion` is `None` for contact data that do
+/// not say; a state at the force floor is never jammed, see the module
+/// docs).
+///
+/// ```
+/// use dem_relax::StopReason;
+/// use softshear::jamming::is_jammed_state;
+/// assert!(is_jammed_state(8e-4, 1e-3, 3.4, Some(StopReason::Converged)));
+/// assert!(is_jammed_state(8e-4, 1e-3, 3.4, None));
+/// assert!(!is_jammed_state(8e-4, 1e-3, 3.4, Some(StopReason::ForceFloor)));
+/// assert!(!is_jammed_state(1e-12, 1e-3, 3.4, Some(StopReason::Converged)));
+/// ```
+pub fn is_jammed_state(
+    pressure: f64,
+    p0: f64,
+    z_without_rattlers: f64,
+    criterion: Option<dem_relax::StopReason>,
+) -> bool {
+    is_jammed(pressure, p0, z_without_rattlers)
+        && criterion.is_none_or(|c| c == dem_relax::StopReason::Converged)
+}

@@ -10,9 +10,9 @@
 
 use dem_box::aspect_from_strain;
 use dem_core::System;
-use dem_relax::{DampedDynamics, Fire, RelaxReport, StopReason};
+use dem_relax::{DampedDynamics, Fire, RelaxReport};
 
-use crate::jamming::is_jammed;
+use crate::jamming::is_jammed_state;
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
 use crate::{Error, OnUnjam, RelaxerChoice, Result, RunConfig, SpringLoading, random_packing};
@@ -94,8 +94,12 @@ fn shear_record(
         iterations: report.map_or(0, |r| r.iterations),
         residual_force: report.map_or(0.0, |r| r.residuals.force),
         residual_torque: report.map_or(0.0, |r| r.residuals.torque),
-        jammed: is_jammed(p, p0.unwrap_or(p), s.coordination.z_without_rattlers)
-            && report.is_none_or(|r| r.reason == StopReason::Converged),
+        jammed: is_jammed_state(
+            p,
+            p0.unwrap_or(p),
+            s.coordination.z_without_rattlers,
+            report.map(|r| r.reason),
+        ),
         criterion: report.map(|r| r.reason),
     }
 }
