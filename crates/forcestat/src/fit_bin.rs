@@ -214,6 +214,22 @@ pub(crate) fn check_sum_finite(quantity: &'static str, values: &[f64]) -> Result
     Ok(())
 }
 
+/// That every force `f` and orientation `alpha` is finite; the first that
+/// is not is an [`ForcestatError::InvalidContact`] naming it.
+pub(crate) fn check_finite_pairs(f: &[f64], alpha: &[f64]) -> Result<()> {
+    for (i, (&v, &a)) in f.iter().zip(alpha).enumerate() {
+        if !v.is_finite() || !a.is_finite() {
+            return Err(ForcestatError::InvalidContact {
+                index: i,
+                field: if v.is_finite() { "alpha" } else { "f" },
+                value: if v.is_finite() { a } else { v },
+                reason: "not finite",
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Fits `f^ν exp(−|(f − b)/(2w)|^δ)/N` to `samples` by unbinned maximum
 /// likelihood (samples `≤ 0` are left out and counted).
 ///
@@ -382,16 +398,7 @@ pub fn fit_angular_bins_slices(
             got: alpha.len(),
         });
     }
-    for (i, (&v, &a)) in f.iter().zip(alpha).enumerate() {
-        if !v.is_finite() || !a.is_finite() {
-            return Err(ForcestatError::InvalidContact {
-                index: i,
-                field: if v.is_finite() { "alpha" } else { "f" },
-                value: if v.is_finite() { a } else { v },
-                reason: "not finite",
-            });
-        }
-    }
+    check_finite_pairs(f, alpha)?;
     check_sum_finite("f", f)?;
     let bins = split_by_bin(f, alpha, &options.binning);
     let b = &options.binning;

@@ -303,16 +303,7 @@ pub fn fit_joint_slices(f: &[f64], alpha: &[f64], options: &JointFitOptions) -> 
         });
     }
     options.alpha_binning.validate()?;
-    for (i, (&v, &a)) in f.iter().zip(alpha).enumerate() {
-        if !v.is_finite() || !a.is_finite() {
-            return Err(ForcestatError::InvalidContact {
-                index: i,
-                field: if v.is_finite() { "alpha" } else { "f" },
-                value: if v.is_finite() { a } else { v },
-                reason: "not finite",
-            });
-        }
-    }
+    crate::fit_bin::check_finite_pairs(f, alpha)?;
     let keep: Vec<usize> = (0..f.len()).filter(|&i| f[i] > 0.0).collect();
     if keep.len() < 100 {
         return Err(ForcestatError::TooFewSamples {
