@@ -3,6 +3,8 @@
 //! it, and compare every output byte for byte with an uninterrupted run.
 //! Resumes alternate between 1 and 2 threads.
 
+mod common;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
@@ -39,23 +41,7 @@ fn command(dir: &Path, threads: usize) -> Command {
 
 /// Every file under `dir` but the lock, by relative path.
 fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(root).unwrap().to_path_buf();
-            if rel == Path::new("run.lock") {
-                continue;
-            }
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
+    common::dir_contents(dir, |rel| rel == Path::new("run.lock"))
 }
 
 /// The kind of a written file: the configuration, the compression

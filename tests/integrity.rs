@@ -3,6 +3,8 @@
 //! aside and recomputed bit for bit, a second process is locked out, and
 //! the states of another configuration are refused.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -27,23 +29,9 @@ fn fresh(name: &str) -> PathBuf {
 
 /// Every file under `dir` but the lock and the quarantine, by relative path.
 fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(root).unwrap().to_path_buf();
-            if rel == Path::new("run.lock") || rel.starts_with("quarantine") {
-                continue;
-            }
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
+    common::dir_contents(dir, |rel| {
+        rel == Path::new("run.lock") || rel.starts_with("quarantine")
+    })
 }
 
 /// An observer that keeps the integrity events.
