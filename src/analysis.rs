@@ -25,7 +25,8 @@ use crate::jamming::is_jammed_state;
 use dem_core::observables::Stress;
 use dem_relax::StopReason;
 
-use crate::{Error, Result, RunDir, Snapshot};
+use crate::store::{RunDir, Snapshot};
+use crate::{Error, Result};
 
 /// Options of the per-state analysis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

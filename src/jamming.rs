@@ -19,7 +19,7 @@
 //! criterion (max|F|/⟨f_n⟩ ≤ tol, [`dem_relax::StopReason::Converged`]): a
 //! state that met only the absolute force floor has forces at the rounding
 //! level of its overlaps, where a relative residual means nothing, and is
-//! counted unjammed ([`crate::ShearRecord::criterion`]).
+//! counted unjammed ([`crate::store::ShearRecord::criterion`]).
 
 /// Smallest pressure of a jammed state, as a fraction of the compressed
 /// state's.

@@ -27,7 +27,7 @@ pub use dem_core;
 pub use dem_relax;
 pub use forcestat;
 
-pub mod analysis;
+mod analysis;
 #[cfg(feature = "cli")]
 pub mod cli;
 mod config;
@@ -40,7 +40,7 @@ pub mod figures;
 pub mod jamming;
 mod packing;
 pub mod paper;
-pub mod protocol;
+mod protocol;
 #[cfg(feature = "figures")]
 pub mod report;
 pub mod store;
@@ -48,8 +48,8 @@ pub mod sweep;
 pub mod tables;
 
 pub use analysis::{
-    AnalysisOptions, RunAnalysis, StateAnalysis, StateContacts, analyse_contacts, analyse_run,
-    analyse_state, contact_set,
+    AnalysisOptions, CrossStateFits, FitFailures, RunAnalysis, SelectedStates, StateAnalysis,
+    StateContacts, analyse_contacts, analyse_run, analyse_series, analyse_state, contact_set,
 };
 pub use config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
@@ -57,18 +57,15 @@ pub use config::{
 };
 pub use error::{Error, Result};
 pub use packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
-pub use protocol::{Control, Observer, Silent, run};
-#[cfg(feature = "figures")]
-pub use report::{ReportFiles, write_report};
+pub use protocol::{Control, Observer, Silent, is_complete, run};
 
 /// Writes what an analysed run produces into `run_dir`: the tables
 /// (`analysis/`), and with the default feature `figures` also the figures
-/// (`figures/`) and `report.md` ([`write_report`]).
+/// (`figures/`) and `report.md` ([`report::write_report`]).
 pub fn write_results(run_dir: &std::path::Path, analysis: &RunAnalysis) -> Result<()> {
     #[cfg(feature = "figures")]
-    write_report(run_dir, analysis)?;
+    report::write_report(run_dir, analysis)?;
     #[cfg(not(feature = "figures"))]
     tables::write_tables(analysis, &run_dir.join("analysis"))?;
     Ok(())
 }
-pub use store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};

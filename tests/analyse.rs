@@ -6,7 +6,8 @@ use std::process::Command;
 
 use softshear::contact_data::{ContactDataOptions, analyse_contact_data};
 use softshear::export::{ExportFormat, export_run};
-use softshear::{AnalysisOptions, RunConfig, RunDir, Silent, analyse_run, run};
+use softshear::store::RunDir;
+use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
 
 fn stored_run() -> PathBuf {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();

@@ -281,7 +281,7 @@ fn the_protocol_knobs_and_the_preset_reach_the_configuration() {
 fn a_second_process_on_a_locked_run_directory_is_refused() {
     let d = tmp("locked");
     let out = d.join("run");
-    let lock = softshear::RunDir::new(&out).lock().unwrap();
+    let lock = softshear::store::RunDir::new(&out).lock().unwrap();
     let e = failed(
         exe()
             .args(["run", "-n", "200", "--gamma-max", "0", "-o"])

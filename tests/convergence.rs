@@ -4,8 +4,9 @@
 //! clear error within a bounded number of steps.
 
 use dem_relax::StopReason;
+use softshear::store::RunDir;
 use softshear::tables::{CriterionCounts, summary};
-use softshear::{AnalysisOptions, Error, OnUnjam, RunConfig, RunDir, Silent, analyse_run, run};
+use softshear::{AnalysisOptions, Error, OnUnjam, RunConfig, Silent, analyse_run, run};
 
 fn fresh(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("softshear-conv-{name}-{}", std::process::id()));

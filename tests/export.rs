@@ -10,7 +10,8 @@ use std::process::Command;
 use softshear::dem_core::lammps::read_data_file;
 use softshear::dem_core::{Dashpots, System};
 use softshear::export::{ExportFormat, export_run};
-use softshear::{RunConfig, RunDir, Silent, run};
+use softshear::store::RunDir;
+use softshear::{RunConfig, Silent, run};
 
 fn stored_run() -> PathBuf {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
@@ -269,7 +270,9 @@ fn a_foreign_or_truncated_file_is_not_a_snapshot() {
         (good[..good.len() / 2].to_vec(), "truncated"),
     ] {
         std::fs::write(&p, bytes).unwrap();
-        let e = softshear::Snapshot::load(&p).unwrap_err().to_string();
+        let e = softshear::store::Snapshot::load(&p)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(says) && e.contains("foreign.bin"), "{e}");
     }
 }

@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 
 use softshear::store::audit::IntegrityEvent;
 use softshear::store::{LockState, SnapshotHeader};
-use softshear::{Error, Observer, RunConfig, RunDir, Silent, Snapshot, run};
+use softshear::store::{RunDir, Snapshot};
+use softshear::{Error, Observer, RunConfig, Silent, run};
 
 fn small() -> RunConfig {
     let mut c = RunConfig::default();

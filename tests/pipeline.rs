@@ -6,8 +6,9 @@ use std::sync::OnceLock;
 
 use softshear::figures::{self, Style};
 use softshear::report::{Reduction, ValueSource, write_report};
+use softshear::store::RunDir;
 use softshear::tables::Table;
-use softshear::{AnalysisOptions, RunConfig, RunDir, Silent, analyse_run, run};
+use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
 
 fn pool() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
@@ -53,7 +54,7 @@ fn fresh_copy(name: &str) -> PathBuf {
     dst
 }
 
-fn analyse_and_report(dir: &Path) -> (softshear::RunAnalysis, softshear::ReportFiles) {
+fn analyse_and_report(dir: &Path) -> (softshear::RunAnalysis, softshear::report::ReportFiles) {
     pool().install(|| {
         let a = analyse_run(dir, &AnalysisOptions::default()).unwrap();
         let files = write_report(dir, &a).unwrap();

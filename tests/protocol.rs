@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use softshear::dem_box::strain_from_aspect;
 use softshear::dem_core::{ContactGeometry, ContactParams, Dashpots, System, contact_force};
 use softshear::dem_relax::{DampedDynamics, DampedParams, Fire, FireParams};
-use softshear::{Control, Observer, RunConfig, RunDir, ShearRecord, Silent, run};
+use softshear::store::{RunDir, ShearRecord};
+use softshear::{Control, Observer, RunConfig, Silent, run};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-test-{}-{name}", std::process::id()));
@@ -127,7 +128,7 @@ struct StopAfter {
 }
 
 impl Observer for StopAfter {
-    fn compression_step(&mut self, _: &softshear::CompressionRecord) -> Control {
+    fn compression_step(&mut self, _: &softshear::store::CompressionRecord) -> Control {
         self.seen_c += 1;
         if Some(self.seen_c) == self.compression_steps {
             Control::Stop

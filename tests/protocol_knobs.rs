@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use softshear::{OnUnjam, RunConfig, RunDir, Silent, SpringLoading, analyse_run, run};
+use softshear::store::RunDir;
+use softshear::{OnUnjam, RunConfig, Silent, SpringLoading, analyse_run, run};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-knobs-{}-{name}", std::process::id()));

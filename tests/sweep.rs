@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
 use softshear::store::LockState;
+use softshear::store::RunDir;
 use softshear::sweep::{
     LocalOptions, SweepPlan, SweepSpec, TaskDir, TaskOutcome, TaskStatus, assignment, merge_sweep,
     plan_sweep, run_local, run_task,
 };
-use softshear::{Error, RunConfig, RunDir, Silent};
+use softshear::{Error, RunConfig, Silent};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-sweep-{}-{name}", std::process::id()));

@@ -42,7 +42,7 @@ pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
         name.push(".analysis");
         args.input.with_file_name(name)
     });
-    let files = crate::write_report(&out, &analysis)?;
+    let files = crate::report::write_report(&out, &analysis)?;
     say!(
         "{} states analysed: {} tables, {} figures, {}",
         analysis.states.len(),

@@ -8,7 +8,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use dem_relax::StopReason;
 
 use crate::store::audit::IntegrityEvent;
-use crate::{CompressionRecord, Control, Observer, ShearRecord};
+use crate::store::{CompressionRecord, ShearRecord};
+use crate::{Control, Observer};
 
 /// Progress bars of the compression and the shear.
 #[derive(Default)]

@@ -227,7 +227,7 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
     let mut config = args.config(m)?;
     let out = args.out_dir(&config);
     if args.analyse_only {
-        config = RunConfig::from_file(crate::RunDir::new(&out).config_path())?;
+        config = RunConfig::from_file(crate::store::RunDir::new(&out).config_path())?;
     }
     // The run executes on a pool thread, so that parallel loops split or
     // run inline without waking threads from outside the pool.
@@ -264,7 +264,7 @@ fn analyse(pool: &rayon::ThreadPool, out: &Path) -> Result<(), Box<dyn std::erro
             analysis.states.iter().take_while(|s| s.jammed).count()
         );
     }
-    let written = crate::write_report(out, &analysis)?;
+    let written = crate::report::write_report(out, &analysis)?;
     say!(
         "analysis: {} tables in {} ({:.1} s)",
         written.tables.len(),

@@ -3,8 +3,9 @@
 use forcestat::{HarmonicFit, TanhFit};
 
 use super::{Axis, Figure, Legend, Panel, PanelKind, Rgb, Series, Style};
+use crate::Result;
 use crate::analysis::{RunAnalysis, StateAnalysis};
-use crate::{Result, Snapshot};
+use crate::store::Snapshot;
 
 /// Colours (the usual ten-colour cycle, minus the greys).
 pub(crate) const C: [Rgb; 8] = [

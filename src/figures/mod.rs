@@ -240,7 +240,7 @@ pub fn build_all(run_dir: &Path, a: &RunAnalysis) -> Result<Vec<Figure>> {
     }
     let sel = a.selected();
     let net_step = a.states[sel.saturated].step;
-    let store = crate::RunDir::new(run_dir);
+    let store = crate::store::RunDir::new(run_dir);
     let mut figures = vec![
         fig1_stress(a),
         fig2_pfn(a),
