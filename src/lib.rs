@@ -36,7 +36,7 @@ pub mod ensemble;
 mod error;
 pub mod export;
 #[cfg(feature = "figures")]
-pub mod figures;
+mod figures;
 pub mod jamming;
 mod packing;
 pub mod paper;

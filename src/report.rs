@@ -18,7 +18,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::analysis::RunAnalysis;
-use crate::figures::{self, FigureFiles};
+use crate::figures;
+pub use crate::figures::FigureFiles;
 use crate::store::write_atomic;
 use crate::tables::{self, Summary, Table};
 use crate::{Result, figures::Figure};

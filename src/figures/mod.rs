@@ -21,6 +21,8 @@
 mod build;
 mod render;
 mod sweep;
+#[cfg(test)]
+mod tests;
 
 use std::path::{Path, PathBuf};
 
@@ -102,6 +104,7 @@ impl Series {
     }
 
     /// Whether every coordinate and size is finite.
+    #[cfg(test)]
     pub fn is_finite(&self) -> bool {
         self.points
             .iter()
@@ -210,6 +213,7 @@ pub struct Figure {
 
 impl Figure {
     /// Every series of every panel.
+    #[cfg(test)]
     pub fn series(&self) -> impl Iterator<Item = &Series> {
         self.panels.iter().flat_map(|p| p.series.iter())
     }

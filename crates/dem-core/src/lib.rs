@@ -20,8 +20,35 @@
 //! - Units r̄ = 1, k_n = 1, areal density 1: m = π R², I = m R²/2.
 //! - Stress σ_ab = (1/A) Σ_c F_a l_b with l = r_ij, compression positive.
 //!
-//! See [`contact_law`] for the equations in full, and [`System`] for the
-//! entry point.
+//! [`System`] is the entry point.
+//!
+//! ## The contact law
+//! The linear spring–dashpot law with Coulomb friction and a scalar
+//! tangential spring ([`ContactParams`], [`contact_force`]).
+//!
+//! For a contact between i and j with r_ij = r_i − r_j (minimum image),
+//! d = |r_ij|, n = r_ij/d, t = ẑ × n and overlap δ = R_i + R_j − d > 0:
+//!
+//! - lever arms ρ_i = R_i − δ/2, ρ_j = R_j − δ/2 (contact point at the centre
+//!   of the overlap, so ρ_i + ρ_j = d);
+//! - relative velocities v_n = v_ij·n, v_t = v_ij·t − (ρ_i ω_i + ρ_j ω_j);
+//! - normal force f_n = k_n δ − γ_n m_eff v_n, m_eff = m_i m_j/(m_i + m_j);
+//! - tangential trial force f_t = −k_t ξ − γ_t m_eff v_t, with ξ the signed
+//!   spring elongation along t;
+//! - Coulomb cap: if |f_t| > μ max(f_n, 0) the contact slides,
+//!   f_t = μ max(f_n, 0) sign(f_t), and the spring is reset to
+//!   ξ = −(f_t + γ_t m_eff v_t)/k_t;
+//! - force on i: F_ij = f_n n + f_t t (on j: −F_ij); torques
+//!   T_i = −ρ_i f_t and T_j = −ρ_j f_t (same sign, like meshing gears).
+//!
+//! The spring increment between two evaluations is the relative tangential
+//! displacement of the contact points, Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j),
+//! with Δφ the angle the branch vector turned (to first order
+//! d Δφ = t_mid·Δr_ij); it contains any affine cell deformation automatically
+//! and is exactly zero for rigid rotations and rolling (see
+//! [`spring_increment`]).
+//! In 2D the scalar ξ lives in the co-rotating contact frame, so the
+//! rotate-and-rescale step of 3D codes is exact and implicit.
 //!
 //! ## Validation
 //! Input is checked where it enters, with typed [`CoreError`]s, so that no
@@ -49,7 +76,7 @@
 //! | `error` | [`CoreError`] | every failure is typed, none panics |
 //! | [`reduce`] | fixed-order sums and maxima | the same bits on any pool |
 //! | `particles` | [`Particles`] (structure of arrays) | equal lengths, m = π R², I = m R²/2 |
-//! | [`contact_law`] | the law: parameters, equations once, scalar and 4-lane forms | both forms give the same bits |
+//! | `contact_law` | the law: parameters, equations once, scalar and 4-lane forms | both forms give the same bits |
 //! | `search` | the pair search by bins | every pair within the cut-off, once, sorted by (i, j, k) |
 //! | `history` | [`ContactHistory`] (keyed by (i, j, K)), its carry-over across rebuilds, the disks' reference angles | history exactly while touching, keys image-invariant |
 //! | `pair_list` | the pairs in block order (`BLOCK`, `Layout`), their kernel records and [`NeighborPair`] | the layout describes the records; untouched pairs have ξ = 0 |
@@ -71,13 +98,13 @@
 //! parent, whose file only declares and re-exports them (or, in `forces`,
 //! composes them).
 
-pub mod contact_law;
+mod contact_law;
 mod dynamics;
 mod error;
 mod forces;
 mod history;
 pub mod lammps;
-pub mod math;
+mod math;
 mod neighbors;
 pub mod observables;
 mod pair_list;

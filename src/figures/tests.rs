@@ -1,14 +1,17 @@
 //! The analysis → tables → figures → report pipeline on a small stored run.
+//!
+//! A unit test of the crate (not in `tests/`) because it inspects what each
+//! figure holds through the plotting model, which is internal.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use softshear::figures::{self, Style};
-use softshear::report::{Reduction, ValueSource, write_report};
-use softshear::store::RunDir;
-use softshear::tables::Table;
-use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
+use crate::figures::{self, Style};
+use crate::report::{Reduction, ValueSource, write_report};
+use crate::store::RunDir;
+use crate::tables::Table;
+use crate::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
 
 fn pool() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
@@ -54,7 +57,7 @@ fn fresh_copy(name: &str) -> PathBuf {
     dst
 }
 
-fn analyse_and_report(dir: &Path) -> (softshear::RunAnalysis, softshear::report::ReportFiles) {
+fn analyse_and_report(dir: &Path) -> (crate::RunAnalysis, crate::report::ReportFiles) {
     pool().install(|| {
         let a = analyse_run(dir, &AnalysisOptions::default()).unwrap();
         let files = write_report(dir, &a).unwrap();
