@@ -11,13 +11,20 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::Path;
 
-use forcestat::{
-    AngleHistogram, AngularBinFit, AngularBinning, AngularFitOptions, BesselCurves, BesselForm,
-    BinParameter, Binning, ContactSet, FourierAnisotropies, HarmonicFit, Histogram, JointFit,
-    JointFitOptions, JointHistogram, StressRatioCheck, TanhFit, TensorAnisotropies,
-    angle_histogram, fit_angular_bins_slices, fit_bin_parameter, fit_joint_slices, fit_tanh,
-    fourier_anisotropies, histogram, joint_histogram, stress_ratio_check, tensor_anisotropies,
+use forcestat::anisotropy::{
+    FourierAnisotropies, StressRatioCheck, TensorAnisotropies, fourier_anisotropies,
+    stress_ratio_check, tensor_anisotropies,
 };
+use forcestat::bessel::{BesselCurves, BesselForm};
+use forcestat::fit_bin::{AngularBinFit, AngularFitOptions, fit_angular_bins_slices};
+use forcestat::fit_joint::{JointFit, JointFitOptions, fit_joint_slices};
+use forcestat::fourier_fit::{BinParameter, HarmonicFit, fit_bin_parameter};
+use forcestat::histogram::{
+    AngleHistogram, AngularBinning, Binning, Histogram, JointHistogram, angle_histogram, histogram,
+    joint_histogram,
+};
+use forcestat::sample::ContactSet;
+use forcestat::tanh_fit::{TanhFit, fit_tanh};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -215,7 +222,7 @@ pub struct RunAnalysis {
 
 /// Folds an angle into [0, π).
 fn fold(a: f64) -> f64 {
-    forcestat::fold_angle(a)
+    forcestat::sample::fold_angle(a)
 }
 
 /// The contacts of one state and what is known about it besides them: the
@@ -259,7 +266,7 @@ impl StateContacts {
     }
 }
 
-/// The contacts of a state as a [`forcestat::ContactSet`] (f_n, f_t, α and
+/// The contacts of a state as a [`forcestat::sample::ContactSet`] (f_n, f_t, α and
 /// the branch vectors), the bridge from dem-core to the statistics.
 ///
 /// ```

@@ -1,7 +1,7 @@
 //! Anyone's contact data through the paper's analysis (`softshear analyse`).
 //!
 //! Input: one CSV file of contacts (one state) or a directory of them (a
-//! series), in the format of [`forcestat::read_csv`] (`f_n`, `f_t`, `alpha`
+//! series), in the format of [`forcestat::csv::read_csv`] (`f_n`, `f_t`, `alpha`
 //! or `alpha_deg`, and the branch vector `l_x`, `l_y`, which gives the
 //! stress tensor σ = (1/A) Σ_c F ⊗ l and so the principal frame of the
 //! tensor anisotropies). Optional columns: `gamma` (the state's strain),
@@ -69,7 +69,7 @@ pub fn gamma_from_name(name: &str) -> Option<f64> {
 /// Reads one state's contacts from a CSV file.
 pub fn read_state(path: &Path, step: usize, opt: &ContactDataOptions) -> Result<StateContacts> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let (set, extra) = forcestat::read_csv_with(file, &["gamma", "overlap", "sliding"])
+    let (set, extra) = forcestat::csv::read_csv_with(file, &["gamma", "overlap", "sliding"])
         .map_err(|e| data_error(path, e.to_string()))?;
     let [gamma_col, overlap, sliding] = [&extra[0], &extra[1], &extra[2]];
     let name = path.file_name().unwrap_or_default().to_string_lossy();

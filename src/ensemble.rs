@@ -7,7 +7,7 @@
 //! errors, includes the correlations of force chains within one packing.
 //! The tanh fits across states are weighted by these errors.
 
-use forcestat::{TanhFit, fit_tanh};
+use forcestat::tanh_fit::{TanhFit, fit_tanh};
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{RunAnalysis, StateAnalysis};

@@ -4,7 +4,7 @@
 //! |---|---|---|
 //! | [`ExportFormat::LammpsDump`] | `dump.lammpstrj` (disks: `id type radius x y z vx vy omegaz fx fy tqz`, one frame per state, the cell as a triclinic box) and `contacts.lammpstrj` (`ITEM: ENTRIES i j fn ft xi overlap lx ly`, like `compute pair/local`) | OVITO, LAMMPS tools |
 //! | [`ExportFormat::Vtu`] | `disks_NNNN.vtu` (points with radius, velocity, force, ω, torque), `contacts_NNNN.vtu` (lines from each disk centre i to x_i − l, cell data f_n, f_t, ξ, overlap, sliding) and `disks.pvd`, `contacts.pvd` (time series keyed by γ) | ParaView, meshio, VTK |
-//! | [`ExportFormat::Csv`] | `contacts_NNNN.csv` (`gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding`: what `softshear analyse` and `forcestat::read_csv` read) and `disks_NNNN.csv` | pandas, R, spreadsheets |
+//! | [`ExportFormat::Csv`] | `contacts_NNNN.csv` (`gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding`: what `softshear analyse` and `forcestat::csv::read_csv` read) and `disks_NNNN.csv` | pandas, R, spreadsheets |
 //! | [`ExportFormat::LammpsData`] | `state_NNNN.data` (atom_style sphere) and `state_NNNN.history.csv` | LAMMPS `read_data` |
 //!
 //! Disk ids are 1-based in the LAMMPS formats (as LAMMPS requires) and
@@ -217,7 +217,7 @@ fn lammps_local_frame(st: &ExportState) -> String {
     s
 }
 
-/// The header of a contacts CSV ([`forcestat::read_csv`] reads it).
+/// The header of a contacts CSV ([`forcestat::csv::read_csv`] reads it).
 pub const CONTACTS_CSV_HEADER: &str = "gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding";
 
 fn csv_contacts(st: &ExportState) -> String {

@@ -5,7 +5,7 @@
 //! | path | content |
 //! |---|---|
 //! | `<run>/analysis/*.csv`, `summary.json` | the tables ([`crate::tables::write_tables`]) |
-//! | `<run>/figures/<name>.svg`, `.png` | the figures ([`crate::figures`]) |
+//! | `<run>/figures/<name>.svg`, `.png` | one figure per figure of the paper (`fig1_stress` … `fig7_ft`) and `force_network`, drawn with plotters; PNG text in the embedded DejaVu Sans ([`FigureFiles`]) |
 //! | `<run>/report.md` | figures, measured values beside the paper's, fit quality, conventions |
 //!
 //! Every number of the report comes from the [`RunAnalysis`] the tables are
@@ -423,12 +423,12 @@ fn tangential_values(a: &RunAnalysis) -> Vec<ReportValue> {
 fn goodness_values(a: &RunAnalysis, sm: &Summary) -> Vec<ReportValue> {
     let st = &a.states;
     // Goodness of the per-state fits.
-    let joint = |f: &dyn Fn(&forcestat::JointFit) -> f64| -> Vec<f64> {
+    let joint = |f: &dyn Fn(&forcestat::fit_joint::JointFit) -> f64| -> Vec<f64> {
         st.iter()
             .map(|s| s.joint.as_ref().map_or(f64::NAN, f))
             .collect()
     };
-    let bins = |f: &dyn Fn(&forcestat::StretchedExpFit) -> f64| -> Vec<f64> {
+    let bins = |f: &dyn Fn(&forcestat::fit_bin::StretchedExpFit) -> f64| -> Vec<f64> {
         st.iter()
             .flat_map(|s| s.bin_fits.iter())
             .map(|b| b.fit.as_ref().map_or(f64::NAN, f))
@@ -579,7 +579,7 @@ fn write_comparison(md: &mut String, a: &RunAnalysis, sm: &Summary) {
             md,
             "- {} saturated states have δ at its lower bound (δ < 1 + {}) and are left out of the δ mean.",
             sm.delta_at_bound,
-            forcestat::DELTA_BOUND_MARGIN
+            forcestat::fit_joint::DELTA_BOUND_MARGIN
         );
     }
     if let Some(f) = &sm.stress_ratio_fit {

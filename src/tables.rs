@@ -23,11 +23,11 @@ pub struct Summary {
     /// Their strains (zero, mid, saturated, largest).
     pub selected_gamma: [f64; 4],
     /// τ/p = m tanh(γ/γ₀).
-    pub stress_ratio_fit: Option<forcestat::TanhFit>,
+    pub stress_ratio_fit: Option<forcestat::tanh_fit::TanhFit>,
     /// a_b = m tanh(nγ), joint fits.
-    pub ab_fit: Option<forcestat::TanhFit>,
+    pub ab_fit: Option<forcestat::tanh_fit::TanhFit>,
     /// a_b = m tanh(nγ), Fourier fits of the per-bin b.
-    pub ab_bins_fit: Option<forcestat::TanhFit>,
+    pub ab_bins_fit: Option<forcestat::tanh_fit::TanhFit>,
     /// Largest |principal-axis rotation| over jammed states with γ ≥ 0.005,
     /// degrees.
     pub max_axis_rotation_deg: f64,

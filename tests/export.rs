@@ -119,10 +119,10 @@ fn contact_csv_reads_in_pandas_and_in_forcestat() {
     let out = export(ExportFormat::Csv, "csv");
     let (_, contacts, gamma) = state(1);
     let file = out.join("contacts_0001.csv");
-    let set = softshear::forcestat::read_csv_file(&file).unwrap();
+    let set = softshear::forcestat::csv::read_csv_file(&file).unwrap();
     assert_eq!(set.len(), contacts.len());
     assert_eq!(set.mean_f_n(), {
-        let s = softshear::forcestat::ContactSet::from_slices(
+        let s = softshear::forcestat::sample::ContactSet::from_slices(
             &contacts.iter().map(|c| c.fn_).collect::<Vec<_>>(),
             &contacts.iter().map(|c| c.ft).collect::<Vec<_>>(),
             &contacts.iter().map(|c| c.alpha).collect::<Vec<_>>(),

@@ -1,6 +1,7 @@
 //! The builders: one [`Figure`] per figure of the paper, and the force network.
 
-use forcestat::{HarmonicFit, TanhFit};
+use forcestat::fourier_fit::HarmonicFit;
+use forcestat::tanh_fit::TanhFit;
 
 use super::{Axis, Figure, Legend, Panel, PanelKind, Rgb, Series, Style};
 use crate::Result;
@@ -246,7 +247,7 @@ pub fn fig2_pfn(a: &RunAnalysis) -> Figure {
         Axis::log("P(f_n)"),
     );
     p.legend = Legend::LowerLeft;
-    let pos = |h: &forcestat::Histogram, vals: &[f64]| -> Vec<[f64; 2]> {
+    let pos = |h: &forcestat::histogram::Histogram, vals: &[f64]| -> Vec<[f64; 2]> {
         h.centers
             .iter()
             .zip(vals)

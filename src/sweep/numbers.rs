@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use forcestat::TanhFit;
+use forcestat::tanh_fit::TanhFit;
 
 use crate::analysis::{CrossStateFits, RunAnalysis};
 use crate::paper::PaperNumbers;

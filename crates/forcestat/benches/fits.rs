@@ -2,11 +2,11 @@
 //! model), the 12 per-bin fits, the b(α) Fourier fit and the joint fit.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use forcestat::fit_bin::{AngularFitOptions, fit_angular_bins_slices};
+use forcestat::fit_joint::{JointFitOptions, fit_joint_slices};
+use forcestat::fourier_fit::{BinParameter, fit_bin_parameter};
+use forcestat::joint::JointParams;
 use forcestat::synthetic::sample_joint;
-use forcestat::{
-    AngularFitOptions, BinParameter, JointFitOptions, JointParams, fit_angular_bins_slices,
-    fit_bin_parameter, fit_joint_slices,
-};
 use rand::SeedableRng;
 use std::hint::black_box;
 

@@ -50,7 +50,7 @@ impl Harmonic {
     /// Signed amplitude about the axis `theta`: `amplitude · cos 2(phase − theta)`.
     ///
     /// ```
-    /// use forcestat::Harmonic;
+    /// use forcestat::anisotropy::Harmonic;
     /// let h = Harmonic { amplitude: 0.3, phase: std::f64::consts::FRAC_PI_2 };
     /// assert!((h.signed_along(0.0) + 0.3).abs() < 1e-15);
     /// ```
@@ -101,7 +101,8 @@ fn positive_mean_f_n(set: &ContactSet) -> Result<f64> {
 /// Fourier anisotropies of a contact set (see the module docs).
 ///
 /// ```
-/// use forcestat::{fourier_anisotropies, ContactSet};
+/// use forcestat::anisotropy::fourier_anisotropies;
+/// use forcestat::sample::ContactSet;
 /// // Forces 1 + 0.4 cos 2α on 8 evenly spaced angles, no friction.
 /// let a: Vec<f64> = (0..8).map(|i| i as f64 * std::f64::consts::PI / 8.0).collect();
 /// let f: Vec<f64> = a.iter().map(|x| 1.0 + 0.4 * (2.0 * x).cos()).collect();
@@ -171,7 +172,7 @@ pub struct StressInvariants {
 /// Invariants of a stress tensor (compression positive), symmetrised first.
 ///
 /// ```
-/// let s = forcestat::stress_invariants([[1.0, 0.0], [0.0, 3.0]]).unwrap();
+/// let s = forcestat::anisotropy::stress_invariants([[1.0, 0.0], [0.0, 3.0]]).unwrap();
 /// assert_eq!((s.p, s.tau), (2.0, 1.0));
 /// assert!((s.theta_sigma - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
 /// ```
@@ -273,7 +274,7 @@ pub struct StressRatioCheck {
 /// Compares `τ/p` of `stress` with the anisotropy sum.
 ///
 /// ```
-/// use forcestat::{stress_ratio_check, TensorAnisotropies};
+/// use forcestat::anisotropy::{stress_ratio_check, TensorAnisotropies};
 /// let an = TensorAnisotropies { a: 0.1, a_n: 0.2, a_t: 0.04, theta_sigma: 0.0 };
 /// let c = stress_ratio_check(&an, [[1.17, 0.0], [0.0, 0.83]]).unwrap();
 /// assert!((c.tau_over_p - 0.17).abs() < 1e-12);

@@ -18,7 +18,7 @@
 //!
 //! ```
 //! let text = "# photoelastic run 3\nf_n,f_t,alpha,l_x,l_y\n1.25,-0.1,0.5,1.755,0.959\n";
-//! let set = forcestat::read_csv(text.as_bytes()).unwrap();
+//! let set = forcestat::csv::read_csv(text.as_bytes()).unwrap();
 //! assert_eq!(set.branch().unwrap()[0], [1.755, 0.959]);
 //! ```
 //!
@@ -145,7 +145,7 @@ fn sniff_delimiter(text: &str) -> u8 {
 ///
 /// ```
 /// let text = "# demo\nf_n,f_t,alpha_deg\n1.5,-0.25,90\n0.5,0.125,180\n";
-/// let set = forcestat::read_csv(text.as_bytes()).unwrap();
+/// let set = forcestat::csv::read_csv(text.as_bytes()).unwrap();
 /// assert_eq!(set.f_n(), &[1.5, 0.5]);
 /// assert!((set.alpha()[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
 /// assert_eq!(set.alpha()[1], 0.0); // 180° folds to 0
@@ -159,7 +159,7 @@ pub fn read_csv<R: Read>(reader: R) -> Result<ContactSet> {
 ///
 /// ```
 /// let text = "\u{feff}\"gamma\";\"f_n\";\"f_t\";\"alpha\"\n0.01;1;0;0\n0.01;2;0.5;1\n";
-/// let (set, extra) = forcestat::read_csv_with(text.as_bytes(), &["gamma", "overlap"]).unwrap();
+/// let (set, extra) = forcestat::csv::read_csv_with(text.as_bytes(), &["gamma", "overlap"]).unwrap();
 /// assert_eq!(set.f_n(), &[1.0, 2.0]);
 /// assert_eq!(extra, vec![Some(vec![0.01, 0.01]), None]);
 /// ```

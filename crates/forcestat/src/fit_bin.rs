@@ -234,7 +234,8 @@ pub(crate) fn check_finite_pairs(f: &[f64], alpha: &[f64]) -> Result<()> {
 /// likelihood (samples `≤ 0` are left out and counted).
 ///
 /// ```
-/// use forcestat::{fit_stretched_exp, BinFitOptions, StretchedExp};
+/// use forcestat::fit_bin::{fit_stretched_exp, BinFitOptions};
+/// use forcestat::stretched_exp::StretchedExp;
 /// use rand::SeedableRng;
 /// let truth = StretchedExp::new(0.3, 0.8, 0.35, 1.8).unwrap();
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

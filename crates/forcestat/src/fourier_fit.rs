@@ -42,7 +42,7 @@ pub struct HarmonicFit {
 /// let sinc = w.sin() / w;
 /// // Bin averages of 0.8 [1 + 0.4 cos 2(α − 1)].
 /// let y: Vec<f64> = c.iter().map(|a| 0.8 * (1.0 + 0.4 * sinc * (2.0 * (a - 1.0)).cos())).collect();
-/// let fit = forcestat::fit_harmonic(&c, &y, &vec![0.01; 12], w).unwrap();
+/// let fit = forcestat::fourier_fit::fit_harmonic(&c, &y, &vec![0.01; 12], w).unwrap();
 /// assert!((fit.harmonic.amplitude - 0.4).abs() < 1e-12);
 /// assert!((fit.harmonic.phase - 1.0).abs() < 1e-12);
 /// ```

@@ -151,7 +151,7 @@ fn bin_index(edges: &[f64], x: f64) -> std::result::Result<usize, bool> {
 /// Multinomial standard deviation of a density estimate `n/(N Δ)`.
 ///
 /// ```
-/// let s = forcestat::multinomial_sigma(25, 100, 0.5);
+/// let s = forcestat::histogram::multinomial_sigma(25, 100, 0.5);
 /// assert!((s - (25.0f64 * 0.75).sqrt() / 50.0).abs() < 1e-15);
 /// ```
 pub fn multinomial_sigma(count: u64, total: usize, width: f64) -> f64 {
@@ -166,7 +166,7 @@ pub fn multinomial_sigma(count: u64, total: usize, width: f64) -> f64 {
 /// Density histogram of `values` with multinomial errors.
 ///
 /// ```
-/// use forcestat::{histogram, Binning};
+/// use forcestat::histogram::{histogram, Binning};
 /// let h = histogram(&[0.1, 0.2, 0.7, 1.0], &Binning::Linear { min: 0.0, max: 1.0, bins: 2 }).unwrap();
 /// assert_eq!(h.counts, vec![2, 2]);
 /// assert!((h.density[0] - 1.0).abs() < 1e-15);
@@ -313,7 +313,7 @@ pub struct AngleHistogram {
 /// `P(α)` of folded orientations with multinomial errors.
 ///
 /// ```
-/// use forcestat::{angle_histogram, AngularBinning};
+/// use forcestat::histogram::{angle_histogram, AngularBinning};
 /// let a: Vec<f64> = (0..1200).map(|i| i as f64 * std::f64::consts::PI / 1200.0).collect();
 /// let h = angle_histogram(&a, &AngularBinning::default()).unwrap();
 /// assert!(h.counts.iter().all(|&c| c == 100));

@@ -51,10 +51,10 @@ pub struct ImpliedAnisotropies {
     /// Implied fabric `P(α) ∝ 1 + a cos 2(α − θ_c)` from `P(α) = ∫ P df`.
     pub fabric: Harmonic,
     /// Implied `f̄_n(α) = A₀[1 + a_n cos 2(α − θ_n)]`, by the same
-    /// `P(α)`-weighted least squares that [`crate::fourier_anisotropies`] uses on data.
+    /// `P(α)`-weighted least squares that [`crate::anisotropy::fourier_anisotropies`] uses on data.
     pub normal: Harmonic,
     /// Signed tensor-method fabric anisotropy `2(F₁₁ − F₂₂)` in the frame of
-    /// `θ_b` (docs/physics.md §5.2), comparable with [`crate::TensorAnisotropies::a`].
+    /// `θ_b` (docs/physics.md §5.2), comparable with [`crate::anisotropy::TensorAnisotropies::a`].
     pub tensor_a: f64,
     /// Signed tensor-method `a_n` in the frame of `θ_b`:
     /// `2(χⁿ₁₁ − χⁿ₂₂)/(χⁿ₁₁ + χⁿ₂₂) − a`, i.e. `(a + a_n)/(1 + a a_n/2) − a` in
@@ -124,7 +124,7 @@ impl JointParams {
     /// Normalisation `N` over `[0, 2π) × [0, ∞)`.
     ///
     /// ```
-    /// use forcestat::JointParams;
+    /// use forcestat::joint::JointParams;
     /// // docs/physics.md §6.5 reference value.
     /// let p = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 2.0, a_b: 0.5, theta_b: 0.0 };
     /// assert!((p.norm() - 6.632604006).abs() < 1e-8);
@@ -169,7 +169,7 @@ impl JointParams {
     /// avoid recomputing it for every `f`).
     ///
     /// ```
-    /// use forcestat::JointParams;
+    /// use forcestat::joint::JointParams;
     /// let p = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 1.8, a_b: 0.5, theta_b: 1.0 };
     /// let n = p.norm();
     /// assert!((p.marginal_f(1.0, n) - 0.7509769975).abs() < 1e-8); // docs/physics.md §6.5
@@ -186,7 +186,7 @@ impl JointParams {
     /// Fabric and mean-force anisotropies implied by the model.
     ///
     /// ```
-    /// use forcestat::JointParams;
+    /// use forcestat::joint::JointParams;
     /// // docs/physics.md §6.4: implied a ≈ −0.23, a_n ≈ −0.30 about the axis of smallest b,
     /// // i.e. amplitudes 0.23 and 0.30 with phase θ_b.
     /// let p = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 2.0, a_b: 0.5, theta_b: 0.0 };

@@ -12,16 +12,16 @@
 //!   `f_t` is signed along `t`; the force on particle i is `F = F_n n + f_t t`.
 //!   Stress `σ_ab = (1/A) Σ F_a l_b`, compression positive.
 //! * `α` is folded into `[0, π)` (a contact seen from the other particle has
-//!   `α + π`). Densities in `α` ([`angle_histogram`], [`joint_histogram`],
-//!   [`JointParams::marginal_alpha`]) are nonetheless normalised over the full
+//!   `α + π`). Densities in `α` ([`angle_histogram`](histogram::angle_histogram), [`joint_histogram`](histogram::joint_histogram),
+//!   [`JointParams::marginal_alpha`](joint::JointParams::marginal_alpha)) are nonetheless normalised over the full
 //!   circle `[0, 2π)` like the paper: that is the factor `1/2` in them
 //!   (isotropic `P(α) = 1/(2π)`).
 //! * Forces are normalised by the mean of the state: `f_n = F_n/⟨F_n⟩`,
 //!   `f̃_t = |f_t|/⟨|f_t|⟩`.
 //! * Every anisotropy is reported as **(amplitude ≥ 0, phase)**, the phase
-//!   being the direction of the maximum in `[0, π)` ([`Harmonic`]); signed
-//!   values about any axis come from [`Harmonic::signed_along`] or from the
-//!   tensor method in the principal stress frame ([`tensor_anisotropies`]).
+//!   being the direction of the maximum in `[0, π)` ([`Harmonic`](anisotropy::Harmonic)); signed
+//!   values about any axis come from [`Harmonic::signed_along`](anisotropy::Harmonic::signed_along) or from the
+//!   tensor method in the principal stress frame ([`tensor_anisotropies`](anisotropy::tensor_anisotropies)).
 //!
 //! ## The paper's sign conflicts and what forcestat does
 //!
@@ -33,31 +33,36 @@
 //!   `θ_b + π/2`).
 //! * `f̄_t = a_t sin 2α` lacks Radjai's minus sign; forcestat uses
 //!   `f̄_t = −⟨F_n⟩ a_t sin 2(α − θ_t)` and the signed tensor method, so that
-//!   `τ/p ≈ (a + a_n + a_t)/2` ([`stress_ratio_check`]).
+//!   `τ/p ≈ (a + a_n + a_t)/2` ([`stress_ratio_check`](anisotropy::stress_ratio_check)).
 //! * The paper's constraints `∬P = 1`, `∬fP = 1` hold for the joint fit only
-//!   ([`fit_joint()`] imposes both exactly); per-bin fits ([`fit_angular_bins`])
+//!   ([`fit_joint()`](fit_joint::fit_joint) imposes both exactly); per-bin fits ([`fit_angular_bins`](fit_bin::fit_angular_bins))
 //!   are normalised but keep their own mean `f̄_n(α)`.
 //! * Eq. 7 (Bessel I₀) drops a term `exp(−C cos² 2α)`, `C = a_b²b²/(4w²)`,
-//!   that is not small; [`BesselForm`] gives the paper's form, the exact
+//!   that is not small; [`BesselForm`](bessel::BesselForm) gives the paper's form, the exact
 //!   series and the numerical integral side by side.
 //!
 //! ## Estimators
 //!
 //! | quantity | function |
 //! |---|---|
-//! | `P(f_n)`, `P(f̃_t)` (linear/log bins, multinomial σ) | [`histogram()`] |
-//! | `P(α)`, `P(f_n, α)`, `P(f_n|α)` | [`angle_histogram`], [`joint_histogram`] |
-//! | `a, a_n, a_t` with free phases | [`fourier_anisotropies`] |
-//! | signed `a, a_n, a_t` in the stress frame, `τ/p` check | [`tensor_anisotropies`], [`stress_ratio_check`] |
-//! | per-bin MLE of `f^ν exp(−|(f−b)/2w|^δ)/N` | [`fit_stretched_exp`], [`fit_angular_bins`] |
-//! | Fourier fit `b(α)` (or `ν, w, δ`) | [`fit_bin_parameter`] |
-//! | joint fit, `P(f_n)` by α-integration, implied `a`, `a_n` | [`fit_joint()`], [`JointParams`] |
-//! | Bessel form and exact series (`δ = 2`) | [`BesselForm`] |
-//! | `y = m tanh(γ/γ₀)` across states | [`fit_tanh`] |
-//! | goodness of fit (KS, χ²/dof) | [`GoodnessOfFit`], in every fit result |
+//! | `P(f_n)`, `P(f̃_t)` (linear/log bins, multinomial σ) | [`histogram()`](histogram::histogram) |
+//! | `P(α)`, `P(f_n, α)`, `P(f_n|α)` | [`angle_histogram`](histogram::angle_histogram), [`joint_histogram`](histogram::joint_histogram) |
+//! | `a, a_n, a_t` with free phases | [`fourier_anisotropies`](anisotropy::fourier_anisotropies) |
+//! | signed `a, a_n, a_t` in the stress frame, `τ/p` check | [`tensor_anisotropies`](anisotropy::tensor_anisotropies), [`stress_ratio_check`](anisotropy::stress_ratio_check) |
+//! | per-bin MLE of `f^ν exp(−|(f−b)/2w|^δ)/N` | [`fit_stretched_exp`](fit_bin::fit_stretched_exp), [`fit_angular_bins`](fit_bin::fit_angular_bins) |
+//! | Fourier fit `b(α)` (or `ν, w, δ`) | [`fit_bin_parameter`](fourier_fit::fit_bin_parameter) |
+//! | joint fit, `P(f_n)` by α-integration, implied `a`, `a_n` | [`fit_joint()`](fit_joint::fit_joint), [`JointParams`](joint::JointParams) |
+//! | Bessel form and exact series (`δ = 2`) | [`BesselForm`](bessel::BesselForm) |
+//! | `y = m tanh(γ/γ₀)` across states | [`fit_tanh`](tanh_fit::fit_tanh) |
+//! | goodness of fit (KS, χ²/dof) | [`GoodnessOfFit`](goodness::GoodnessOfFit), in every fit result |
 //!
 //! ```
-//! use forcestat::*;
+//! use forcestat::fit_bin::{fit_angular_bins, AngularFitOptions};
+//! use forcestat::fit_joint::{fit_joint, JointFitOptions};
+//! use forcestat::fourier_fit::{fit_bin_parameter, BinParameter};
+//! use forcestat::joint::JointParams;
+//! use forcestat::sample::ContactSet;
+//! use forcestat::synthetic;
 //! use rand::SeedableRng;
 //! // A synthetic state from the joint model, analysed end to end.
 //! let truth = JointParams { nu: 0.3, b: 0.8, w: 0.35, delta: 1.8, a_b: 0.4, theta_b: 1.5 };
@@ -91,30 +96,6 @@ pub mod stretched_exp;
 pub mod synthetic;
 pub mod tanh_fit;
 
-pub use anisotropy::{
-    FourierAnisotropies, Harmonic, StressInvariants, StressRatioCheck, TensorAnisotropies,
-    fourier_anisotropies, quantile_orientations, stress_invariants, stress_ratio_check,
-    tensor_anisotropies, tensor_anisotropies_along,
-};
-pub use bessel::{BesselCurves, BesselForm};
-pub use csv::{read_csv, read_csv_file, read_csv_with, write_csv, write_csv_file};
 pub use error::{ForcestatError, Result};
-pub use fit_bin::{
-    AngularBinFit, AngularFitOptions, BinFitOptions, StretchedExpErrors, StretchedExpFit,
-    fit_angular_bins, fit_angular_bins_slices, fit_stretched_exp,
-};
-pub use fit_joint::{
-    DELTA_BOUND_MARGIN, JointErrors, JointFit, JointFitOptions, fit_joint, fit_joint_slices,
-};
-pub use fourier_fit::{BinParameter, HarmonicFit, fit_bin_parameter, fit_harmonic};
-pub use goodness::GoodnessOfFit;
-pub use histogram::{
-    AngleHistogram, AngularBinning, Binning, Histogram, JointHistogram, angle_histogram, histogram,
-    joint_histogram, multinomial_sigma,
-};
-pub use joint::{ImpliedAnisotropies, JointParams};
 /// The `rand` (0.9) whose `Rng` the synthetic samplers take.
 pub use rand;
-pub use sample::{Contact, ContactSet, fold_angle};
-pub use stretched_exp::{CdfTable, StretchedExp};
-pub use tanh_fit::{MIN_SATURATED_POINTS, MIN_TANH_POINTS, TanhFit, fit_tanh};

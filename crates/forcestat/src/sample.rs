@@ -13,7 +13,7 @@ use std::f64::consts::PI;
 /// statistics of unordered contacts live on `[0, π)`.
 ///
 /// ```
-/// use forcestat::fold_angle;
+/// use forcestat::sample::fold_angle;
 /// assert!((fold_angle(-0.25) - (std::f64::consts::PI - 0.25)).abs() < 1e-15);
 /// assert_eq!(fold_angle(0.5), 0.5);
 /// ```
@@ -162,7 +162,7 @@ impl ContactSet {
     /// (radians, any range; folded into `[0, π)`).
     ///
     /// ```
-    /// use forcestat::ContactSet;
+    /// use forcestat::sample::ContactSet;
     /// let s = ContactSet::from_slices(&[1.0, 3.0], &[0.1, -0.2], &[0.0, 4.0]).unwrap();
     /// assert_eq!(s.len(), 2);
     /// assert!((s.alpha()[1] - (4.0 - std::f64::consts::PI)).abs() < 1e-15);
@@ -192,7 +192,7 @@ impl ContactSet {
     ///
     /// ```
     /// // A contact point off the centre line: l is not along n(α = 0).
-    /// let s = forcestat::ContactSet::from_slices(&[1.0], &[0.0], &[0.0])
+    /// let s = forcestat::sample::ContactSet::from_slices(&[1.0], &[0.0], &[0.0])
     ///     .unwrap()
     ///     .with_branch_vectors(&[[1.9, 0.2]])
     ///     .unwrap();
@@ -214,7 +214,7 @@ impl ContactSet {
     /// `F_n = F·n`, `f_t = F·t` with `t = ẑ × n`.
     ///
     /// ```
-    /// use forcestat::ContactSet;
+    /// use forcestat::sample::ContactSet;
     /// // Branch along +y, force with normal part 2 and tangential part −1 (t = −x̂).
     /// let s = ContactSet::from_vectors(&[[1.0, 2.0]], &[[0.0, 2.0]]).unwrap();
     /// assert!((s.f_n()[0] - 2.0).abs() < 1e-15);
@@ -355,7 +355,7 @@ impl ContactSet {
     /// cancels). Needs branch vectors.
     ///
     /// ```
-    /// use forcestat::ContactSet;
+    /// use forcestat::sample::ContactSet;
     /// let s = ContactSet::from_vectors(&[[2.0, 0.0]], &[[1.0, 0.0]]).unwrap();
     /// let sigma = s.stress_tensor(4.0).unwrap();
     /// assert_eq!(sigma, [[0.5, 0.0], [0.0, 0.0]]);

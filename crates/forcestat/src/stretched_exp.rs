@@ -33,7 +33,7 @@ impl StretchedExp {
     /// Validated constructor.
     ///
     /// ```
-    /// use forcestat::StretchedExp;
+    /// use forcestat::stretched_exp::StretchedExp;
     /// // b = 0, δ = 2, ν = 1: N = (2w)² Γ(1)/2 = 2w².
     /// let p = StretchedExp::new(1.0, 0.0, 0.5, 2.0).unwrap();
     /// assert!((p.norm() - 0.5).abs() < 1e-13);
@@ -98,7 +98,7 @@ impl StretchedExp {
     /// Mean `∫ f P(f) df`.
     ///
     /// ```
-    /// use forcestat::StretchedExp;
+    /// use forcestat::stretched_exp::StretchedExp;
     /// // Exponential: ν = 0, b = 0, δ = 1 → mean 2w.
     /// let p = StretchedExp::new(0.0, 0.0, 0.25, 1.0).unwrap();
     /// assert!((p.mean() - 0.5).abs() < 1e-12);

@@ -20,7 +20,7 @@ use rand::Rng;
 ///
 /// ```
 /// use rand::SeedableRng;
-/// let p = forcestat::StretchedExp::new(0.0, 0.0, 0.5, 1.0).unwrap(); // exponential, mean 1
+/// let p = forcestat::stretched_exp::StretchedExp::new(0.0, 0.0, 0.5, 1.0).unwrap(); // exponential, mean 1
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
 /// let f = forcestat::synthetic::sample_stretched_exp(&p, 40_000, &mut rng);
 /// let m = f.iter().sum::<f64>() / f.len() as f64;

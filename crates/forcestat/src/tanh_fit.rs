@@ -70,7 +70,7 @@ impl TanhFit {
     /// // Data that stop long before saturating: only the slope is known.
     /// let x: Vec<f64> = (0..11).map(|i| i as f64 * 5e-4).collect();
     /// let y: Vec<f64> = x.iter().map(|g| 0.2 * (g / 0.5).tanh()).collect();
-    /// let fit = forcestat::fit_tanh(&x, &y, None).unwrap();
+    /// let fit = forcestat::tanh_fit::fit_tanh(&x, &y, None).unwrap();
     /// assert!(fit.determined().unwrap_err().contains("does not saturate"));
     /// ```
     pub fn determined(&self) -> std::result::Result<(), String> {
@@ -133,7 +133,7 @@ impl TanhFit {
 /// ```
 /// let x: Vec<f64> = (0..40).map(|i| i as f64 * 5e-4).collect();
 /// let y: Vec<f64> = x.iter().map(|g| 0.167 * (g / 0.005).tanh()).collect();
-/// let fit = forcestat::fit_tanh(&x, &y, None).unwrap();
+/// let fit = forcestat::tanh_fit::fit_tanh(&x, &y, None).unwrap();
 /// assert!((fit.m - 0.167).abs() < 1e-10);
 /// assert!((fit.gamma0 - 0.005).abs() < 1e-12);
 /// ```

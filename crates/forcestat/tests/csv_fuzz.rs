@@ -5,7 +5,9 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use forcestat::{ContactSet, fourier_anisotropies, read_csv_with, write_csv};
+use forcestat::anisotropy::fourier_anisotropies;
+use forcestat::csv::{read_csv_with, write_csv};
+use forcestat::sample::ContactSet;
 use proptest::prelude::*;
 
 /// Fuzz cases per seed file (two seed files).

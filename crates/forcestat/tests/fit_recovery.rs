@@ -2,11 +2,12 @@
 //! recovers (ν, b, w, δ), its reported errors are honest, and the error
 //! shrinks like 1/√n.
 
+use forcestat::fit_bin::{BinFitOptions, fit_stretched_exp};
+use forcestat::stretched_exp::StretchedExp;
 use forcestat::synthetic::sample_stretched_exp;
-use forcestat::{BinFitOptions, StretchedExp, fit_stretched_exp};
 use rand::SeedableRng;
 
-fn fit(truth: &StretchedExp, n: usize, seed: u64) -> forcestat::StretchedExpFit {
+fn fit(truth: &StretchedExp, n: usize, seed: u64) -> forcestat::fit_bin::StretchedExpFit {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let f = sample_stretched_exp(truth, n, &mut rng);
     fit_stretched_exp(&f, &BinFitOptions::default()).unwrap()

@@ -2,8 +2,10 @@
 //! parameters, its α-integration matches a direct histogram of the samples,
 //! and the per-bin fits + Fourier fit of b(α) see the same anisotropy.
 
+use forcestat::fit_joint::{JointFitOptions, fit_joint_slices};
+use forcestat::histogram::{Binning, histogram};
+use forcestat::joint::JointParams;
 use forcestat::synthetic::sample_joint;
-use forcestat::{Binning, JointFitOptions, JointParams, fit_joint_slices, histogram};
 use rand::SeedableRng;
 
 fn truth() -> JointParams {

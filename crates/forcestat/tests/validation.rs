@@ -1,11 +1,15 @@
 //! Samples enter forcestat only finite and with finite sums: values so large
 //! that a mean or the stress overflows are typed errors, not zeros and NaNs.
 
-use forcestat::{
-    AngularBinning, AngularFitOptions, BinFitOptions, Contact, ContactSet, ForcestatError,
-    JointFitOptions, angle_histogram, fit_angular_bins_slices, fit_joint_slices, fit_stretched_exp,
-    fourier_anisotropies, joint_histogram, read_csv,
+use forcestat::ForcestatError;
+use forcestat::anisotropy::fourier_anisotropies;
+use forcestat::csv::read_csv;
+use forcestat::fit_bin::{
+    AngularFitOptions, BinFitOptions, fit_angular_bins_slices, fit_stretched_exp,
 };
+use forcestat::fit_joint::{JointFitOptions, fit_joint_slices};
+use forcestat::histogram::{AngularBinning, angle_histogram, joint_histogram};
+use forcestat::sample::{Contact, ContactSet};
 
 fn angles(n: usize) -> Vec<f64> {
     (0..n)
@@ -157,7 +161,7 @@ fn slices_entering_the_fits_and_angle_histograms_are_checked() {
         ),
         "{e}"
     );
-    let lin = forcestat::Binning::Linear {
+    let lin = forcestat::histogram::Binning::Linear {
         min: 0.0,
         max: 2.0,
         bins: 4,
