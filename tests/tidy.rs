@@ -12,7 +12,10 @@
 //!   are bit-identical across builds (native AVX2/AVX-512 and portable
 //!   x86-64) because Rust never fuses a·b + c by itself, so an explicit FMA
 //!   would have to be part of that contract — a line that means it says
-//!   `bit-identity:` in a comment.
+//!   `bit-identity:` in a comment;
+//! - one path per public item: no crate root both declares a module public
+//!   and re-exports items from it (a module is either a namespace users
+//!   name, or private behind the root's re-exports).
 
 use std::path::{Component, Path, PathBuf};
 
@@ -276,4 +279,46 @@ fn dem_core_has_no_undeclared_fused_multiply_add() {
     assert!(
         fused_multiply_adds(&format!("let y = {fma}; // bit-identity: both builds")).is_empty()
     );
+}
+
+/// Modules a crate root both declares `pub mod` and re-exports from
+/// (`pub use module::…`): each such item would have two paths.
+fn doubly_public_modules(lib: &str) -> Vec<String> {
+    let public: Vec<&str> = lib
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("pub mod "))
+        .map(|m| m.trim_end_matches(';').trim())
+        .collect();
+    lib.lines()
+        .filter_map(|l| l.trim().strip_prefix("pub use "))
+        .filter_map(|rest| rest.split("::").next())
+        .filter(|m| public.contains(m))
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn every_public_item_has_one_path() {
+    let root = repo_root();
+    let mut libs = vec![root.join("src/lib.rs")];
+    for e in std::fs::read_dir(root.join("crates")).expect("crates/") {
+        libs.push(e.expect("crates/ entry").path().join("src/lib.rs"));
+    }
+    for lib in libs {
+        let text =
+            std::fs::read_to_string(&lib).unwrap_or_else(|e| panic!("{}: {e}", lib.display()));
+        let doubled = doubly_public_modules(&text);
+        assert!(
+            doubled.is_empty(),
+            "{}: modules both public and re-exported from: {doubled:?}",
+            lib.display()
+        );
+    }
+}
+
+#[test]
+fn the_one_path_check_catches_a_doubled_module() {
+    let doubled = "pub mod a;\nmod b;\npub use a::X;\npub use b::Y;\n";
+    assert_eq!(doubly_public_modules(doubled), ["a"]);
+    assert!(doubly_public_modules("mod a;\npub use a::X;\npub mod c;\n").is_empty());
 }

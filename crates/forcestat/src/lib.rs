@@ -81,7 +81,7 @@
 pub mod anisotropy;
 pub mod bessel;
 pub mod csv;
-pub mod error;
+mod error;
 pub mod fit_bin;
 pub mod fit_joint;
 pub mod fourier_fit;
