@@ -142,68 +142,155 @@ const MAX_BOX_LENGTHS: Real = 1_048_576.0;
 pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     lines.next(); // first line is a comment
-    let mut natoms: Option<(usize, usize)> = None;
-    let mut x: Option<(usize, Real, Real)> = None;
-    let mut y: Option<(usize, Real, Real)> = None;
-    let mut tilt: Option<(usize, Real)> = None;
-    let mut section: Option<(usize, String)> = None;
-    let mut seen_header: Vec<(&'static str, usize)> = Vec::new();
-    let mut once = |what: &'static str, ln: usize| match seen_header.iter().find(|s| s.0 == what) {
-        Some(&(_, first)) => Err(parse_err(
-            path,
-            ln,
-            format!("second `{what}` header line (the first is line {first})"),
-        )),
-        None => {
-            seen_header.push((what, ln));
-            Ok(())
-        }
-    };
-    for (ln, raw) in lines.by_ref() {
-        let l = raw.split('#').next().unwrap_or("").trim();
-        if l.is_empty() {
-            continue;
-        }
-        let t: Vec<&str> = l.split_whitespace().collect();
-        if l.ends_with("atoms") && t.len() == 2 {
-            once("atoms", ln)?;
-            natoms = Some((ln, field(&t, 0, "atoms", path, ln)?));
-        } else if l.ends_with("atom types") {
-            // one type is all softshear uses; nothing to keep
-            once("atom types", ln)?;
-        } else if l.ends_with("xlo xhi") {
-            once("xlo xhi", ln)?;
-            x = Some((
-                ln,
-                finite(field(&t, 0, "xlo", path, ln)?, "xlo", path, ln)?,
-                finite(field(&t, 1, "xhi", path, ln)?, "xhi", path, ln)?,
-            ));
-        } else if l.ends_with("ylo yhi") {
-            once("ylo yhi", ln)?;
-            y = Some((
-                ln,
-                finite(field(&t, 0, "ylo", path, ln)?, "ylo", path, ln)?,
-                finite(field(&t, 1, "yhi", path, ln)?, "yhi", path, ln)?,
-            ));
-        } else if l.ends_with("zlo zhi") {
-            once("zlo zhi", ln)?;
-        } else if l.ends_with("xy xz yz") {
-            once("xy xz yz", ln)?;
-            tilt = Some((ln, finite(field(&t, 0, "xy", path, ln)?, "xy", path, ln)?));
-        } else if is_section(t[0]) {
-            section = Some((ln, t[0].to_string()));
-            break;
-        } else {
+    let header = Header::parse(&mut lines, path)?;
+    let (n_line, n) = header
+        .atoms
+        .ok_or_else(|| parse_err(path, 1, "header has no `N atoms` line"))?;
+    check_room(text, n, n_line, path)?;
+    let (cell, origin) = header.cell(path)?;
+    let mut table = AtomTable::with_capacity(n);
+    let mut seen_sections: Vec<(String, usize)> = Vec::new();
+    let mut section = header.first_section;
+    while let Some((sec_line, name)) = section.take() {
+        if let Some((_, first)) = seen_sections.iter().find(|s| s.0 == name) {
             return Err(parse_err(
                 path,
-                ln,
-                format!("unrecognised header line `{l}`"),
+                sec_line,
+                format!("second `{name}` section (the first starts at line {first})"),
             ));
         }
+        seen_sections.push((name.clone(), sec_line));
+        let (count, next) = read_section(&mut lines, &name, sec_line, path, |t, ln| {
+            match name.as_str() {
+                "Atoms" => table.atom_line(t, ln, &cell, origin, path),
+                "Velocities" => table.velocity_line(t, ln, path),
+                _ => Ok(()), // Masses: softshear's masses are π R²
+            }
+        })?;
+        table.check_count(&name, count, n, sec_line, path)?;
+        section = next;
     }
-    let (n_line, n) = natoms.ok_or_else(|| parse_err(path, 1, "header has no `N atoms` line"))?;
-    // Each atom needs a line of at least MIN_ATOM_LINE bytes: a count the
-    // text cannot hold is an error before anything is allocated for it.
+    if !seen_sections.iter().any(|s| s.0 == "Atoms") {
+        return Err(parse_err(path, 1, "no Atoms section"));
+    }
+    let (ids, particles) = table.into_parts()?;
+    Ok(LammpsData {
+        cell,
+        origin,
+        ids,
+        particles,
+    })
+}
+
+/// The header lines' values, each with the line it came from.
+#[derive(Default)]
+struct Header {
+    atoms: Option<(usize, usize)>,
+    x: Option<(usize, Real, Real)>,
+    y: Option<(usize, Real, Real)>,
+    tilt: Option<(usize, Real)>,
+    /// The first section keyword and its line, where the header ends.
+    first_section: Option<(usize, String)>,
+}
+
+impl Header {
+    /// Reads header lines up to the first section keyword; a header line
+    /// given twice or not recognised is an error.
+    fn parse<'a>(
+        lines: &mut impl Iterator<Item = (usize, &'a str)>,
+        path: &Path,
+    ) -> Result<Header, CoreError> {
+        let mut h = Header::default();
+        let mut seen: Vec<(&'static str, usize)> = Vec::new();
+        let mut once = |what: &'static str, ln: usize| match seen.iter().find(|s| s.0 == what) {
+            Some(&(_, first)) => Err(parse_err(
+                path,
+                ln,
+                format!("second `{what}` header line (the first is line {first})"),
+            )),
+            None => {
+                seen.push((what, ln));
+                Ok(())
+            }
+        };
+        let bounds = |t: &[&str], lo: &str, hi: &str, ln: usize| -> Result<_, CoreError> {
+            Ok((
+                ln,
+                finite(field(t, 0, lo, path, ln)?, lo, path, ln)?,
+                finite(field(t, 1, hi, path, ln)?, hi, path, ln)?,
+            ))
+        };
+        for (ln, raw) in lines {
+            let l = content(raw);
+            if l.is_empty() {
+                continue;
+            }
+            let t: Vec<&str> = l.split_whitespace().collect();
+            if l.ends_with("atoms") && t.len() == 2 {
+                once("atoms", ln)?;
+                h.atoms = Some((ln, field(&t, 0, "atoms", path, ln)?));
+            } else if l.ends_with("atom types") {
+                // one type is all softshear uses; nothing to keep
+                once("atom types", ln)?;
+            } else if l.ends_with("xlo xhi") {
+                once("xlo xhi", ln)?;
+                h.x = Some(bounds(&t, "xlo", "xhi", ln)?);
+            } else if l.ends_with("ylo yhi") {
+                once("ylo yhi", ln)?;
+                h.y = Some(bounds(&t, "ylo", "yhi", ln)?);
+            } else if l.ends_with("zlo zhi") {
+                once("zlo zhi", ln)?;
+            } else if l.ends_with("xy xz yz") {
+                once("xy xz yz", ln)?;
+                h.tilt = Some((ln, finite(field(&t, 0, "xy", path, ln)?, "xy", path, ln)?));
+            } else if is_section(t[0]) {
+                h.first_section = Some((ln, t[0].to_string()));
+                break;
+            } else {
+                return Err(parse_err(
+                    path,
+                    ln,
+                    format!("unrecognised header line `{l}`"),
+                ));
+            }
+        }
+        Ok(h)
+    }
+
+    /// The cell and the box's lower-left corner; an invalid box is an error
+    /// on the header line that makes it so.
+    fn cell(&self, path: &Path) -> Result<(Cell, Vector), CoreError> {
+        let (x_line, xlo, xhi) = self
+            .x
+            .ok_or_else(|| parse_err(path, 1, "header has no `xlo xhi` line"))?;
+        let (y_line, ylo, yhi) = self
+            .y
+            .ok_or_else(|| parse_err(path, 1, "header has no `ylo yhi` line"))?;
+        let (tilt_line, xy) = self.tilt.unwrap_or((x_line, 0.0));
+        let cell = Cell::new(xhi - xlo, yhi - ylo, xy).map_err(|e| {
+            let line = match &e {
+                CellError::NonPositiveLength { name: "ly", .. }
+                | CellError::NotFinite { name: "ly", .. }
+                | CellError::LengthOutOfRange { name: "ly", .. } => y_line,
+                CellError::TiltOutOfRange { .. } | CellError::NotFinite { name: "tilt", .. } => {
+                    tilt_line
+                }
+                _ => x_line,
+            };
+            parse_err(path, line, format!("invalid box: {e}"))
+        })?;
+        Ok((cell, Vector::new(xlo, ylo)))
+    }
+}
+
+/// A line without its comment, trimmed.
+fn content(raw: &str) -> &str {
+    raw.split('#').next().unwrap_or("").trim()
+}
+
+/// Each atom needs a line of at least [`MIN_ATOM_LINE`] bytes: a count the
+/// text cannot hold is an error before anything is allocated for it.
+fn check_room(text: &str, n: usize, n_line: usize, path: &Path) -> Result<(), CoreError> {
     let room = (text.len() + 1) / MIN_ATOM_LINE;
     if n > room {
         return Err(parse_err(
@@ -215,158 +302,176 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
             ),
         ));
     }
-    let (x_line, xlo, xhi) = x.ok_or_else(|| parse_err(path, 1, "header has no `xlo xhi` line"))?;
-    let (y_line, ylo, yhi) = y.ok_or_else(|| parse_err(path, 1, "header has no `ylo yhi` line"))?;
-    let cell = {
-        let (tilt_line, xy) = tilt.unwrap_or((x_line, 0.0));
-        Cell::new(xhi - xlo, yhi - ylo, xy).map_err(|e| {
-            let line = match &e {
-                CellError::NonPositiveLength { name: "ly", .. }
-                | CellError::NotFinite { name: "ly", .. }
-                | CellError::LengthOutOfRange { name: "ly", .. } => y_line,
-                CellError::TiltOutOfRange { .. } | CellError::NotFinite { name: "tilt", .. } => {
-                    tilt_line
-                }
-                _ => x_line,
-            };
-            parse_err(path, line, format!("invalid box: {e}"))
-        })?
-    };
-    let origin = Vector::new(xlo, ylo);
+    Ok(())
+}
 
-    let mut ids = Vec::with_capacity(n);
-    let mut pos = Vec::with_capacity(n);
-    let mut radii = Vec::with_capacity(n);
-    let mut images = Vec::with_capacity(n);
-    let mut vel: Vec<Option<(Vector, Real)>> = Vec::new();
-    let mut index_of = std::collections::HashMap::new();
-    let mut seen_sections: Vec<(String, usize)> = Vec::new();
-    while let Some((sec_line, name)) = section.take() {
-        if let Some((_, first)) = seen_sections.iter().find(|s| s.0 == name) {
+/// Feeds the lines of section `name` (starting at `sec_line`) to `line`, up
+/// to the next section keyword; returns the number of lines and the next
+/// section. An unsupported section is an error.
+fn read_section<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    name: &str,
+    sec_line: usize,
+    path: &Path,
+    mut line: impl FnMut(&[&str], usize) -> Result<(), CoreError>,
+) -> Result<(usize, Option<(usize, String)>), CoreError> {
+    let mut count = 0;
+    for (ln, raw) in lines {
+        let l = content(raw);
+        if l.is_empty() {
+            continue;
+        }
+        let first = l.split_whitespace().next().unwrap_or("");
+        if is_section(first) {
+            return Ok((count, Some((ln, first.to_string()))));
+        }
+        if !matches!(name, "Atoms" | "Velocities" | "Masses") {
             return Err(parse_err(
                 path,
                 sec_line,
-                format!("second `{name}` section (the first starts at line {first})"),
+                format!("unsupported section `{name}`"),
             ));
         }
-        seen_sections.push((name.clone(), sec_line));
-        let mut count = 0;
-        let mut next = None;
-        for (ln, raw) in lines.by_ref() {
-            let l = raw.split('#').next().unwrap_or("").trim();
-            if l.is_empty() {
-                continue;
-            }
-            let first = l.split_whitespace().next().unwrap_or("");
-            if is_section(first) {
-                next = Some((ln, first.to_string()));
-                break;
-            }
-            let t: Vec<&str> = l.split_whitespace().collect();
-            match name.as_str() {
-                "Atoms" => {
-                    let id: u64 = field(&t, 0, "id", path, ln)?;
-                    let d: Real = field(&t, 2, "diameter", path, ln)?;
-                    let density: Real = field(&t, 3, "density", path, ln)?;
-                    finite(density, "density", path, ln)?;
-                    let px = finite(field(&t, 4, "x", path, ln)?, "x", path, ln)?;
-                    let py = finite(field(&t, 5, "y", path, ln)?, "y", path, ln)?;
-                    let img = if t.len() >= 10 {
-                        Image::new(field(&t, 7, "ix", path, ln)?, field(&t, 8, "iy", path, ln)?)
-                    } else {
-                        Image::ZERO
-                    };
-                    if !(d.is_finite() && d > 0.0) {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!("diameter {d} must be positive"),
-                        ));
-                    }
-                    let (m, inertia) = disk_mass_inertia(0.5 * d);
-                    if !(m.is_normal() && inertia.is_normal()) {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!(
-                                "diameter {d} is out of range: the disk's mass or moment of inertia would underflow or overflow"
-                            ),
-                        ));
-                    }
-                    let r = Vector::new(px, py) - origin;
-                    let s = cell.to_fractional(r);
-                    if !(s.is_finite() && s.abs().max_element() <= MAX_BOX_LENGTHS) {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!(
-                                "position ({px}, {py}) is more than 2^20 box lengths outside the box"
-                            ),
-                        ));
-                    }
-                    let limit = Particles::MAX_IMAGE.unsigned_abs();
-                    if img.x.unsigned_abs() > limit || img.y.unsigned_abs() > limit {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!("image flags ({}, {}) are beyond ±2^28", img.x, img.y),
-                        ));
-                    }
-                    if index_of.insert(id, ids.len()).is_some() {
-                        return Err(parse_err(path, ln, format!("duplicate atom id {id}")));
-                    }
-                    ids.push(id);
-                    pos.push(r);
-                    radii.push(0.5 * d);
-                    images.push(img);
-                }
-                "Velocities" => {
-                    let id: u64 = field(&t, 0, "id", path, ln)?;
-                    let vx = finite(field(&t, 1, "vx", path, ln)?, "vx", path, ln)?;
-                    let vy = finite(field(&t, 2, "vy", path, ln)?, "vy", path, ln)?;
-                    let wz = finite(field(&t, 6, "wz", path, ln)?, "wz", path, ln)?;
-                    let Some(&k) = index_of.get(&id) else {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!("velocity for unknown atom id {id}"),
-                        ));
-                    };
-                    let (m, inertia) = disk_mass_inertia(radii[k]);
-                    let v = Vector::new(vx, vy);
-                    if !(0.5 * m * v.length_squared()).is_finite()
-                        || !(0.5 * inertia * wz * wz).is_finite()
-                    {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!(
-                                "velocity ({vx}, {vy}, w = {wz}) of atom {id} is so large that its kinetic energy overflows"
-                            ),
-                        ));
-                    }
-                    if vel.is_empty() {
-                        vel = vec![None; ids.len()];
-                    }
-                    if vel[k].replace((v, wz)).is_some() {
-                        return Err(parse_err(
-                            path,
-                            ln,
-                            format!("second velocity for atom id {id}"),
-                        ));
-                    }
-                }
-                "Masses" => {} // softshear's masses are π R²
-                other => {
-                    return Err(parse_err(
-                        path,
-                        sec_line,
-                        format!("unsupported section `{other}`"),
-                    ));
-                }
-            }
-            count += 1;
+        let t: Vec<&str> = l.split_whitespace().collect();
+        line(&t, ln)?;
+        count += 1;
+    }
+    Ok((count, None))
+}
+
+/// The atoms read so far, in file order, and their velocities.
+struct AtomTable {
+    ids: Vec<u64>,
+    pos: Vec<Vector>,
+    radii: Vec<Real>,
+    images: Vec<Image>,
+    /// Empty until a `Velocities` section starts, then one entry per atom.
+    vel: Vec<Option<(Vector, Real)>>,
+    index_of: std::collections::HashMap<u64, usize>,
+}
+
+impl AtomTable {
+    fn with_capacity(n: usize) -> AtomTable {
+        AtomTable {
+            ids: Vec::with_capacity(n),
+            pos: Vec::with_capacity(n),
+            radii: Vec::with_capacity(n),
+            images: Vec::with_capacity(n),
+            vel: Vec::new(),
+            index_of: std::collections::HashMap::new(),
         }
+    }
+
+    /// One `Atoms` line: `id type diameter density x y z [ix iy iz]`.
+    fn atom_line(
+        &mut self,
+        t: &[&str],
+        ln: usize,
+        cell: &Cell,
+        origin: Vector,
+        path: &Path,
+    ) -> Result<(), CoreError> {
+        let id: u64 = field(t, 0, "id", path, ln)?;
+        let d: Real = field(t, 2, "diameter", path, ln)?;
+        let density: Real = field(t, 3, "density", path, ln)?;
+        finite(density, "density", path, ln)?;
+        let px = finite(field(t, 4, "x", path, ln)?, "x", path, ln)?;
+        let py = finite(field(t, 5, "y", path, ln)?, "y", path, ln)?;
+        let img = if t.len() >= 10 {
+            Image::new(field(t, 7, "ix", path, ln)?, field(t, 8, "iy", path, ln)?)
+        } else {
+            Image::ZERO
+        };
+        if !(d.is_finite() && d > 0.0) {
+            return Err(parse_err(
+                path,
+                ln,
+                format!("diameter {d} must be positive"),
+            ));
+        }
+        let (m, inertia) = disk_mass_inertia(0.5 * d);
+        if !(m.is_normal() && inertia.is_normal()) {
+            return Err(parse_err(
+                path,
+                ln,
+                format!(
+                    "diameter {d} is out of range: the disk's mass or moment of inertia would underflow or overflow"
+                ),
+            ));
+        }
+        let r = Vector::new(px, py) - origin;
+        let s = cell.to_fractional(r);
+        if !(s.is_finite() && s.abs().max_element() <= MAX_BOX_LENGTHS) {
+            return Err(parse_err(
+                path,
+                ln,
+                format!("position ({px}, {py}) is more than 2^20 box lengths outside the box"),
+            ));
+        }
+        let limit = Particles::MAX_IMAGE.unsigned_abs();
+        if img.x.unsigned_abs() > limit || img.y.unsigned_abs() > limit {
+            return Err(parse_err(
+                path,
+                ln,
+                format!("image flags ({}, {}) are beyond ±2^28", img.x, img.y),
+            ));
+        }
+        if self.index_of.insert(id, self.ids.len()).is_some() {
+            return Err(parse_err(path, ln, format!("duplicate atom id {id}")));
+        }
+        self.ids.push(id);
+        self.pos.push(r);
+        self.radii.push(0.5 * d);
+        self.images.push(img);
+        Ok(())
+    }
+
+    /// One `Velocities` line: `id vx vy vz wx wy wz`.
+    fn velocity_line(&mut self, t: &[&str], ln: usize, path: &Path) -> Result<(), CoreError> {
+        let id: u64 = field(t, 0, "id", path, ln)?;
+        let vx = finite(field(t, 1, "vx", path, ln)?, "vx", path, ln)?;
+        let vy = finite(field(t, 2, "vy", path, ln)?, "vy", path, ln)?;
+        let wz = finite(field(t, 6, "wz", path, ln)?, "wz", path, ln)?;
+        let Some(&k) = self.index_of.get(&id) else {
+            return Err(parse_err(
+                path,
+                ln,
+                format!("velocity for unknown atom id {id}"),
+            ));
+        };
+        let (m, inertia) = disk_mass_inertia(self.radii[k]);
+        let v = Vector::new(vx, vy);
+        if !(0.5 * m * v.length_squared()).is_finite() || !(0.5 * inertia * wz * wz).is_finite() {
+            return Err(parse_err(
+                path,
+                ln,
+                format!(
+                    "velocity ({vx}, {vy}, w = {wz}) of atom {id} is so large that its kinetic energy overflows"
+                ),
+            ));
+        }
+        if self.vel.is_empty() {
+            self.vel = vec![None; self.ids.len()];
+        }
+        if self.vel[k].replace((v, wz)).is_some() {
+            return Err(parse_err(
+                path,
+                ln,
+                format!("second velocity for atom id {id}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A section's line count against what the header and the atoms say.
+    fn check_count(
+        &self,
+        name: &str,
+        count: usize,
+        n: usize,
+        sec_line: usize,
+        path: &Path,
+    ) -> Result<(), CoreError> {
         if name == "Atoms" && count != n {
             return Err(parse_err(
                 path,
@@ -374,35 +479,32 @@ pub fn parse_data(text: &str, path: &Path) -> Result<LammpsData, CoreError> {
                 format!("Atoms section has {count} lines, header says {n} atoms"),
             ));
         }
-        if name == "Velocities" && count != ids.len() {
+        if name == "Velocities" && count != self.ids.len() {
             return Err(parse_err(
                 path,
                 sec_line,
                 format!(
                     "Velocities section has {count} lines, but there are {} atoms",
-                    ids.len()
+                    self.ids.len()
                 ),
             ));
         }
-        section = next;
+        Ok(())
     }
-    if !seen_sections.iter().any(|s| s.0 == "Atoms") {
-        return Err(parse_err(path, 1, "no Atoms section"));
-    }
-    let mut particles = Particles::new(pos, radii)?;
-    particles.set_images(images)?;
-    for (k, v) in vel.into_iter().enumerate() {
-        if let Some((v, w)) = v {
-            particles.velocities_mut()[k] = v;
-            particles.angular_velocities_mut()[k] = w;
+
+    /// The atom ids and the disks, checked ([`Particles::new`]), with their
+    /// images and velocities.
+    fn into_parts(self) -> Result<(Vec<u64>, Particles), CoreError> {
+        let mut particles = Particles::new(self.pos, self.radii)?;
+        particles.set_images(self.images)?;
+        for (k, v) in self.vel.into_iter().enumerate() {
+            if let Some((v, w)) = v {
+                particles.velocities_mut()[k] = v;
+                particles.angular_velocities_mut()[k] = w;
+            }
         }
+        Ok((self.ids, particles))
     }
-    Ok(LammpsData {
-        cell,
-        origin,
-        ids,
-        particles,
-    })
 }
 
 /// Mass π R² and moment of inertia m R²/2 of a disk of radius `r`, as
@@ -469,7 +571,9 @@ pub fn format_data(cell: &Cell, particles: &Particles, ids: Option<&[u64]>) -> S
     s
 }
 
-/// Writes a LAMMPS data file atomically (temporary file, then rename).
+/// Writes a LAMMPS data file atomically: a reader sees the old file or the
+/// whole new one, never a part (a temporary file beside it, synced, then
+/// renamed over it).
 pub fn write_data_file(
     path: impl AsRef<Path>,
     cell: &Cell,
@@ -481,10 +585,8 @@ pub fn write_data_file(
         path: path.to_path_buf(),
         source,
     };
-    let tmp = path.with_extension("tmp");
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    let mut f = atomic_write_file::AtomicWriteFile::open(path).map_err(io)?;
     f.write_all(format_data(cell, particles, ids).as_bytes())
         .map_err(io)?;
-    f.sync_all().map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    f.commit().map_err(io)
 }

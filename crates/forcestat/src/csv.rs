@@ -351,23 +351,13 @@ pub fn write_csv_file(set: &ContactSet, path: impl AsRef<Path>) -> Result<()> {
         path: p.display().to_string(),
         source,
     };
-    let mut tmp_name = p.file_name().unwrap_or_default().to_os_string();
-    tmp_name.push(format!(".tmp{}", std::process::id()));
-    let tmp = p.with_file_name(tmp_name);
-    let result = (|| {
-        let file = std::fs::File::create(&tmp).map_err(io)?;
-        let mut w = std::io::BufWriter::new(file);
-        write_csv(set, &mut w)?;
-        w.into_inner()
-            .map_err(|e| io(e.into_error()))?
-            .sync_all()
-            .map_err(io)?;
-        std::fs::rename(&tmp, p).map_err(io)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    let file = atomic_write_file::AtomicWriteFile::open(p).map_err(io)?;
+    let mut w = std::io::BufWriter::new(file);
+    write_csv(set, &mut w)?;
+    w.into_inner()
+        .map_err(|e| io(e.into_error()))?
+        .commit()
+        .map_err(io)
 }
 
 #[cfg(test)]
