@@ -72,6 +72,21 @@ pub struct JointErrors {
     pub theta_b: f64,
 }
 
+impl JointErrors {
+    /// The square roots of the covariance's diagonal, in the order
+    /// (ν, b, w, δ, a_b, θ_b).
+    fn from_covariance(cov: &[Vec<f64>]) -> JointErrors {
+        JointErrors {
+            nu: cov[0][0].sqrt(),
+            b: cov[1][1].sqrt(),
+            w: cov[2][2].sqrt(),
+            delta: cov[3][3].sqrt(),
+            a_b: cov[4][4].sqrt(),
+            theta_b: cov[5][5].sqrt(),
+        }
+    }
+}
+
 /// Result of the joint fit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointFit {
@@ -157,6 +172,19 @@ fn pow_terms(u: f64, delta: f64) -> (f64, f64, f64) {
 }
 
 impl JointObjective {
+    /// The objective of the contacts `f` (f > 0) at folded orientations
+    /// `alpha`, with first moment fixed to `target`.
+    fn new(f: Vec<f64>, alpha: &[f64], target: f64) -> JointObjective {
+        JointObjective {
+            mean_ln_f: f.iter().map(|v| v.ln()).sum::<f64>() / f.len() as f64,
+            cos2: alpha.iter().map(|a| (2.0 * a).cos()).collect(),
+            sin2: alpha.iter().map(|a| (2.0 * a).sin()).collect(),
+            f,
+            target,
+            scratch: RefCell::new((Vec::new(), Vec::new())),
+        }
+    }
+
     fn moments(&self, x: &[f64]) -> ModelMoments {
         let (nu, rho, delta, c, s) = nat(x);
         let mut scratch = self.scratch.borrow_mut();
@@ -295,6 +323,54 @@ fn internal(p: &JointParams, target: f64) -> Vec<f64> {
 /// Fits the joint model to forces `f` (normalise first) and orientations
 /// `alpha`.
 pub fn fit_joint_slices(f: &[f64], alpha: &[f64], options: &JointFitOptions) -> Result<JointFit> {
+    let (fv, av) = positive_samples(f, alpha, options)?;
+    let n = fv.len();
+    let sample_mean = fv.iter().sum::<f64>() / n as f64;
+    let target = options.target_mean.unwrap_or(sample_mean);
+    if !(target.is_finite() && target > 0.0) {
+        return Err(ForcestatError::InvalidParameter {
+            name: "target_mean",
+            value: target,
+            reason: "must be finite and > 0",
+        });
+    }
+    let obj = JointObjective::new(fv, &av, target);
+    let x0 = starting_point(&obj, options, target)?;
+    let min = minimise(&obj, x0, options.max_iters, options.grad_tolerance);
+    let (params, _) = obj.params(&min.x);
+    params.validate().map_err(|e| ForcestatError::FitFailed {
+        what: "joint fit",
+        message: format!("optimiser left the admissible region: {e}"),
+    })?;
+    let cov = covariance(&obj, &min.x, n);
+    let norm = params.norm();
+    let (goodness, alpha_chi2, alpha_dof) = joint_goodness(&params, norm, &obj.f, &av, options);
+    Ok(JointFit {
+        params,
+        errors: JointErrors::from_covariance(&cov),
+        covariance: cov,
+        norm,
+        target_mean: target,
+        n,
+        excluded_non_positive: f.len() - n,
+        neg_log_likelihood: min.cost * n as f64,
+        iterations: min.iterations,
+        converged: min.converged,
+        termination: min.reason,
+        goodness,
+        alpha_chi2,
+        alpha_dof,
+        implied: params.implied_anisotropies()?,
+    })
+}
+
+/// The contacts the joint fit uses: finite, with f > 0 (at least 100), and
+/// their orientations folded into [0, π).
+fn positive_samples(
+    f: &[f64],
+    alpha: &[f64],
+    options: &JointFitOptions,
+) -> Result<(Vec<f64>, Vec<f64>)> {
     if f.len() != alpha.len() {
         return Err(ForcestatError::LengthMismatch {
             field: "alpha",
@@ -315,24 +391,16 @@ pub fn fit_joint_slices(f: &[f64], alpha: &[f64], options: &JointFitOptions) -> 
     let fv: Vec<f64> = keep.iter().map(|&i| f[i]).collect();
     let av: Vec<f64> = keep.iter().map(|&i| fold_angle(alpha[i])).collect();
     crate::fit_bin::check_sum_finite("f", &fv)?;
-    let n = fv.len();
-    let sample_mean = fv.iter().sum::<f64>() / n as f64;
-    let target = options.target_mean.unwrap_or(sample_mean);
-    if !(target.is_finite() && target > 0.0) {
-        return Err(ForcestatError::InvalidParameter {
-            name: "target_mean",
-            value: target,
-            reason: "must be finite and > 0",
-        });
-    }
-    let obj = JointObjective {
-        mean_ln_f: fv.iter().map(|v| v.ln()).sum::<f64>() / n as f64,
-        cos2: av.iter().map(|a| (2.0 * a).cos()).collect(),
-        sin2: av.iter().map(|a| (2.0 * a).sin()).collect(),
-        f: fv,
-        target,
-        scratch: RefCell::new((Vec::new(), Vec::new())),
-    };
+    Ok((fv, av))
+}
+
+/// The optimiser's start: the user's initial parameters, or the best (by
+/// likelihood) of four spread-out points in the internal coordinates.
+fn starting_point(
+    obj: &JointObjective,
+    options: &JointFitOptions,
+    target: f64,
+) -> Result<Vec<f64>> {
     let starts: Vec<Vec<f64>> = match options.initial {
         Some(p) => {
             p.validate()?;
@@ -351,82 +419,53 @@ pub fn fit_joint_slices(f: &[f64], alpha: &[f64], options: &JointFitOptions) -> 
         .collect(),
     };
     let g = vec![0.0; 5];
-    let x0 = starts
+    Ok(starts
         .iter()
         .min_by(|a, b| {
             obj.eval(a, &mut g.clone())
                 .total_cmp(&obj.eval(b, &mut g.clone()))
         })
         .cloned()
-        .unwrap_or_else(|| starts[0].clone());
-    let min = minimise(&obj, x0, options.max_iters, options.grad_tolerance);
-    let (params, _) = obj.params(&min.x);
-    params.validate().map_err(|e| ForcestatError::FitFailed {
-        what: "joint fit",
-        message: format!("optimiser left the admissible region: {e}"),
-    })?;
-    // Covariance: inverse Hessian in x, mapped by a numerical Jacobian.
-    let h = hessian(&obj, &min.x);
+        .unwrap_or_else(|| starts[0].clone()))
+}
+
+/// Covariance of (ν, b, w, δ, a_b, θ_b) at the optimum `x` of `n`
+/// contacts: the inverse Hessian of the total negative log-likelihood in
+/// the internal coordinates, mapped by the Jacobian of the parameters
+/// (numerical for ν, b, w, δ; analytic for a_b = |(c, s)|,
+/// θ_b = ½ atan2(s, c)). NaN when the Hessian is singular.
+fn covariance(obj: &JointObjective, x: &[f64], n: usize) -> Vec<Vec<f64>> {
+    let h = hessian(obj, x);
     let scaled: Vec<Vec<f64>> = h
         .iter()
         .map(|r| r.iter().map(|v| v * n as f64).collect())
         .collect();
-    let cov = match invert(&scaled) {
-        Some(cx) => {
-            let to_vec = |p: JointParams| [p.nu, p.b, p.w, p.delta];
-            let mut jac = vec![vec![0.0; 5]; 6];
-            for k in 0..5 {
-                let step = 1e-6 * (1.0 + min.x[k].abs());
-                let mut xp = min.x.clone();
-                let mut xm = min.x.clone();
-                xp[k] += step;
-                xm[k] -= step;
-                let (pp, _) = obj.params(&xp);
-                let (pm, _) = obj.params(&xm);
-                let (vp, vm) = (to_vec(pp), to_vec(pm));
-                for r in 0..4 {
-                    jac[r][k] = (vp[r] - vm[r]) / (2.0 * step);
-                }
-            }
-            // a_b = |(c, s)|, θ_b = ½ atan2(s, c): analytic Jacobian.
-            let (c, s) = (min.x[3], min.x[4]);
-            let r2 = (c * c + s * s).max(1e-300);
-            let r = r2.sqrt();
-            jac[4][3] = c / r;
-            jac[4][4] = s / r;
-            jac[5][3] = -0.5 * s / r2;
-            jac[5][4] = 0.5 * c / r2;
-            propagate(&jac, &cx)
+    let Some(cx) = invert(&scaled) else {
+        return vec![vec![f64::NAN; 6]; 6];
+    };
+    let to_vec = |p: JointParams| [p.nu, p.b, p.w, p.delta];
+    let mut jac = vec![vec![0.0; 5]; 6];
+    for k in 0..5 {
+        let step = 1e-6 * (1.0 + x[k].abs());
+        let mut xp = x.to_vec();
+        let mut xm = x.to_vec();
+        xp[k] += step;
+        xm[k] -= step;
+        let (pp, _) = obj.params(&xp);
+        let (pm, _) = obj.params(&xm);
+        let (vp, vm) = (to_vec(pp), to_vec(pm));
+        for r in 0..4 {
+            jac[r][k] = (vp[r] - vm[r]) / (2.0 * step);
         }
-        None => vec![vec![f64::NAN; 6]; 6],
-    };
-    let errors = JointErrors {
-        nu: cov[0][0].sqrt(),
-        b: cov[1][1].sqrt(),
-        w: cov[2][2].sqrt(),
-        delta: cov[3][3].sqrt(),
-        a_b: cov[4][4].sqrt(),
-        theta_b: cov[5][5].sqrt(),
-    };
-    let norm = params.norm();
-    let (goodness, alpha_chi2, alpha_dof) = joint_goodness(&params, norm, &obj.f, &av, options);
-    Ok(JointFit {
-        params,
-        errors,
-        covariance: cov,
-        norm,
-        target_mean: target,
-        n,
-        excluded_non_positive: f.len() - n,
-        neg_log_likelihood: min.cost * n as f64,
-        iterations: min.iterations,
-        converged: min.converged,
-        termination: min.reason,
-        goodness,
-        alpha_chi2,
-        alpha_dof,
-        implied: params.implied_anisotropies()?,
-    })
+    }
+    let (c, s) = (x[3], x[4]);
+    let r2 = (c * c + s * s).max(1e-300);
+    let r = r2.sqrt();
+    jac[4][3] = c / r;
+    jac[4][4] = s / r;
+    jac[5][3] = -0.5 * s / r2;
+    jac[5][4] = 0.5 * c / r2;
+    propagate(&jac, &cx)
 }
 
 /// The f-marginal CDF of a joint model on a grid, for goodness of fit.
