@@ -92,10 +92,13 @@ pub struct FireParams {
     pub f_alpha: Real,
     /// Consecutive uphill steps before giving up. Default 2000.
     pub max_uphill: usize,
-    /// Half step back on P ≤ 0. Default off (no measurable gain, and
-    /// sliding cannot be undone anyway).
+    /// Half step back on P ≤ 0 (x ← x − Δt v/2 before v = 0), as FIRE 2.0
+    /// is published (Guénolé et al. 2020, Algorithm 2). Default off (no
+    /// measurable gain, and sliding cannot be undone anyway); kept so the
+    /// published variant can be run and compared.
     pub half_step_back: bool,
-    /// No Δt/α reset during the first N_delay steps. Default on.
+    /// No Δt/α reset on P ≤ 0 during the first N_delay steps (FIRE 2.0's
+    /// "initial delay"). Default on, as published.
     pub initial_delay: bool,
     /// Mixing metric. Default [`Mixing::Plain`].
     pub mixing: Mixing,

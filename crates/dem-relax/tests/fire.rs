@@ -74,6 +74,44 @@ fn relaxes_a_dense_frictional_packing_to_the_criterion() {
 }
 
 #[test]
+fn fire_2_as_published_reaches_the_criterion_by_another_path() {
+    // Half step back on, no initial delay, N_delay = 20: the options the
+    // defaults leave off must still converge, and must change the path (a
+    // knob that does nothing would give the default run's iterations and
+    // positions).
+    let mut sys = random_system(400, 0.88, 1);
+    let default = Fire::new(FireParams::default())
+        .unwrap()
+        .relax(&mut sys)
+        .unwrap();
+    for params in [
+        FireParams {
+            half_step_back: true,
+            ..Default::default()
+        },
+        FireParams {
+            initial_delay: false,
+            ..Default::default()
+        },
+        FireParams {
+            half_step_back: true,
+            n_delay: 20,
+            ..Default::default()
+        },
+    ] {
+        let mut other = random_system(400, 0.88, 1);
+        let r = Fire::new(params).unwrap().relax(&mut other).unwrap();
+        assert_eq!(r.reason, StopReason::Converged, "{params:?}");
+        assert!(r.residuals.force <= 1e-8 && r.residuals.torque <= 1e-8);
+        assert!(
+            r.iterations != default.iterations
+                || other.particles().positions() != sys.particles().positions(),
+            "{params:?} relaxed exactly like the defaults"
+        );
+    }
+}
+
+#[test]
 fn no_contacts_is_relaxed_by_definition() {
     let p = Particles::new(
         vec![Vector::new(1.0, 1.0), Vector::new(5.0, 5.0)],
