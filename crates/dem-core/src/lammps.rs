@@ -20,8 +20,9 @@ use std::path::Path;
 
 use dem_box::{Cell, CellError};
 
+use crate::error::CoreError;
 use crate::math::{Image, Real, Vector};
-use crate::{CoreError, Particles};
+use crate::particles::Particles;
 
 /// The content of a LAMMPS data file.
 #[derive(Debug, Clone)]
