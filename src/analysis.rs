@@ -32,7 +32,7 @@ use crate::jamming::is_jammed_state;
 use dem_core::observables::Stress;
 use dem_relax::StopReason;
 
-use crate::store::{RunDir, Snapshot};
+use crate::store::{RunDir, ShearRecord, Snapshot};
 use crate::{Error, Result};
 
 /// Options of the per-state analysis.
@@ -415,12 +415,31 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
 pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAnalysis> {
     let store = RunDir::new(dir.as_ref());
     let steps = store.checked_series()?;
-    let results: Vec<Result<StateAnalysis>> = steps
+    // The last state's shear log covers the series, and it knows the
+    // number of disks: both kept from its load.
+    let last = steps.len() - 1;
+    type Loaded = (Result<StateAnalysis>, Option<(Vec<ShearRecord>, usize)>);
+    let mut loaded: Vec<Loaded> = steps
         .par_iter()
-        .map(|&k| analyse_state(&store.load_state(k)?, opt))
+        .map(|&k| match store.load_state(k) {
+            Ok(snap) => (
+                analyse_state(&snap, opt),
+                (k == last).then(|| (snap.shear_log.clone(), snap.particles.len())),
+            ),
+            Err(e) => (Err(e), None),
+        })
         .collect();
-    let last = store.load_state(steps.len() - 1)?;
-    let log = &last.shear_log;
+    let (log, disks) = match loaded[last].1.take() {
+        Some(kept) => kept,
+        None => {
+            let (result, _) = loaded.swap_remove(last);
+            return Err(result.err().unwrap_or_else(|| Error::Store {
+                path: store.state_path(last),
+                message: "the last state's log was not kept".into(),
+            }));
+        }
+    };
+    let results = loaded.into_iter().map(|(r, _)| r);
     // An unjammed state may have too few contacts for any statistics; it
     // ends the analysed series (no state after it could enter a fit).
     let mut states = Vec::with_capacity(results.len());
@@ -445,7 +464,7 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
             message: format!("no state can be analysed: {}", not_analysed.join("; ")),
         });
     }
-    let mut a = analyse_series(states, last.particles.len(), opt);
+    let mut a = analyse_series(states, disks, opt);
     if !not_analysed.is_empty() {
         let first = a.states.len();
         a.unjammed_at = a.unjammed_at.or(Some(log[first].gamma));

@@ -162,8 +162,10 @@ impl RunDir {
 
     /// The stored shear states for an analysis, checked: they must be the
     /// states 0, 1, …, k without gaps, of one run (every header names the
-    /// configuration identity of state 0) and pass the header's checks
-    /// ([`SnapshotHeader::read`]). Otherwise an error names the first
+    /// configuration identity of state 0) and pass the checks a header
+    /// allows alone ([`SnapshotHeader::peek_file`]: only the headers are
+    /// read; each payload's checksum is verified when the state is loaded).
+    /// Otherwise an error names the first
     /// missing or foreign state and says how to repair the directory (run
     /// it again: a resume recomputes it). Returns the state numbers.
     pub fn checked_series(&self) -> Result<Vec<usize>> {
@@ -188,7 +190,7 @@ impl RunDir {
         }
         let headers: Vec<SnapshotHeader> = steps
             .par_iter()
-            .map(|&k| SnapshotHeader::read_file(&self.state_path(k)))
+            .map(|&k| SnapshotHeader::peek_file(&self.state_path(k)))
             .collect::<Result<_>>()?;
         let identity = headers[0].config_identity;
         if let Some(k) = headers.iter().position(|h| h.config_identity != identity) {

@@ -103,6 +103,49 @@ impl SnapshotHeader {
     /// version, the payload's length and checksum. `path` names the source
     /// in errors.
     pub fn read(bytes: &[u8], path: &Path) -> Result<SnapshotHeader> {
+        let header = SnapshotHeader::fixed_fields(bytes, bytes.len() as u64, path)?;
+        let sum = xxhash_rust::xxh3::xxh3_64(&bytes[HEADER_LEN..]);
+        if sum != header.checksum {
+            return Err(Error::Store {
+                path: path.to_path_buf(),
+                message: format!(
+                    "checksum mismatch (stored {:016x}, computed {sum:016x}): the file is corrupt",
+                    header.checksum
+                ),
+            });
+        }
+        Ok(header)
+    }
+
+    /// Reads and checks the header of the file at `path` (the whole file is
+    /// read: the checksum covers all of it).
+    pub fn read_file(path: &Path) -> Result<SnapshotHeader> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        SnapshotHeader::read(&bytes, path)
+    }
+
+    /// Reads only the header of the file at `path` and checks what it can
+    /// without the payload: the magic, the format version and the payload's
+    /// length against the file's size. The checksum is not verified (a
+    /// [`Snapshot::load`] does that); this is for checks across many
+    /// files, such as which run each belongs to.
+    pub fn peek_file(path: &Path) -> Result<SnapshotHeader> {
+        use std::io::Read;
+        let io = |e| Error::io(path, e);
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let len = file.metadata().map_err(io)?.len();
+        let mut head = Vec::with_capacity(HEADER_LEN);
+        file.by_ref()
+            .take(HEADER_LEN as u64)
+            .read_to_end(&mut head)
+            .map_err(io)?;
+        SnapshotHeader::fixed_fields(&head, len, path)
+    }
+
+    /// The fields of the header at the start of `bytes`, checked: the
+    /// magic, the length (`file_len`, the whole file's), the format
+    /// version and the payload length.
+    fn fixed_fields(bytes: &[u8], file_len: u64, path: &Path) -> Result<SnapshotHeader> {
         let fail = |message: String| Error::Store {
             path: path.to_path_buf(),
             message,
@@ -114,8 +157,7 @@ impl SnapshotHeader {
         }
         if bytes.len() < HEADER_LEN {
             return Err(fail(format!(
-                "truncated snapshot: {} bytes, shorter than its {HEADER_LEN}-byte header",
-                bytes.len()
+                "truncated snapshot: {file_len} bytes, shorter than its {HEADER_LEN}-byte header"
             )));
         }
         let u64_at = |at: usize| {
@@ -137,28 +179,14 @@ impl SnapshotHeader {
             payload_len: u64_at(20),
             checksum: u64_at(28),
         };
-        let payload = (bytes.len() - HEADER_LEN) as u64;
+        let payload = file_len - HEADER_LEN as u64;
         if payload != header.payload_len {
             return Err(fail(format!(
                 "payload is {payload} bytes, its header says {} (truncated or appended to)",
                 header.payload_len
             )));
         }
-        let sum = xxhash_rust::xxh3::xxh3_64(&bytes[HEADER_LEN..]);
-        if sum != header.checksum {
-            return Err(fail(format!(
-                "checksum mismatch (stored {:016x}, computed {sum:016x}): the file is corrupt",
-                header.checksum
-            )));
-        }
         Ok(header)
-    }
-
-    /// Reads and checks the header of the file at `path` (the whole file is
-    /// read: the checksum covers all of it).
-    pub fn read_file(path: &Path) -> Result<SnapshotHeader> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        SnapshotHeader::read(&bytes, path)
     }
 }
 
