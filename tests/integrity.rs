@@ -306,6 +306,42 @@ fn headers_name_the_configuration_and_catch_truncation_and_appending() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("magic"), "{e}");
+
+    // The header alone (what an analysis checks across its states) agrees
+    // with the full read, catches what needs no payload, and leaves the
+    // checksum to the load.
+    assert_eq!(SnapshotHeader::peek_file(&path).unwrap(), h);
+    let write = |name: &str, b: &[u8]| {
+        let p = dir.join(name);
+        std::fs::write(&p, b).unwrap();
+        p
+    };
+    let e = SnapshotHeader::peek_file(&write("longer.bin", &longer)).unwrap_err();
+    assert!(e.to_string().contains("appended"), "{e}");
+    let e = SnapshotHeader::peek_file(&write("short.bin", &bytes[..20])).unwrap_err();
+    assert!(e.to_string().contains("truncated"), "{e}");
+    let mut flipped = bytes.clone();
+    let last = flipped.len() - 1;
+    flipped[last] ^= 1;
+    let p = write("flipped.bin", &flipped);
+    assert_eq!(SnapshotHeader::peek_file(&p).unwrap(), h);
+    let e = SnapshotHeader::read_file(&p).unwrap_err();
+    assert!(e.to_string().contains("checksum"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_analysis_refuses_a_state_whose_payload_is_corrupt() {
+    let dir = copy_reference("corrupt-payload");
+    let path = dir.join("states/state_0002.bin");
+    let mut bytes = std::fs::read(&path).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x10;
+    std::fs::write(&path, &bytes).unwrap();
+    let e = softshear::analyse_run(&dir, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("state_0002") && e.contains("checksum"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
