@@ -4,7 +4,7 @@ use dem_core::ContactParams;
 use dem_relax::{DampedParams, FireParams};
 use serde::{Deserialize, Serialize};
 
-use crate::{Error, PackingParams, Result};
+use crate::{Error, PackingParams, Predictor, Result};
 
 /// Which relaxer brings every quasi-static step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -131,6 +131,14 @@ pub struct ShearParams {
     pub spring_loading: SpringLoading,
     /// What to do when a state unjams. Default stop.
     pub on_unjam: OnUnjam,
+    /// Where each step's relaxation starts: `None` (default) at the affine
+    /// map of the previous state; with a [`Predictor`], there plus the
+    /// previous step's non-affine displacement field
+    /// ([`crate::predictor`]). Left out of the JSON while `None`, so the
+    /// configurations (and identities) of runs without it are those of
+    /// before it existed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predictor: Option<Predictor>,
 }
 
 impl Default for ShearParams {
@@ -140,6 +148,7 @@ impl Default for ShearParams {
             dgamma: 5e-4,
             spring_loading: SpringLoading::Affine,
             on_unjam: OnUnjam::Stop,
+            predictor: None,
         }
     }
 }
@@ -343,6 +352,20 @@ impl RunConfig {
                     s.gamma_max
                 ),
             );
+        }
+        if let Some(p) = &s.predictor {
+            if !(p.scale.is_finite() && p.scale >= 0.0 && p.scale <= 2.0) {
+                return bad("predictor.scale", p.scale, "must be in [0, 2]");
+            }
+            if let Some(m) = p.max_displacement
+                && !(m > 0.0 && m.is_finite())
+            {
+                return bad(
+                    "predictor.max_displacement",
+                    m,
+                    "must be positive and finite",
+                );
+            }
         }
         if !(self.skin > 0.0 && self.skin < 2.0) {
             return bad("skin", self.skin, "must be in (0, 2)");

@@ -40,6 +40,7 @@ pub mod figures;
 pub mod jamming;
 mod packing;
 pub mod paper;
+pub mod predictor;
 pub mod protocol;
 #[cfg(feature = "figures")]
 pub mod report;
@@ -57,6 +58,7 @@ pub use config::{
 };
 pub use error::{Error, Result};
 pub use packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
+pub use predictor::{NonAffineField, Predictor};
 pub use protocol::{Control, Observer, Silent, run};
 #[cfg(feature = "figures")]
 pub use report::{ReportFiles, write_report};

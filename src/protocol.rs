@@ -8,11 +8,11 @@
 //! running system is rebuilt from every state it stores, so the resumed and
 //! the uninterrupted run continue from identical data.
 
-use dem_box::aspect_from_strain;
 use dem_core::System;
 use dem_relax::{DampedDynamics, Fire, RelaxReport};
 
 use crate::jamming::is_jammed_state;
+use crate::predictor::{NonAffineField, Predictor, step_map};
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
 use crate::{Error, OnUnjam, RelaxerChoice, Result, RunConfig, SpringLoading, random_packing};
@@ -173,14 +173,26 @@ pub(crate) fn run_locked(
     };
     let mut step = snap.stage.step();
     let p0 = snap.shear_log.first().map(|r| r.pressure);
+    // The state before `snap`, from which the predictor takes the last
+    // step's non-affine field: read from the store on resuming, exactly as
+    // it was written.
+    let mut before = match (config.shear.predictor, snap.stage) {
+        (Some(_), Stage::Shear { step }) if step >= 1 && !is_complete(config, &snap) => {
+            Some(store.load_state(step - 1)?)
+        }
+        _ => None,
+    };
     obs.shear_start(step + 1, total);
     while !is_complete(config, &snap) {
         step += 1;
         let mut sys = snap.system()?;
         let gamma = step as f64 * config.shear.dgamma;
-        sys.deform(|c| c.pure_shear_to_aspect(aspect_from_strain(gamma)))?;
+        sys.deform(|c| step_map(config, step, c))?;
         if config.shear.spring_loading == SpringLoading::RelaxationOnly {
             sys.rereference_springs();
+        }
+        if let (Some(predictor), Some(prev)) = (config.shear.predictor, &before) {
+            predict(config, &predictor, prev, &snap, step, &mut sys)?;
         }
         let report = relax(&mut sys, &config.relaxer, || {
             format!("shear state {step} (γ = {gamma})")
@@ -188,7 +200,7 @@ pub(crate) fn run_locked(
         let mut log = snap.shear_log.clone();
         let record = shear_record(&sys, step, Some(&report), p0);
         log.push(record);
-        snap = Snapshot::of(
+        let next = Snapshot::of(
             &sys,
             config,
             Stage::Shear { step },
@@ -196,6 +208,10 @@ pub(crate) fn run_locked(
             &log,
             Some(report),
         );
+        let last = std::mem::replace(&mut snap, next);
+        if config.shear.predictor.is_some() {
+            before = Some(last);
+        }
         snap.save(&store.state_path(step))?;
         store.write_logs(&snap)?;
         if obs.shear_state(&record) == Control::Stop {
@@ -203,6 +219,31 @@ pub(crate) fn run_locked(
         }
     }
     Ok(step + 1)
+}
+
+/// Starts the relaxation of shear step `step` (its affine map already
+/// applied to `sys`) from the prediction of `predictor`: the non-affine
+/// field of the step from `prev` (state step − 2) to `last` (state
+/// step − 1), scaled ([`crate::predictor`]). Skipped when the field's
+/// largest displacement exceeds [`Predictor::max_displacement`].
+fn predict(
+    config: &RunConfig,
+    predictor: &Predictor,
+    prev: &Snapshot,
+    last: &Snapshot,
+    step: usize,
+    sys: &mut System,
+) -> Result<()> {
+    let mut cell = prev.cell.clone();
+    let map = step_map(config, step - 1, &mut cell)?;
+    let field = NonAffineField::between(&prev.particles, &map, &last.particles, &last.cell)?;
+    if predictor
+        .max_displacement
+        .is_some_and(|m| field.max_displacement() > m)
+    {
+        return Ok(());
+    }
+    field.apply(sys, predictor.scale)
 }
 
 /// Compression from the random packing (or the checkpoint) to the target

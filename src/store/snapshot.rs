@@ -9,7 +9,7 @@
 //! | 12 | 8 | the run's [`RunConfig::identity`], `u64` little-endian |
 //! | 20 | 8 | the payload's length in bytes, `u64` little-endian |
 //! | 28 | 8 | the payload's XXH3-64 checksum, `u64` little-endian |
-//! | 36 | … | the payload: a [`Snapshot`] in serde + bincode 2 |
+//! | 36 | … | the payload: a [`Snapshot`] in serde + bincode 2, then, only for a run with a [`Predictor`], that predictor in bincode 2 |
 //!
 //! The payload uses bincode's standard configuration: little-endian,
 //! integers as variable-length (varint) encodings, `f64` as 8
@@ -21,6 +21,18 @@
 //! velocities, angles, angular velocities, radii, masses, wrap counters, …),
 //! the contact history ([`ContactHistory`]: i, j, image key, ξ, n_prev), the
 //! compression state, the shear log and the relaxation report.
+//!
+//! The configuration inside has the layout of the configurations before
+//! [`ShearParams::predictor`](crate::ShearParams::predictor) existed (the
+//! predictor is left out of it): a run without a predictor writes the
+//! files it wrote before, byte for byte, and its old states stay valid. A
+//! run with a predictor appends the [`Predictor`] after the snapshot
+//! (`scale` as an f64, then `max_displacement` as an option: a byte 0 or
+//! 1, then the f64), and reading puts it back into the configuration
+//! before the identity is checked; a reader of before the predictor
+//! rejects such a file (its payload decodes from fewer bytes than it has),
+//! and would reject it anyway, since the identity of the configuration it
+//! decodes (without the predictor) is not the header's.
 //!
 //! ## Checks on reading
 //!
@@ -44,7 +56,7 @@ use dem_relax::RelaxReport;
 use serde::{Deserialize, Serialize};
 
 use super::{CompressionState, ShearRecord};
-use crate::{Error, Result, RunConfig};
+use crate::{Error, Predictor, Result, RunConfig};
 
 /// Version of the snapshot format; bumped on incompatible changes
 /// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`];
@@ -167,7 +179,9 @@ impl SnapshotHeader {
 pub struct Snapshot {
     /// [`FORMAT_VERSION`] at writing.
     pub format_version: u32,
-    /// The run's configuration.
+    /// The run's configuration (stored without its predictor, which
+    /// follows the snapshot; see the module docs).
+    #[serde(with = "stored_config")]
     pub config: RunConfig,
     /// Where in the protocol.
     pub stage: Stage,
@@ -230,8 +244,13 @@ impl Snapshot {
 
     /// Encodes: the header (see the module docs), then bincode 2.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
+        let mut payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
             .expect("snapshot types serialise infallibly");
+        if let Some(predictor) = &self.config.shear.predictor {
+            let tail = bincode::serde::encode_to_vec(predictor, bincode::config::standard())
+                .expect("a predictor serialises infallibly");
+            payload.extend_from_slice(&tail);
+        }
         let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
         bytes.extend_from_slice(SNAPSHOT_MAGIC);
         bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -250,13 +269,27 @@ impl Snapshot {
             path: path.to_path_buf(),
             message,
         };
-        let (snap, used): (Snapshot, usize) =
-            bincode::serde::decode_from_slice(&bytes[HEADER_LEN..], bincode::config::standard())
+        let payload = &bytes[HEADER_LEN..];
+        let (mut snap, mut used): (Snapshot, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard())
                 .map_err(|e| fail(format!("payload does not decode: {e}")))?;
-        if used != bytes.len() - HEADER_LEN {
+        if used < payload.len() {
+            // Only a predictor follows the snapshot.
+            let (predictor, tail): (Predictor, usize) =
+                bincode::serde::decode_from_slice(&payload[used..], bincode::config::standard())
+                    .map_err(|e| {
+                        fail(format!(
+                            "the {} bytes after the snapshot are not a predictor: {e}",
+                            payload.len() - used
+                        ))
+                    })?;
+            snap.config.shear.predictor = Some(predictor);
+            used += tail;
+        }
+        if used != payload.len() {
             return Err(fail(format!(
                 "payload decodes from {used} of its {} bytes",
-                bytes.len() - HEADER_LEN
+                payload.len()
             )));
         }
         if snap.format_version != header.version {
@@ -361,5 +394,102 @@ impl Snapshot {
     pub fn load(path: &Path) -> Result<Snapshot> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         Snapshot::from_bytes(&bytes, path)
+    }
+}
+
+/// The configuration as the snapshot stores it: [`RunConfig`] without
+/// [`ShearParams::predictor`](crate::ShearParams::predictor), field for
+/// field in the order of [`RunConfig`] (so the bytes are those of the
+/// configurations before the predictor). The destructurings name every
+/// field, so a new field of [`RunConfig`] or [`ShearParams`] does not
+/// compile here until it is given a place in the format.
+mod stored_config {
+    use dem_core::ContactParams;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::{
+        CompressionParams, OnUnjam, PackingParams, RelaxerChoice, RunConfig, ShearParams,
+        SpringLoading,
+    };
+
+    #[derive(Serialize, Deserialize)]
+    struct StoredShear {
+        gamma_max: f64,
+        dgamma: f64,
+        spring_loading: SpringLoading,
+        on_unjam: OnUnjam,
+    }
+
+    #[derive(Serialize, Deserialize)]
+    struct StoredConfig {
+        packing: PackingParams,
+        contact: ContactParams,
+        skin: f64,
+        relaxer: RelaxerChoice,
+        compression: CompressionParams,
+        shear: StoredShear,
+    }
+
+    pub(super) fn serialize<S: Serializer>(config: &RunConfig, s: S) -> Result<S::Ok, S::Error> {
+        let RunConfig {
+            packing,
+            contact,
+            skin,
+            relaxer,
+            compression,
+            shear:
+                ShearParams {
+                    gamma_max,
+                    dgamma,
+                    spring_loading,
+                    on_unjam,
+                    predictor: _,
+                },
+        } = *config;
+        StoredConfig {
+            packing,
+            contact,
+            skin,
+            relaxer,
+            compression,
+            shear: StoredShear {
+                gamma_max,
+                dgamma,
+                spring_loading,
+                on_unjam,
+            },
+        }
+        .serialize(s)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<RunConfig, D::Error> {
+        let StoredConfig {
+            packing,
+            contact,
+            skin,
+            relaxer,
+            compression,
+            shear:
+                StoredShear {
+                    gamma_max,
+                    dgamma,
+                    spring_loading,
+                    on_unjam,
+                },
+        } = StoredConfig::deserialize(d)?;
+        Ok(RunConfig {
+            packing,
+            contact,
+            skin,
+            relaxer,
+            compression,
+            shear: ShearParams {
+                gamma_max,
+                dgamma,
+                spring_loading,
+                on_unjam,
+                predictor: None,
+            },
+        })
     }
 }
