@@ -136,8 +136,12 @@ pub struct ShearParams {
     /// previous step's non-affine displacement field
     /// ([`crate::predictor`]). Left out of the JSON while `None`, so the
     /// configurations (and identities) of runs without it are those of
-    /// before it existed.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// before it existed; in a file, `"off"` (or JSON `null`) is `None`,
+    /// so that a sweep can list it beside predictors.
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "predictor_or_off"
+    )]
     pub predictor: Option<Predictor>,
 }
 
@@ -150,6 +154,54 @@ impl Default for ShearParams {
             on_unjam: OnUnjam::Stop,
             predictor: None,
         }
+    }
+}
+
+/// [`ShearParams::predictor`] from a file: a predictor's table (its keys
+/// checked as [`Predictor`]'s), or `"off"` or `null` for none.
+fn predictor_or_off<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<Predictor>, D::Error> {
+    struct Choice;
+    impl<'de> serde::de::Visitor<'de> for Choice {
+        type Value = Option<Predictor>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("\"off\" or a table of `scale` and `max_displacement`")
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Self::Value, E> {
+            match v {
+                "off" => Ok(None),
+                _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+            }
+        }
+        fn visit_unit<E: serde::de::Error>(self) -> std::result::Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_none<E: serde::de::Error>(self) -> std::result::Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_some<D2: serde::Deserializer<'de>>(
+            self,
+            d: D2,
+        ) -> std::result::Result<Self::Value, D2::Error> {
+            d.deserialize_any(self)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            map: A,
+        ) -> std::result::Result<Self::Value, A::Error> {
+            Predictor::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(Some)
+        }
+    }
+    d.deserialize_any(Choice)
+}
+
+/// Inserts into a configuration's JSON, as `null`, the keys it leaves out
+/// while they are unset ([`ShearParams::predictor`]), so that a sweep can
+/// name them as fields of its axes.
+pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
+    if let Some(shear) = config.get_mut("shear").and_then(|s| s.as_object_mut()) {
+        shear.entry("predictor").or_insert(serde_json::Value::Null);
     }
 }
 

@@ -1,7 +1,9 @@
 //! Kill the real `softshear run` with SIGKILL — right before and right
 //! after each kind of file write, and at seeded random moments — resume
 //! it, and compare every output byte for byte with an uninterrupted run.
-//! Resumes alternate between 1 and 2 threads.
+//! Resumes alternate between 1 and 2 threads. A run with the shear
+//! predictor, which reads the two states before each step back, is killed
+//! around every state it writes.
 
 mod common;
 
@@ -36,6 +38,13 @@ fn command(dir: &Path, threads: usize) -> Command {
         .args(["--threads", &threads.to_string()])
         .stdout(Stdio::null())
         .stderr(Stdio::null());
+    c
+}
+
+/// [`command`] of a run with the shear predictor.
+fn predicted(dir: &Path, threads: usize) -> Command {
+    let mut c = command(dir, threads);
+    c.args(["--predictor", "1"]);
     c
 }
 
@@ -197,6 +206,52 @@ fn sigkill_at_any_moment_then_resume_gives_the_uninterrupted_output() {
         writes.len(),
         run_time.as_secs_f64()
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_file(&writes_log).unwrap();
+}
+
+#[test]
+fn sigkill_around_every_state_of_a_predicted_run_then_resume_gives_its_output() {
+    let dir = fresh("kill-predicted");
+    let writes_log = dir.with_extension("writes");
+    let _ = std::fs::remove_file(&writes_log);
+    let status = predicted(&dir, 2)
+        .env("SOFTSHEAR_FAULT_LOG", &writes_log)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let reference = contents(&dir);
+    let writes: Vec<String> = std::fs::read_to_string(&writes_log)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    let plain = fresh("kill-plain");
+    assert!(command(&plain, 2).status().unwrap().success());
+    let last = |d: &Path| std::fs::read(d.join("states/state_0004.bin")).unwrap();
+    assert_ne!(last(&dir), last(&plain), "the predictor changed nothing");
+    std::fs::remove_dir_all(&plain).unwrap();
+    let states: Vec<usize> = (1..=writes.len())
+        .filter(|&n| kind(&writes[n - 1]) == "state")
+        .collect();
+    assert!(states.len() >= 5, "{writes:?}");
+    for (i, &n) in states.iter().enumerate() {
+        for at in ["before", "after"] {
+            let _ = std::fs::remove_dir_all(&dir);
+            let status = predicted(&dir, 1 + i % 2)
+                .env("SOFTSHEAR_FAULT_KILL", format!("{n}:{at}"))
+                .status()
+                .unwrap();
+            assert_eq!(status.signal(), Some(9), "write {n} {at}: not killed");
+            let status = predicted(&dir, 2 - i % 2).status().unwrap();
+            assert!(status.success(), "resume after write {n} {at}: {status}");
+            assert_same(
+                &dir,
+                &reference,
+                &format!("predicted run killed at write {n} ({}) {at}", writes[n - 1]),
+            );
+        }
+    }
     std::fs::remove_dir_all(&dir).unwrap();
     std::fs::remove_file(&writes_log).unwrap();
 }

@@ -8,7 +8,7 @@ use clap::{ArgMatches, Args, ValueEnum};
 
 use super::progress::Bars;
 use crate::dem_relax::{DampedParams, FireInertia, FireParams};
-use crate::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
+use crate::{OnUnjam, Predictor, RelaxerChoice, RunConfig, SpringLoading};
 
 /// Which relaxer brings every step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -35,6 +35,36 @@ pub enum InertiaKind {
     /// The disks' own masses (α_start 0.25, as the FIRE before the
     /// stiffness-scaled default).
     Own,
+}
+
+/// The value of `--predictor`: `off`, or the scale of the predicted field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PredictorFlag {
+    /// No predictor: every step's relaxation starts at the affine map.
+    Off,
+    /// The previous step's non-affine field times this scale.
+    Scale(f64),
+}
+
+impl std::str::FromStr for PredictorFlag {
+    type Err = String;
+
+    /// `off` or a number.
+    ///
+    /// ```
+    /// use softshear::cli::PredictorFlag;
+    /// assert_eq!("off".parse::<PredictorFlag>(), Ok(PredictorFlag::Off));
+    /// assert_eq!("0.5".parse::<PredictorFlag>(), Ok(PredictorFlag::Scale(0.5)));
+    /// assert!("on".parse::<PredictorFlag>().is_err());
+    /// ```
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "off" {
+            return Ok(PredictorFlag::Off);
+        }
+        s.parse()
+            .map(PredictorFlag::Scale)
+            .map_err(|_| format!("`{s}` is neither `off` nor a scale such as 1 or 0.5"))
+    }
 }
 
 /// The options of one run. A flag given on the command line overrides the
@@ -83,6 +113,17 @@ pub struct RunArgs {
     /// rattlers < 3).
     #[arg(long, value_enum, default_value_t = RunConfig::default().shear.on_unjam)]
     pub on_unjam: OnUnjam,
+    /// Start each shear step's relaxation from the affine map plus SCALE
+    /// times the previous step's non-affine displacement field (positions
+    /// and rotations; docs/predictor.md), or from the affine map alone
+    /// (`off`, the default). Changes the results: a different run.
+    #[arg(long, value_name = "off|SCALE")]
+    pub predictor: Option<PredictorFlag>,
+    /// With a predictor: predict only when the previous step's largest
+    /// non-affine displacement is at most R (in r̄), so that a step after a
+    /// plastic rearrangement starts from the affine map [default: always].
+    #[arg(long, value_name = "R")]
+    pub predictor_max_displacement: Option<f64>,
     /// Largest shear strain γ_max.
     #[arg(long, default_value_t = RunConfig::default().shear.gamma_max)]
     pub gamma_max: f64,
@@ -166,6 +207,26 @@ impl RunArgs {
         }
         if given(m, "on_unjam") {
             c.shear.on_unjam = self.on_unjam;
+        }
+        match self.predictor {
+            Some(PredictorFlag::Off) => c.shear.predictor = None,
+            Some(PredictorFlag::Scale(scale)) => {
+                c.shear.predictor = Some(Predictor {
+                    scale,
+                    ..c.shear.predictor.unwrap_or_default()
+                })
+            }
+            None => {}
+        }
+        if let Some(r) = self.predictor_max_displacement {
+            let Some(p) = &mut c.shear.predictor else {
+                return Err(crate::Error::Config {
+                    field: "predictor_max_displacement",
+                    value: r.to_string(),
+                    reason: "needs a predictor (--predictor SCALE)".into(),
+                });
+            };
+            p.max_displacement = Some(r);
         }
         if given(m, "gamma_max") {
             c.shear.gamma_max = self.gamma_max;

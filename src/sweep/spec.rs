@@ -135,7 +135,8 @@ impl SweepSpec {
             .map_err(|e| err("base".into(), e.to_string()))?;
         base.validate()
             .map_err(|e| err("base".into(), e.to_string()))?;
-        let base = serde_json::to_value(base).expect("config serialises");
+        let mut base = serde_json::to_value(base).expect("config serialises");
+        crate::config::spell_out_unset(&mut base);
         if self.seeds.is_empty() {
             return Err(err("seeds".into(), "no seeds: give at least one".into()));
         }
