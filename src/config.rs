@@ -4,6 +4,7 @@ use dem_core::ContactParams;
 use dem_relax::{DampedParams, FireParams};
 use serde::{Deserialize, Serialize};
 
+use crate::predictor::Predictor;
 use crate::{Error, PackingParams, Result};
 
 /// Which relaxer brings every quasi-static step to force balance.
@@ -131,6 +132,18 @@ pub struct ShearParams {
     pub spring_loading: SpringLoading,
     /// What to do when a state unjams. Default stop.
     pub on_unjam: OnUnjam,
+    /// Where each step's relaxation starts: `None` (default) at the affine
+    /// map of the previous state; with a [`Predictor`], there plus the
+    /// previous step's non-affine displacement field
+    /// ([`crate::predictor`]). Left out of the JSON while `None`, so the
+    /// configurations (and identities) of runs without it are those of
+    /// before it existed; in a file, `"off"` (or JSON `null`) is `None`,
+    /// so that a sweep can list it beside predictors.
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "predictor_or_off"
+    )]
+    pub predictor: Option<Predictor>,
 }
 
 impl Default for ShearParams {
@@ -140,7 +153,56 @@ impl Default for ShearParams {
             dgamma: 5e-4,
             spring_loading: SpringLoading::Affine,
             on_unjam: OnUnjam::Stop,
+            predictor: None,
         }
+    }
+}
+
+/// [`ShearParams::predictor`] from a file: a predictor's table (its keys
+/// checked as [`Predictor`]'s), or `"off"` or `null` for none.
+fn predictor_or_off<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<Predictor>, D::Error> {
+    struct Choice;
+    impl<'de> serde::de::Visitor<'de> for Choice {
+        type Value = Option<Predictor>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("\"off\" or a table of `scale` and `max_displacement`")
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Self::Value, E> {
+            match v {
+                "off" => Ok(None),
+                _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+            }
+        }
+        fn visit_unit<E: serde::de::Error>(self) -> std::result::Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_none<E: serde::de::Error>(self) -> std::result::Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_some<D2: serde::Deserializer<'de>>(
+            self,
+            d: D2,
+        ) -> std::result::Result<Self::Value, D2::Error> {
+            d.deserialize_any(self)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            map: A,
+        ) -> std::result::Result<Self::Value, A::Error> {
+            Predictor::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(Some)
+        }
+    }
+    d.deserialize_any(Choice)
+}
+
+/// Inserts into a configuration's JSON, as `null`, the keys it leaves out
+/// while they are unset ([`ShearParams::predictor`]), so that a sweep can
+/// name them as fields of its axes.
+pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
+    if let Some(shear) = config.get_mut("shear").and_then(|s| s.as_object_mut()) {
+        shear.entry("predictor").or_insert(serde_json::Value::Null);
     }
 }
 
@@ -343,6 +405,20 @@ impl RunConfig {
                     s.gamma_max
                 ),
             );
+        }
+        if let Some(p) = &s.predictor {
+            if !(p.scale.is_finite() && p.scale >= 0.0 && p.scale <= 2.0) {
+                return bad("predictor.scale", p.scale, "must be in [0, 2]");
+            }
+            if let Some(m) = p.max_displacement
+                && !(m > 0.0 && m.is_finite())
+            {
+                return bad(
+                    "predictor.max_displacement",
+                    m,
+                    "must be positive and finite",
+                );
+            }
         }
         if !(self.skin > 0.0 && self.skin < 2.0) {
             return bad("skin", self.skin, "must be in (0, 2)");

@@ -40,6 +40,7 @@ mod figures;
 pub mod jamming;
 mod packing;
 pub mod paper;
+pub mod predictor;
 mod protocol;
 #[cfg(feature = "figures")]
 pub mod report;
