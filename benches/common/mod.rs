@@ -1,9 +1,13 @@
-//! What the benches share: the LAMMPS reference packings and thread pools.
+//! What the benches share: the LAMMPS reference packings, thread pools, and
+//! runs of the real protocol with their cached states ([`runs`]).
 
 use std::path::{Path, PathBuf};
 
 use dem_core::lammps::read_data_file;
 use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
+
+#[allow(dead_code)] // only the protocol benches use it
+pub mod runs;
 
 /// A LAMMPS packing shipped with the repository: `pack20k.data` in
 /// `benches/data`, `pack2k.data` in dem-core's `tests/data`.
