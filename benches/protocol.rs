@@ -19,11 +19,15 @@
 //! Run: `cargo bench --bench protocol`. Environment:
 //! - `PROTOCOL_FROM` (default 20): the state the first timed step starts
 //!   from. State 20 is γ = 0.01, where the stress ratio has saturated: the
-//!   steps from there to γ = 0.03 are two thirds of the paper protocol and
-//!   need ≈ 3 500 iterations each, three times the first steps
-//!   (`PROTOCOL_FROM=0` times those). The first run makes the cache up to
-//!   this state (≈ 2 min on two cores of an AMD EPYC VM).
-//! - `PROTOCOL_STEPS` (default 4): shear steps timed per thread count.
+//!   40 steps from there to γ = 0.03 are two thirds of the paper protocol
+//!   and need 3 963 iterations each on average (seed 1), against 2 616 for
+//!   the first 20 (`PROTOCOL_FROM=0` times those). The first run makes the
+//!   cache up to this state (the compression and 20 shear steps: 210 s on
+//!   two threads of the project's 2-core AMD EPYC VM, shared at a load
+//!   average of 5); a cache made for a later state serves every earlier one.
+//! - `PROTOCOL_STEPS` (default 5): shear steps timed per thread count (steps
+//!   21–25 of seed 1 need 4 046 iterations on average; the timed part takes
+//!   about 40 s on that VM).
 //! - `PROTOCOL_THREADS` (default `1,2`), `PROTOCOL_N` (default 20 000),
 //!   `PROTOCOL_SEED` (default 1).
 
@@ -38,7 +42,7 @@ fn main() {
     let n = common::env_count("PROTOCOL_N", 20_000);
     let seed = common::env_count("PROTOCOL_SEED", 1) as u64;
     let from = common::env_count("PROTOCOL_FROM", 20);
-    let steps = common::env_count("PROTOCOL_STEPS", 4).max(1);
+    let steps = common::env_count("PROTOCOL_STEPS", 5).max(1);
     let threads = common::runs::env_list("PROTOCOL_THREADS", &[1, 2]);
     let config = paper_config(n, seed);
     println!(

@@ -187,8 +187,21 @@ impl Row {
     }
 }
 
+/// A least-squares fit: (slope, intercept or amplitude, standard error of the slope).
+type Fit = Option<(f64, f64, f64)>;
+
+/// The fits of one thread count: the exponents a, b, c (with amplitudes)
+/// and peak memory as a line in N (bytes per disk, offset).
+struct Fits {
+    threads: usize,
+    a: Fit,
+    b: Fit,
+    c: Fit,
+    mem: Fit,
+}
+
 /// Least-squares line y = p + q x: (q, p, standard error of q).
-fn line_fit(points: &[[f64; 2]]) -> Option<(f64, f64, f64)> {
+fn line_fit(points: &[[f64; 2]]) -> Fit {
     let n = points.len() as f64;
     if points.len() < 2 {
         return None;
@@ -209,7 +222,7 @@ fn line_fit(points: &[[f64; 2]]) -> Option<(f64, f64, f64)> {
 }
 
 /// A power law y = A N^q fitted on log-log points: (q, A, standard error of q).
-fn power_fit(points: &[[f64; 2]]) -> Option<(f64, f64, f64)> {
+fn power_fit(points: &[[f64; 2]]) -> Fit {
     let logs: Vec<[f64; 2]> = points
         .iter()
         .filter(|p| p[0] > 0.0 && p[1] > 0.0)
@@ -218,7 +231,7 @@ fn power_fit(points: &[[f64; 2]]) -> Option<(f64, f64, f64)> {
     line_fit(&logs).map(|(q, p, se)| (q, p.exp(), se))
 }
 
-fn exponent_text(fit: Option<(f64, f64, f64)>) -> String {
+fn exponent_text(fit: Fit) -> String {
     match fit {
         Some((q, _, se)) if se.is_finite() => format!("{q:.3} ± {se:.3}"),
         Some((q, _, _)) => format!("{q:.3}"),
@@ -330,7 +343,13 @@ fn parent(s: &Settings) {
             mem.map_or(f64::NAN, |m| m.1 / 1e6),
             mem.map_or(f64::NAN, |m| m.0),
         );
-        fits.push((t, a, b, c, mem));
+        fits.push(Fits {
+            threads: t,
+            a,
+            b,
+            c,
+            mem,
+        });
     }
     let mut compression: Vec<(usize, CompressionTiming)> = Vec::new();
     for r in &rows {
@@ -410,16 +429,12 @@ fn parent(s: &Settings) {
     );
 }
 
-type Fit = Option<(f64, f64, f64)>;
+/// One measure of a row.
+type Measure = fn(&Row) -> f64;
 
 /// The log-log figure: a panel per measure, markers per thread count and
 /// the fitted power laws dashed.
-fn figure(
-    s: &Settings,
-    cpu: &str,
-    rows: &[Row],
-    fits: &[(usize, Fit, Fit, Fit, Option<(f64, f64, f64)>)],
-) -> Figure {
+fn figure(s: &Settings, cpu: &str, rows: &[Row], fits: &[Fits]) -> Figure {
     let n_axis = || Axis::log("N (disks)");
     let (lo, hi) = rows.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), r| {
         (lo.min(r.n as f64), hi.max(r.n as f64))
@@ -453,12 +468,19 @@ fn figure(
         panel(2, "time per FIRE iteration", "ms"),
         panel(3, "peak resident memory per disk", "bytes per disk"),
     ];
-    let measures: [(usize, fn(&Row) -> f64); 3] = [
+    let measures: [(usize, Measure); 3] = [
         (0, Row::step_seconds),
         (1, Row::iterations),
         (2, Row::iteration_ms),
     ];
-    for (i, (t, a, b, c, mem)) in fits.iter().enumerate() {
+    for (i, fit) in fits.iter().enumerate() {
+        let Fits {
+            threads: t,
+            a,
+            b,
+            c,
+            mem,
+        } = fit;
         let colour = COLOURS[i % COLOURS.len()];
         let mine: Vec<&Row> = rows.iter().filter(|r| r.threads == *t).collect();
         let threads = if *t == 1 {
