@@ -71,7 +71,7 @@ fn main() {
         .iter()
         .map(|&t| {
             let dir = common::runs::cache_root().join(format!("work-protocol-{t}"));
-            fresh_copy(&cached.dir, from, &dir);
+            fresh_copy(&config, &cached.dir, from, &dir);
             (t, common::pool(t), dir)
         })
         .collect();

@@ -115,7 +115,7 @@ fn shear_child(s: &Settings, n: usize, threads: usize) {
     let config = paper_config(n, s.seed);
     let cached = ensure_cached(&config, s.from);
     let dir = cache_root().join(format!("work-scaling-n{n}-t{threads}"));
-    fresh_copy(&cached.dir, s.from, &dir);
+    fresh_copy(&config, &cached.dir, s.from, &dir);
     let steps = shear_to(&config, &dir, s.from + s.steps, &common::pool(threads));
     std::fs::remove_dir_all(&dir).expect("remove the copy");
     for t in &steps {

@@ -201,9 +201,12 @@ pub fn ensure_cached(config: &RunConfig, upto: usize) -> Cached {
     }
 }
 
-/// Copies states 0..=`upto` of the run in `cache` into a new directory
-/// `dest` (removed first): a run there resumes at state `upto + 1`.
-pub fn fresh_copy(cache: &Path, upto: usize, dest: &Path) {
+/// Copies states 0..=`upto` of the run of `config` in `cache` into a new
+/// directory `dest` (removed first), with a `config.json` whose γ_max ends
+/// at state `upto`: a run there resumes at state `upto + 1`, and may extend
+/// γ_max from there (the stored states carry the γ_max of the run that
+/// wrote them, which may be larger).
+pub fn fresh_copy(config: &RunConfig, cache: &Path, upto: usize, dest: &Path) {
     if dest.exists() {
         std::fs::remove_dir_all(dest).expect("remove the old copy");
     }
@@ -212,6 +215,10 @@ pub fn fresh_copy(cache: &Path, upto: usize, dest: &Path) {
     for k in 0..=upto {
         std::fs::copy(from.state_path(k), to.state_path(k)).expect("copy a cached state");
     }
+    let mut c = *config;
+    c.shear.gamma_max = upto as f64 * c.shear.dgamma;
+    let json = serde_json::to_string_pretty(&c).expect("a configuration serialises");
+    std::fs::write(to.config_path(), json).expect("write the copy's config.json");
 }
 
 /// One shear step of the protocol, timed.
