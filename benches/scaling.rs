@@ -92,7 +92,9 @@ fn main() {
 }
 
 /// Child: makes or checks the cache of `n` disks; prints
-/// `COMPRESS <made now> <seconds> <iterations> <steps> <threads> <peak bytes>`.
+/// `COMPRESS <made now> <seconds> <iterations> <steps> <threads> <peak bytes>`
+/// (the compression's record, kept beside the cache: the peak is that of
+/// the process that made it, 0 if not recorded).
 fn compress_child(s: &Settings, n: usize) {
     let threads = common::env_count("SCALING_COMPRESS_THREADS", 2);
     let config = paper_config(n, s.seed);
@@ -105,7 +107,7 @@ fn compress_child(s: &Settings, n: usize) {
         c.map_or(0, |c| c.iterations),
         c.map_or(0, |c| c.steps),
         c.map_or(0, |c| c.threads),
-        peak_memory().unwrap_or(0)
+        c.and_then(|c| c.peak_bytes).unwrap_or(0)
     );
 }
 
@@ -272,14 +274,14 @@ fn parent(s: &Settings) {
     let mut rows: Vec<Row> = Vec::new();
     for &n in &ns {
         let c = child(&["--compress-child".into(), n.to_string()], "COMPRESS ");
-        let made_now = c[0] == "true";
         let compression = (c[1] != "NaN").then(|| CompressionTiming {
             seconds: c[1].parse().expect("seconds"),
             iterations: c[2].parse().expect("iterations"),
             steps: c[3].parse().expect("steps"),
             threads: c[4].parse().expect("threads"),
+            peak_bytes: Some(c[5].parse::<u64>().expect("peak")).filter(|&p| p > 0),
         });
-        let compression_peak = made_now.then(|| c[5].parse::<f64>().expect("peak"));
+        let compression_peak = compression.and_then(|c| c.peak_bytes).map(|p| p as f64);
         for &t in &threads {
             let w = child(
                 &["--shear-child".into(), n.to_string(), t.to_string()],
@@ -468,6 +470,37 @@ fn figure(s: &Settings, cpu: &str, rows: &[Row], fits: &[Fits]) -> Figure {
         panel(2, "time per FIRE iteration", "ms"),
         panel(3, "peak resident memory per disk", "bytes per disk"),
     ];
+    // Whole decades on the log axes, so that each has labelled ticks.
+    let decades = |f: &dyn Fn(&Row) -> f64| {
+        let (lo, hi) = rows
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        [
+            10f64.powf(lo.log10().floor()),
+            10f64.powf(hi.log10().ceil()),
+        ]
+    };
+    if !rows.is_empty() {
+        let x = decades(&|r| r.n as f64);
+        for (k, f) in [
+            (0, Row::step_seconds as Measure),
+            (1, Row::iterations),
+            (2, Row::iteration_ms),
+        ] {
+            let y = decades(&f);
+            panels[k].x = n_axis().range(x[0], x[1]);
+            panels[k].y = Axis::log(panels[k].y.label.clone()).range(y[0], y[1]);
+        }
+        let top = rows
+            .iter()
+            .map(|r| r.peak / r.n as f64)
+            .fold(0.0f64, f64::max);
+        panels[3].x = n_axis().range(x[0], x[1]);
+        panels[3].y = Axis::linear("bytes per disk").range(0.0, 1.1 * top);
+    }
     let measures: [(usize, Measure); 3] = [
         (0, Row::step_seconds),
         (1, Row::iterations),

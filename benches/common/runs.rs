@@ -49,6 +49,9 @@ pub struct CompressionTiming {
     pub steps: usize,
     /// Threads of the pool it ran on.
     pub threads: usize,
+    /// Peak resident memory (`VmHWM`) of the process that made the cache,
+    /// read when it was made, bytes (`None`: not recorded).
+    pub peak_bytes: Option<u64>,
 }
 
 impl CompressionTiming {
@@ -59,8 +62,12 @@ impl CompressionTiming {
 
     fn write(&self, dir: &Path) {
         let text = format!(
-            "seconds {}\niterations {}\nsteps {}\nthreads {}\n",
-            self.seconds, self.iterations, self.steps, self.threads
+            "seconds {}\niterations {}\nsteps {}\nthreads {}\npeak_bytes {}\n",
+            self.seconds,
+            self.iterations,
+            self.steps,
+            self.threads,
+            self.peak_bytes.map_or("unknown".into(), |p| p.to_string())
         );
         std::fs::write(Self::path(dir), text).expect("compression timing file");
     }
@@ -77,6 +84,7 @@ impl CompressionTiming {
             iterations: field("iterations")?.parse().ok()?,
             steps: field("steps")?.parse().ok()?,
             threads: field("threads")?.parse().ok()?,
+            peak_bytes: field("peak_bytes").and_then(|p| p.parse().ok()),
         })
     }
 }
@@ -183,6 +191,7 @@ pub fn ensure_cached(config: &RunConfig, upto: usize) -> Cached {
                 iterations: log.iter().map(|r| r.iterations).sum(),
                 steps: log.len(),
                 threads: rayon::current_num_threads(),
+                peak_bytes: peak_memory(),
             }
             .write(&dir);
         }
