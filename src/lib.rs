@@ -35,8 +35,12 @@ pub mod contact_data;
 pub mod ensemble;
 mod error;
 pub mod export;
+/// The figures' plotting model and renderer. Not part of the API (hidden
+/// from the docs, no semver promise): public only so that the repository's
+/// benches draw their figures with the report's code (`benches/scaling.rs`).
 #[cfg(feature = "figures")]
-mod figures;
+#[doc(hidden)]
+pub mod figures;
 pub mod jamming;
 mod packing;
 pub mod paper;

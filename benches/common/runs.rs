@@ -8,7 +8,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use softshear::{CompressionRecord, Control, Observer, RunConfig, RunDir, ShearRecord, Snapshot};
+use softshear::store::{CompressionRecord, RunDir, ShearRecord, Snapshot};
+use softshear::{Control, Observer, RunConfig};
 
 /// The target directory: `CARGO_TARGET_DIR` if set, else the directory
 /// three levels above the bench binary (`<target>/release/deps/<bench>`).
