@@ -7,8 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use softshear::store::{RunDir, ShearRecord, Snapshot};
 use softshear::predictor::Predictor;
+use softshear::store::{RunDir, ShearRecord, Snapshot};
 use softshear::{Control, Observer, RunConfig, Silent, run};
 
 fn tmp(name: &str) -> PathBuf {
