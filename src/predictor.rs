@@ -1,11 +1,12 @@
 //! The shear predictor: where the relaxation of a shear step starts.
 //!
-//! Without a predictor ([`ShearParams::predictor`] = `None`, the default)
-//! the relaxation of shear step k+1 starts from the affine map of state k.
-//! The states of neighbouring steps differ mostly by a smooth non-affine
-//! field that changes slowly with strain, so the step can instead start
-//! from the affine map of state k plus the previous step's non-affine
-//! displacement field, scaled to the new strain increment:
+//! Without a predictor
+//! ([`ShearParams::predictor`](crate::ShearParams::predictor) = `None`, the
+//! default) the relaxation of shear step k+1 starts from the affine map of
+//! state k and has to find the step's non-affine displacements itself. A
+//! predictor guesses them from the previous step: it starts from the affine
+//! map of state k plus the previous step's non-affine displacement field,
+//! scaled to the new strain increment:
 //!
 //! u_na,i(k) = x_i(k) − F_k x_i(k−1)  (minimum image in the cell of state k),
 //! Δθ_na,i(k) = θ_i(k) − θ_i(k−1),
@@ -23,6 +24,11 @@
 //! predicts exactly what the uninterrupted run predicted: a run with a
 //! predictor is still a pure function of its configuration. Step 1 has no
 //! previous shear step and is not predicted.
+//!
+//! The guess is rough: consecutive non-affine fields have a cosine of about
+//! 0.5 (every step is a sum of independent local rearrangements), and the
+//! predictor saves 7–12 % of FIRE's iterations while lowering the
+//! saturated τ/p (`docs/predictor.md`): it is an option, not the default.
 //!
 //! ## What the springs see
 //!
@@ -61,11 +67,14 @@
 //! a contact that closes during the move starts with ξ = 0 at the
 //! predicted position, without the tangential displacement since its first
 //! touch (every relaxation step makes that approximation at its own
-//! scale). These differences are not errors: the relaxation that follows
-//! restores force balance exactly; they are why a predicted run ends in a
-//! different, equally balanced frictional state (the path of a frictional
-//! packing selects its state), and why the predictor is an option whose
-//! statistics are compared with seed ensembles (`docs/predictor.md`).
+//! scale). Most of all, where the prediction is wrong the jump moves
+//! contact points that the relaxation would not have moved: contacts pushed
+//! past μ f_n slide, and the relaxation that follows restores force balance
+//! but not the tangential load that sliding released. So a predicted run
+//! ends in a different, equally balanced frictional state (the path of a
+//! frictional packing selects its state), measurably one of lower shear
+//! stress: every variant measured lowers τ/p after a predicted step, the
+//! exact next field does not (`docs/predictor.md`).
 
 use dem_box::{AffineMap, Cell, CellError, aspect_from_strain};
 use dem_core::{CoreError, Dashpots, Particles, Real, System, Vector};

@@ -278,6 +278,56 @@ fn the_protocol_knobs_and_the_preset_reach_the_configuration() {
 }
 
 #[test]
+fn the_predictor_flags_reach_the_configuration() {
+    let d = tmp("predictor");
+    let out = d.join("run");
+    let run = |extra: &[&str], dir: &std::path::Path| {
+        exe()
+            .args(["run", "-n", "150", "--gamma-max", "0"])
+            .args(extra)
+            .arg("-o")
+            .arg(dir)
+            .output()
+            .unwrap()
+    };
+    ok(run(
+        &["--predictor", "0.5", "--predictor-max-displacement", "0.2"],
+        &out,
+    ));
+    let c = RunConfig::from_file(out.join("config.json")).unwrap();
+    assert_eq!(
+        c.shear.predictor,
+        Some(softshear::Predictor {
+            scale: 0.5,
+            max_displacement: Some(0.2)
+        })
+    );
+    // `off` over a file that sets one, and the file's run without the flag.
+    ok(run(
+        &[
+            "--config",
+            out.join("config.json").to_str().unwrap(),
+            "--predictor",
+            "off",
+        ],
+        &d.join("off"),
+    ));
+    let off = RunConfig::from_file(d.join("off/config.json")).unwrap();
+    assert_eq!(off.shear.predictor, None);
+    let text = std::fs::read_to_string(d.join("off/config.json")).unwrap();
+    assert!(!text.contains("predictor"), "{text}");
+    let e = failed(run(
+        &["--predictor-max-displacement", "0.2"],
+        &d.join("lone"),
+    ));
+    assert!(e.contains("needs a predictor"), "{e}");
+    let e = failed(run(&["--predictor", "on"], &d.join("word")));
+    assert!(e.contains("neither `off` nor a scale"), "{e}");
+    let e = failed(run(&["--predictor", "3"], &d.join("big")));
+    assert!(e.contains("predictor.scale"), "{e}");
+}
+
+#[test]
 fn a_second_process_on_a_locked_run_directory_is_refused() {
     let d = tmp("locked");
     let out = d.join("run");
