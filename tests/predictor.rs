@@ -122,6 +122,11 @@ fn a_predicted_run_resumed_equals_the_uninterrupted_run_on_any_threads() {
         (2..p.len()).all(|k| p[k] != q[k]),
         "the predictor changed nothing"
     );
+    // Neither run resumes as the other.
+    for (dir, other) in [(&plain, &config), (&whole, &off)] {
+        let e = run(other, dir, &mut Silent).unwrap_err().to_string();
+        assert!(e.contains("shear.predictor"), "{e}");
+    }
     for dir in [whole, parts, one, plain] {
         std::fs::remove_dir_all(dir).unwrap();
     }

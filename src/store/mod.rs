@@ -285,7 +285,10 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> S
                     None => return format!("{at}.{k} missing"),
                 }
             }
-            format!("{at}: extra fields")
+            match y.keys().find(|k| !x.contains_key(*k)) {
+                Some(k) => format!("{at}.{k} only requested"),
+                None => format!("{at}: extra fields"),
+            }
         }
         _ => format!("{}: stored {a}, requested {b}", at.trim_start_matches('.')),
     }
