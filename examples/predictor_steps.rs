@@ -16,10 +16,11 @@
 //! bins of about b r̄, bilinearly interpolated, times s), or `oracle` (the
 //! exact non-affine field of step k+1 itself: the bound of any predictor).
 
+use softshear::NonAffineField;
 use softshear::dem_box::Cell;
 use softshear::dem_core::{Dashpots, System, Vector};
 use softshear::dem_relax::Fire;
-use softshear::predictor::{NonAffineField, step_map};
+use softshear::predictor::step_map;
 use softshear::{RelaxerChoice, RunDir, Snapshot};
 
 /// A way to start step k+1.

@@ -138,7 +138,7 @@ impl NonAffineField {
     /// ```
     /// use dem_box::Cell;
     /// use dem_core::{Particles, Vector};
-    /// use softshear::predictor::NonAffineField;
+    /// use softshear::NonAffineField;
     /// let mut cell = Cell::square(10.0).unwrap();
     /// let before = Particles::new(vec![Vector::new(2.0, 2.0), Vector::new(9.9, 5.0)], vec![1.0, 1.0]).unwrap();
     /// let map = cell.scale(0.5).unwrap(); // the cell is now 5 × 5
@@ -210,7 +210,7 @@ impl NonAffineField {
     /// ```
     /// use dem_box::Cell;
     /// use dem_core::{ContactParams, Particles, System, Vector};
-    /// use softshear::predictor::NonAffineField;
+    /// use softshear::NonAffineField;
     /// let cell = Cell::square(20.0).unwrap();
     /// let at = |x: f64| Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(x, 5.0)], vec![1.0, 1.0]).unwrap();
     /// let map = cell.clone().scale(1.0).unwrap(); // no strain
