@@ -15,6 +15,8 @@
 //! at most `max`), `s:smooth:b` (positions only, the field's means over
 //! bins of about b r̄, bilinearly interpolated, times s), or `oracle` (the
 //! exact non-affine field of step k+1 itself: the bound of any predictor).
+//! Each line also gives the cosine between the previous step's non-affine
+//! field and the step's own (displacements, rotations).
 
 use softshear::NonAffineField;
 use softshear::dem_box::Cell;
@@ -88,6 +90,18 @@ fn smoothed(u: &[Vector], pos: &[Vector], cell: &Cell, nb: usize) -> Vec<Vector>
         .collect()
 }
 
+/// The cosine Σ a·b / (|a| |b|) of two fields (0 if either is zero).
+fn cosine<T: Copy>(a: &[T], b: &[T], dot: impl Fn(T, T) -> f64) -> f64 {
+    let ab: f64 = a.iter().zip(b).map(|(x, y)| dot(*x, *y)).sum();
+    let aa: f64 = a.iter().map(|x| dot(*x, *x)).sum();
+    let bb: f64 = b.iter().map(|y| dot(*y, *y)).sum();
+    if aa > 0.0 && bb > 0.0 {
+        ab / (aa * bb).sqrt()
+    } else {
+        0.0
+    }
+}
+
 /// The non-affine field of the step from `a` to `b` (state `k`).
 fn field(
     a: &Snapshot,
@@ -136,16 +150,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut totals = vec![0usize; variants.len()];
     let mut shifts = vec![0.0f64; variants.len()];
     let mut stored_total = 0;
+    let mut cosines = Vec::new();
     let mut states = vec![first, store.load_state(from)?];
     for k in from..=to {
         states.push(store.load_state(k + 1)?);
         let [a, b, c] = [&states[0], &states[1], &states[2]];
         let config = b.config;
         let last = field(a, b, k)?;
+        let exact = field(b, c, k + 1)?;
         let next = c.shear_log.last().ok_or("empty shear log")?;
         stored_total += next.iterations;
+        let (cu, ct) = (
+            cosine(last.displacements(), exact.displacements(), Vector::dot),
+            cosine(last.rotations(), exact.rotations(), |x, y| x * y),
+        );
+        cosines.push((cu, ct));
         let mut line = format!(
-            "step {:2}  max|u| {:.3}  stored {:5} ({:.4})",
+            "step {:2}  max|u| {:.3}  cos {cu:.2} {ct:.2}  stored {:5} ({:.4})",
             k + 1,
             last.max_displacement(),
             next.iterations,
@@ -165,7 +186,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let u = smoothed(last.displacements(), b.particles.positions(), &b.cell, nb);
                     move_by(&mut sys, &u, scale)?;
                 }
-                Variant::Oracle => field(b, c, k + 1)?.apply(&mut sys, 1.0)?,
+                Variant::Oracle => exact.apply(&mut sys, 1.0)?,
             }
             let report = fire.relax(&mut sys)?;
             let ratio = sys.summary().stress.ratio();
@@ -177,8 +198,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         states.remove(0);
     }
     let steps = (to - from + 1) as f64;
+    let (cu, ct) = cosines
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (u, t)| (a + u / steps, b + t / steps));
     println!(
-        "steps {}–{}: stored {stored_total} iterations",
+        "steps {}–{}: stored {stored_total} iterations; mean cosine of consecutive \
+         non-affine fields {cu:.2} (displacements), {ct:.2} (rotations)",
         from + 1,
         to + 1
     );
