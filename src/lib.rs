@@ -35,9 +35,9 @@ pub mod contact_data;
 pub mod ensemble;
 mod error;
 pub mod export;
-/// The figures' plotting model and renderer. Not part of the API (hidden
-/// from the docs, no semver promise): public only so that the repository's
-/// benches draw their figures with the report's code (`benches/scaling.rs`).
+// The figures' plotting model and renderer. Not part of the API (hidden
+// from the docs, no semver promise): public only so that the repository's
+// benches draw their figures with the report's code (`benches/scaling.rs`).
 #[cfg(feature = "figures")]
 #[doc(hidden)]
 pub mod figures;
