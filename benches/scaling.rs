@@ -25,6 +25,10 @@
 //!   `SCALING_FROM` (default 0, the compressed state: the first steps of the
 //!   shear; larger values cache the states up to it, which at 100 000 disks
 //!   takes long);
+//! - `SCALING_REPEATS` (default 1): runs per N and thread count, alternating
+//!   the thread counts; each step's time is the fastest of them (the
+//!   project's VM is shared, and a run slowed by other work is slower, never
+//!   faster);
 //! - `SCALING_SEED` (default 1);
 //! - `SCALING_OUT` (default `<target>/bench-out`): where the CSV and the
 //!   figure go (`scaling.csv`, `scaling.svg`, and `scaling.png` to look at;
@@ -64,6 +68,7 @@ struct Settings {
     seed: u64,
     from: usize,
     steps: usize,
+    repeats: usize,
 }
 
 impl Settings {
@@ -72,6 +77,7 @@ impl Settings {
             seed: common::env_count("SCALING_SEED", 1) as u64,
             from: common::env_count("SCALING_FROM", 0),
             steps: common::env_count("SCALING_STEPS", 3).max(1),
+            repeats: common::env_count("SCALING_REPEATS", 1).max(1),
         }
     }
 }
@@ -165,11 +171,13 @@ fn child(args: &[String], tag: &str) -> Vec<String> {
 struct Row {
     n: usize,
     threads: usize,
+    /// FIRE iterations of each step.
     iterations: Vec<f64>,
+    /// Wall time of each step, the fastest of the repeats.
     seconds: Vec<f64>,
     peak: f64,
-    /// The 1-minute load average when its child ended.
-    load: String,
+    /// The 1-minute load average when each of its children ended.
+    loads: Vec<f64>,
     compression: Option<CompressionTiming>,
     compression_peak: Option<f64>,
 }
@@ -183,6 +191,11 @@ impl Row {
     }
     fn step_seconds(&self) -> f64 {
         mean(&self.seconds)
+    }
+    fn load_text(&self) -> String {
+        let lo = self.loads.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = self.loads.iter().copied().fold(0.0, f64::max);
+        format!("{lo:.2}–{hi:.2}")
     }
     fn iteration_ms(&self) -> f64 {
         1e3 * self.seconds.iter().sum::<f64>() / self.iterations.iter().sum::<f64>()
@@ -244,12 +257,13 @@ fn exponent_text(fit: Fit) -> String {
 fn parent(s: &Settings) {
     let ns = env_list("SCALING_N", &DEFAULT_N);
     let threads = env_list("SCALING_THREADS", &[1, 2]);
+    let repeats = s.repeats;
     let out_dir = std::env::var_os("SCALING_OUT")
         .map(PathBuf::from)
         .unwrap_or_else(|| target_dir().join("bench-out"));
     let cpu = cpu_model();
     println!(
-        "scaling bench: {cpu} · paper protocol, seed {}, shear steps {}..={} after state {}",
+        "scaling bench: {cpu} · paper protocol, seed {}, shear steps {}..={} after state {}, fastest of {repeats} run(s) per step",
         s.seed,
         s.from + 1,
         s.from + s.steps,
@@ -257,7 +271,7 @@ fn parent(s: &Settings) {
     );
     println!("load average at the start: {}", load_average());
     println!(
-        "{:>7} {:>7} {:>5} {:>9} {:>8} {:>9} {:>9} {:>10} {:>9} {:>9} {:>13} {:>5}",
+        "{:>7} {:>7} {:>5} {:>9} {:>8} {:>9} {:>9} {:>10} {:>9} {:>9} {:>13} {:>9}",
         "N",
         "threads",
         "steps",
@@ -282,32 +296,58 @@ fn parent(s: &Settings) {
             peak_bytes: Some(c[5].parse::<u64>().expect("peak")).filter(|&p| p > 0),
         });
         let compression_peak = compression.and_then(|c| c.peak_bytes).map(|p| p as f64);
-        for &t in &threads {
-            let w = child(
-                &["--shear-child".into(), n.to_string(), t.to_string()],
-                "SHEAR ",
-            );
-            let nums = |k: usize| -> Vec<f64> {
-                w[k].split(',')
-                    .map(|x| x.parse().expect("a number"))
-                    .collect()
-            };
-            let row = Row {
+        let mut mine: Vec<Row> = threads
+            .iter()
+            .map(|&t| Row {
                 n,
                 threads: t,
-                iterations: nums(0),
-                seconds: nums(1),
-                peak: w[2].parse().expect("peak"),
-                load: load_average()
-                    .split_whitespace()
-                    .next()
-                    .unwrap_or("")
-                    .to_string(),
+                iterations: Vec::new(),
+                seconds: Vec::new(),
+                peak: 0.0,
+                loads: Vec::new(),
                 compression,
                 compression_peak,
-            };
+            })
+            .collect();
+        for repeat in 0..repeats {
+            for row in mine.iter_mut() {
+                let w = child(
+                    &[
+                        "--shear-child".into(),
+                        n.to_string(),
+                        row.threads.to_string(),
+                    ],
+                    "SHEAR ",
+                );
+                let nums = |k: usize| -> Vec<f64> {
+                    w[k].split(',')
+                        .map(|x| x.parse().expect("a number"))
+                        .collect()
+                };
+                let (iterations, seconds) = (nums(0), nums(1));
+                if repeat == 0 {
+                    row.iterations = iterations;
+                    row.seconds = seconds;
+                } else {
+                    assert_eq!(row.iterations, iterations, "the protocol is deterministic");
+                    for (best, s) in row.seconds.iter_mut().zip(seconds) {
+                        *best = best.min(s);
+                    }
+                }
+                row.peak = row.peak.max(w[2].parse().expect("peak"));
+                row.loads.push(
+                    load_average()
+                        .split_whitespace()
+                        .next()
+                        .and_then(|l| l.parse().ok())
+                        .unwrap_or(f64::NAN),
+                );
+            }
+        }
+        for row in mine {
             println!(
-                "{n:>7} {t:>7} {:>5} {:>9.0} {:>8.0} {:>9.3} {:>9.3} {:>10.1} {:>9.1} {:>9.0} {:>13} {:>5}",
+                "{n:>7} {:>7} {:>5} {:>9.0} {:>8.0} {:>9.3} {:>9.3} {:>10.1} {:>9.1} {:>9.0} {:>13} {:>9}",
+                row.threads,
                 row.iterations.len(),
                 row.iterations(),
                 row.max_iterations(),
@@ -317,7 +357,7 @@ fn parent(s: &Settings) {
                 row.peak / 1e6,
                 row.peak / n as f64,
                 compression.map_or("–".into(), |c| format!("{:.1}", c.seconds)),
-                row.load,
+                row.load_text(),
             );
             rows.push(row);
         }
@@ -387,14 +427,14 @@ fn parent(s: &Settings) {
 
     std::fs::create_dir_all(&out_dir).expect("create the output directory");
     let mut csv = String::from(
-        "n,threads,from,steps,iterations_mean,iterations_max,seconds_per_step,ms_per_iteration,peak_bytes,peak_bytes_per_disk,compression_seconds,compression_iterations,compression_steps,compression_threads,compression_peak_bytes,load_1min\n",
+        "n,threads,from,steps,iterations_mean,iterations_max,seconds_per_step,ms_per_iteration,peak_bytes,peak_bytes_per_disk,compression_seconds,compression_iterations,compression_steps,compression_threads,compression_peak_bytes,load_1min_min,load_1min_max\n",
     );
     for r in &rows {
         let c = r.compression;
         let opt = |v: Option<String>| v.unwrap_or_default();
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.n,
             r.threads,
             s.from,
@@ -410,7 +450,8 @@ fn parent(s: &Settings) {
             opt(c.map(|c| c.steps.to_string())),
             opt(c.map(|c| c.threads.to_string())),
             opt(r.compression_peak.map(|p| p.to_string())),
-            r.load,
+            r.loads.iter().copied().fold(f64::INFINITY, f64::min),
+            r.loads.iter().copied().fold(0.0, f64::max),
         );
     }
     let csv_path = out_dir.join("scaling.csv");
@@ -588,10 +629,11 @@ fn figure(s: &Settings, cpu: &str, rows: &[Row], fits: &[Fits]) -> Figure {
     Figure {
         name: "scaling".into(),
         title: format!(
-            "Cost against N: paper protocol, shear steps {}–{}, seed {} ({cpu})",
+            "Cost against N: paper protocol, shear steps {}–{}, seed {}, fastest of {} run(s) ({cpu})",
             s.from + 1,
             s.from + s.steps,
-            s.seed
+            s.seed,
+            s.repeats
         ),
         caption: "Time per shear step, FIRE iterations per step, time per iteration and peak memory per disk against the number of disks, with least-squares power laws.".into(),
         size: (1400, 1000),
