@@ -30,12 +30,17 @@
 //!   about 40 s on that VM).
 //! - `PROTOCOL_THREADS` (default `1,2`), `PROTOCOL_N` (default 20 000),
 //!   `PROTOCOL_SEED` (default 1).
+//! - `BENCH_IDLE` (unset: no waiting), e.g. `0.9`: before each timed step,
+//!   wait until 90 % of the machine's CPU time was idle over 2 s (at most
+//!   `BENCH_IDLE_WAIT` seconds, default 900). Each row prints the idle
+//!   fraction before it: on a shared machine a busy third process makes two
+//!   threads slower than one.
 
 mod common;
 
 use common::runs::{
     TimedStep, cpu_model, ensure_cached, fresh_copy, load_average, mean, median, paper_config,
-    shear_to, step_overhead,
+    shear_to, step_overhead, wait_for_idle,
 };
 
 fn main() {
@@ -77,12 +82,13 @@ fn main() {
         .collect();
     println!("load average at the start: {}", load_average());
     println!(
-        "{:>7} {:>5} {:>8} {:>10} {:>9} {:>12}",
-        "threads", "step", "γ", "iterations", "wall (s)", "ms/iteration"
+        "{:>7} {:>5} {:>8} {:>10} {:>9} {:>12} {:>11}",
+        "threads", "step", "γ", "iterations", "wall (s)", "ms/iteration", "idle before"
     );
     let mut timed: Vec<Vec<TimedStep>> = vec![Vec::new(); runs.len()];
     'steps: for k in 1..=steps {
         for (i, (t, pool, dir)) in runs.iter().enumerate() {
+            let idle = wait_for_idle().unwrap_or(f64::NAN);
             let new = shear_to(&config, dir, from + k, pool);
             if new.is_empty() {
                 println!("the run ended before state {} (unjammed)", from + k);
@@ -91,7 +97,7 @@ fn main() {
             for s in &new {
                 let r = &s.record;
                 println!(
-                    "{t:>7} {:>5} {:>8.5} {:>10} {:>9.3} {:>12.3}",
+                    "{t:>7} {:>5} {:>8.5} {:>10} {:>9.3} {:>12.3} {idle:>11.2}",
                     r.step,
                     r.gamma,
                     r.iterations,

@@ -30,6 +30,10 @@
 //!   project's VM is shared, and a run slowed by other work is slower, never
 //!   faster);
 //! - `SCALING_SEED` (default 1);
+//! - `BENCH_IDLE`, `BENCH_IDLE_WAIT`: wait for an idle machine before each
+//!   child, as in `benches/protocol.rs` (the table's last column is the idle
+//!   fraction before the children, the one before it the load average
+//!   after them);
 //! - `SCALING_OUT` (default `<target>/bench-out`): where the CSV and the
 //!   figure go (`scaling.csv`, `scaling.svg`, and `scaling.png` to look at;
 //!   a relative path is taken from the package root, where `cargo bench`
@@ -47,7 +51,7 @@ use std::process::{Command, Stdio};
 
 use common::runs::{
     CompressionTiming, cache_root, cpu_model, ensure_cached, env_list, fresh_copy, load_average,
-    mean, paper_config, peak_memory, shear_to, target_dir,
+    mean, paper_config, peak_memory, shear_to, target_dir, wait_for_idle,
 };
 use softshear::figures::{
     Axis, Figure, Legend, Panel, PanelKind, Series, Style, render_png, render_svg,
@@ -178,6 +182,8 @@ struct Row {
     peak: f64,
     /// The 1-minute load average when each of its children ended.
     loads: Vec<f64>,
+    /// The idle fraction of the machine over 2 s before each child.
+    idle: Vec<f64>,
     compression: Option<CompressionTiming>,
     compression_peak: Option<f64>,
 }
@@ -195,6 +201,11 @@ impl Row {
     fn load_text(&self) -> String {
         let lo = self.loads.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = self.loads.iter().copied().fold(0.0, f64::max);
+        format!("{lo:.2}–{hi:.2}")
+    }
+    fn idle_text(&self) -> String {
+        let lo = self.idle.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = self.idle.iter().copied().fold(0.0, f64::max);
         format!("{lo:.2}–{hi:.2}")
     }
     fn iteration_ms(&self) -> f64 {
@@ -271,7 +282,7 @@ fn parent(s: &Settings) {
     );
     println!("load average at the start: {}", load_average());
     println!(
-        "{:>7} {:>7} {:>5} {:>9} {:>8} {:>9} {:>9} {:>10} {:>9} {:>9} {:>13} {:>9}",
+        "{:>7} {:>7} {:>5} {:>9} {:>8} {:>9} {:>9} {:>10} {:>9} {:>9} {:>13} {:>9} {:>9}",
         "N",
         "threads",
         "steps",
@@ -283,10 +294,12 @@ fn parent(s: &Settings) {
         "peak MB",
         "B/disk",
         "compression s",
-        "load"
+        "load",
+        "idle"
     );
     let mut rows: Vec<Row> = Vec::new();
     for &n in &ns {
+        wait_for_idle();
         let c = child(&["--compress-child".into(), n.to_string()], "COMPRESS ");
         let compression = (c[1] != "NaN").then(|| CompressionTiming {
             seconds: c[1].parse().expect("seconds"),
@@ -305,12 +318,14 @@ fn parent(s: &Settings) {
                 seconds: Vec::new(),
                 peak: 0.0,
                 loads: Vec::new(),
+                idle: Vec::new(),
                 compression,
                 compression_peak,
             })
             .collect();
         for repeat in 0..repeats {
             for row in mine.iter_mut() {
+                row.idle.push(wait_for_idle().unwrap_or(f64::NAN));
                 let w = child(
                     &[
                         "--shear-child".into(),
@@ -346,7 +361,7 @@ fn parent(s: &Settings) {
         }
         for row in mine {
             println!(
-                "{n:>7} {:>7} {:>5} {:>9.0} {:>8.0} {:>9.3} {:>9.3} {:>10.1} {:>9.1} {:>9.0} {:>13} {:>9}",
+                "{n:>7} {:>7} {:>5} {:>9.0} {:>8.0} {:>9.3} {:>9.3} {:>10.1} {:>9.1} {:>9.0} {:>13} {:>9} {:>9}",
                 row.threads,
                 row.iterations.len(),
                 row.iterations(),
@@ -358,6 +373,7 @@ fn parent(s: &Settings) {
                 row.peak / n as f64,
                 compression.map_or("–".into(), |c| format!("{:.1}", c.seconds)),
                 row.load_text(),
+                row.idle_text(),
             );
             rows.push(row);
         }
@@ -427,14 +443,14 @@ fn parent(s: &Settings) {
 
     std::fs::create_dir_all(&out_dir).expect("create the output directory");
     let mut csv = String::from(
-        "n,threads,from,steps,iterations_mean,iterations_max,seconds_per_step,ms_per_iteration,peak_bytes,peak_bytes_per_disk,compression_seconds,compression_iterations,compression_steps,compression_threads,compression_peak_bytes,load_1min_min,load_1min_max\n",
+        "n,threads,from,steps,iterations_mean,iterations_max,seconds_per_step,ms_per_iteration,peak_bytes,peak_bytes_per_disk,compression_seconds,compression_iterations,compression_steps,compression_threads,compression_peak_bytes,load_1min_min,load_1min_max,idle_min,idle_max\n",
     );
     for r in &rows {
         let c = r.compression;
         let opt = |v: Option<String>| v.unwrap_or_default();
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.n,
             r.threads,
             s.from,
@@ -452,6 +468,8 @@ fn parent(s: &Settings) {
             opt(r.compression_peak.map(|p| p.to_string())),
             r.loads.iter().copied().fold(f64::INFINITY, f64::min),
             r.loads.iter().copied().fold(0.0, f64::max),
+            r.idle.iter().copied().fold(f64::INFINITY, f64::min),
+            r.idle.iter().copied().fold(0.0, f64::max),
         );
     }
     let csv_path = out_dir.join("scaling.csv");

@@ -6,7 +6,7 @@
 //! not a copy of it).
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use softshear::store::{CompressionRecord, RunDir, ShearRecord, Snapshot};
 use softshear::{Control, Observer, RunConfig};
@@ -340,6 +340,60 @@ pub fn load_average() -> String {
         .ok()
         .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
         .unwrap_or_else(|| "unknown".into())
+}
+
+/// (idle, total) CPU time of all cores since boot, in clock ticks
+/// (`/proc/stat`; idle counts idle and I/O wait, total includes steal).
+fn cpu_ticks() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().next()?.strip_prefix("cpu ")?;
+    let v: Vec<u64> = line
+        .split_whitespace()
+        .map(|x| x.parse().ok())
+        .collect::<Option<_>>()?;
+    // user nice system idle iowait irq softirq steal (guest time is in user).
+    let total = v.iter().take(8).sum();
+    Some((v.get(3)? + v.get(4)?, total))
+}
+
+/// The fraction of the machine's CPU time that was idle over the next
+/// `window` (`/proc/stat`, all cores; VM steal time counts as busy);
+/// `None` where there is no such file.
+pub fn idle_fraction(window: Duration) -> Option<f64> {
+    let (i0, t0) = cpu_ticks()?;
+    std::thread::sleep(window);
+    let (i1, t1) = cpu_ticks()?;
+    (t1 > t0).then(|| (i1 - i0) as f64 / (t1 - t0) as f64)
+}
+
+/// Before a timed run: the idle fraction of the machine over 2 s. With
+/// `BENCH_IDLE` set to a fraction (e.g. 0.9), waits until a 2-s window is at
+/// least that idle, for at most `BENCH_IDLE_WAIT` seconds (default 900), and
+/// says on standard error how long it waited. The machine is shared: a pool
+/// of two threads with a third busy process waits at every join for the
+/// thread that is not running, and is then slower than one thread.
+pub fn wait_for_idle() -> Option<f64> {
+    let window = Duration::from_secs(2);
+    let want: Option<f64> = std::env::var("BENCH_IDLE")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    let max_wait = Duration::from_secs(super::env_count("BENCH_IDLE_WAIT", 900) as u64);
+    let start = Instant::now();
+    loop {
+        let idle = idle_fraction(window);
+        match (want, idle) {
+            (Some(w), Some(f)) if f < w && start.elapsed() < max_wait => continue,
+            _ => {}
+        }
+        if want.is_some() && start.elapsed() > 2 * window {
+            eprintln!(
+                "  waited {:.0} s for an idle machine (idle {:.2})",
+                start.elapsed().as_secs_f64(),
+                idle.unwrap_or(f64::NAN)
+            );
+        }
+        return idle;
+    }
 }
 
 /// The CPU's model name (`/proc/cpuinfo`), or "unknown CPU".
