@@ -5,6 +5,8 @@
 //! each chunk in index order and then the chunk sums in chunk order, so the
 //! result is bit-identical on any rayon pool.
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 use crate::math::Real;
@@ -43,9 +45,9 @@ pub fn fixed_order_sum_max<const K: usize, const M: usize>(
     len: usize,
     term: impl Fn(usize) -> ([Real; K], [Real; M]) + Sync + Send,
 ) -> ([Real; K], [Real; M]) {
-    let chunk_sum = |c: usize| {
+    fixed_order_chunks(len, |range| {
         let (mut acc, mut max) = ([0.0; K], [0.0; M]);
-        for i in c * REDUCTION_CHUNK..((c + 1) * REDUCTION_CHUNK).min(len) {
+        for i in range {
             let (t, u) = term(i);
             for k in 0..K {
                 acc[k] += t[k];
@@ -55,13 +57,37 @@ pub fn fixed_order_sum_max<const K: usize, const M: usize>(
             }
         }
         (acc, max)
-    };
+    })
+}
+
+/// The reduction of [`fixed_order_sum_max`] with the chunks' partial sums
+/// and maxima computed by `chunk`, for passes that compute a chunk their
+/// own way (e.g. maxima in SIMD lanes). `chunk(range)` gets the chunks of
+/// [`REDUCTION_CHUNK`] indices of `0..len`; the partials are combined in
+/// chunk order (sums from 0, maxima from 0 with `f64::max`). So if `chunk`
+/// sums its range in index order from 0, the sums are those of
+/// [`fixed_order_sum_max`] bit for bit, on any pool.
+///
+/// ```
+/// let v: Vec<f64> = (0..10_000).map(|i| (i as f64).cos()).collect();
+/// let ([s], [m]) = dem_core::reduce::fixed_order_chunks(v.len(), |r| {
+///     let s = v[r.clone()].iter().fold(0.0, |a, x| a + x);
+///     ([s], [v[r].iter().fold(0.0, |a: f64, x| a.max(x.abs()))])
+/// });
+/// let ([t], [n]) = dem_core::reduce::fixed_order_sum_max(v.len(), |i| ([v[i]], [v[i].abs()]));
+/// assert_eq!((s.to_bits(), m), (t.to_bits(), n));
+/// ```
+pub fn fixed_order_chunks<const K: usize, const M: usize>(
+    len: usize,
+    chunk: impl Fn(Range<usize>) -> ([Real; K], [Real; M]) + Sync + Send,
+) -> ([Real; K], [Real; M]) {
+    let chunk_of = |c: usize| chunk(c * REDUCTION_CHUNK..((c + 1) * REDUCTION_CHUNK).min(len));
     let chunks = len.div_ceil(REDUCTION_CHUNK);
     // Small ranges stay on this thread: waking workers costs more than the sum.
     let partials: Vec<([Real; K], [Real; M])> = if rayon::current_num_threads() == 1 || chunks < 4 {
-        (0..chunks).map(chunk_sum).collect()
+        (0..chunks).map(chunk_of).collect()
     } else {
-        (0..chunks).into_par_iter().map(chunk_sum).collect()
+        (0..chunks).into_par_iter().map(chunk_of).collect()
     };
     let (mut total, mut max) = ([0.0; K], [0.0; M]);
     for (p, m) in partials {

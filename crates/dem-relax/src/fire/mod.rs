@@ -27,19 +27,20 @@
 //! the relaxer and its parameters are part of the protocol and are recorded
 //! with every run.
 
-use dem_core::reduce::fixed_order_sum_max;
 use dem_core::{Dashpots, ForceTotals, Real, System, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::{FireInertia, MASS_REFRESH_INTERVAL, RelaxError, RelaxReport, Residuals, StopReason};
 
-/// Disks per chunk of the element-wise passes.
-const PASS_CHUNK: usize = 4096;
+mod passes;
 
-/// Whether an element-wise pass over `n` disks is worth splitting.
+/// The fewest disks for which the kick is split between threads.
+const PARALLEL_KICK_MIN: usize = 8192;
+
+/// Whether the kick of `n` disks is worth splitting.
 fn parallel(n: usize) -> bool {
-    n >= 2 * PASS_CHUNK && rayon::current_num_threads() > 1
+    n >= PARALLEL_KICK_MIN && rayon::current_num_threads() > 1
 }
 
 /// How FIRE mixes the velocity towards the force direction.
@@ -262,9 +263,11 @@ pub struct FireSums {
     pub omega_sq: Real,
     /// Σ T².
     pub torque_sq: Real,
-    /// Σ (m |v|² + I ω²), the velocity in the mass metric.
+    /// Σ (m |v|² + I ω²), the velocity in the mass metric (taken only for
+    /// [`Mixing::MassWeighted`], 0 otherwise).
     pub weighted_velocity_sq: Real,
-    /// Σ (|F|²/m + T²/I), the force in the mass metric.
+    /// Σ (|F|²/m + T²/I), the force in the mass metric (taken only for
+    /// [`Mixing::MassWeighted`], 0 otherwise).
     pub weighted_force_sq: Real,
 }
 
@@ -274,17 +277,34 @@ impl FireSums {
 
     /// The terms of disk `i` (force `f`, torque `t`, velocity `v`, angular
     /// velocity `w`, FIRE's mass `m` and inertia `inr`), in the order of
-    /// [`FireSums::from_totals`].
+    /// [`FireSums::from_totals`]; the mass-metric terms are 0 unless
+    /// `mass_weighted`.
     #[inline(always)]
-    fn terms(f: Vector, t: Real, v: Vector, w: Real, m: Real, inr: Real) -> [Real; Self::COUNT] {
+    fn terms(
+        f: Vector,
+        t: Real,
+        v: Vector,
+        w: Real,
+        m: Real,
+        inr: Real,
+        mass_weighted: bool,
+    ) -> [Real; Self::COUNT] {
+        let (weighted_v, weighted_f) = if mass_weighted {
+            (
+                m * v.length_squared() + inr * w * w,
+                f.length_squared() / m + t * t / inr,
+            )
+        } else {
+            (0.0, 0.0)
+        };
         [
             f.dot(v) + t * w,
             v.length_squared(),
             f.length_squared(),
             w * w,
             t * t,
-            m * v.length_squared() + inr * w * w,
-            f.length_squared() / m + t * t / inr,
+            weighted_v,
+            weighted_f,
         ]
     }
 
@@ -339,30 +359,6 @@ pub struct Fire {
     pub params: FireParams,
 }
 
-/// The residuals of the forces just evaluated and FIRE's sums for the next
-/// iteration with masses `m` and moments of inertia `inr`, in one pass over
-/// the disks.
-fn measure(sys: &System, totals: &ForceTotals, m: &[Real], inr: &[Real]) -> (Residuals, FireSums) {
-    let q = sys.particles();
-    let (f, t, v, w) = (
-        q.forces(),
-        q.torques(),
-        q.velocities(),
-        q.angular_velocities(),
-    );
-    let residual_terms = crate::criterion::maxima_terms(q);
-    let (sums, maxima) = fixed_order_sum_max(q.len(), |i| {
-        (
-            FireSums::terms(f[i], t[i], v[i], w[i], m[i], inr[i]),
-            residual_terms(i),
-        )
-    });
-    (
-        Residuals::from_squared_maxima(totals, maxima),
-        FireSums::from_totals(sums),
-    )
-}
-
 impl Fire {
     /// FIRE with the given parameters.
     pub fn new(params: FireParams) -> Result<Fire, RelaxError> {
@@ -376,7 +372,8 @@ impl Fire {
         sys.particles_mut().stop();
         let totals = sys.compute_forces(Dashpots::Off)?;
         let (mass, inertia) = self.params.inertia.masses(sys);
-        let (residuals, sums) = measure(sys, &totals, &mass, &inertia);
+        let (residuals, sums) =
+            passes::measure(sys, &totals, &mass, &inertia, self.mass_weighted());
         let dt_max = self.params.dt_max(sys);
         Ok(FireState {
             dt: self.params.dt_start_ratio * dt_max,
@@ -435,7 +432,13 @@ impl Fire {
         let totals = sys.drift_and_compute_forces(dt, Dashpots::Off)?;
         state.iteration += 1;
         self.refresh_masses(sys, state, &totals);
-        (state.residuals, state.sums) = measure(sys, &totals, &state.mass, &state.inertia);
+        (state.residuals, state.sums) = passes::measure(
+            sys,
+            &totals,
+            &state.mass,
+            &state.inertia,
+            self.mass_weighted(),
+        );
         Ok(())
     }
 
@@ -521,51 +524,37 @@ impl Fire {
     /// element-wise (deterministic in parallel); returns the largest
     /// contact-point speed |v| + R |ω|, from the same pass.
     fn kick_and_mix(&self, sys: &mut System, state: &FireState, mix: MixCoefficients) -> Real {
-        let dt = state.dt;
-        let mass_weighted = self.params.mixing == Mixing::MassWeighted;
-        let MixCoefficients {
-            keep: c1,
-            force_gain: cv,
-            torque_gain: cw,
-        } = mix;
         let q = sys.particles_mut().view_mut();
-        let (force, torque, radius) = (q.force, q.torque, q.radius);
-        let (mass, inertia) = (&state.mass[..], &state.inertia[..]);
-        let kick = |c: usize, vel: &mut [Vector], omega: &mut [Real]| {
-            let mut vmax: Real = 0.0;
-            for (k, (v, w)) in vel.iter_mut().zip(omega.iter_mut()).enumerate() {
-                let i = c * PASS_CHUNK + k;
-                let (f, t, m, inr) = (force[i], torque[i], mass[i], inertia[i]);
-                let mut vn = *v + dt * f / m;
-                let mut wn = *w + dt * t / inr;
-                if mass_weighted {
-                    vn = c1 * vn + cv * f / m;
-                    wn = c1 * wn + cw * t / inr;
-                } else {
-                    vn = c1 * vn + cv * f;
-                    wn = c1 * wn + cw * t;
-                }
-                *v = vn;
-                *w = wn;
-                vmax = vmax.max(vn.length() + radius[i] * wn.abs());
-            }
-            vmax
+        let kick = passes::Kick {
+            force: q.force,
+            torque: q.torque,
+            radius: q.radius,
+            mass: &state.mass,
+            inertia: &state.inertia,
+            dt: state.dt,
+            mix,
+            mass_weighted: self.mass_weighted(),
         };
-        if parallel(q.pos.len()) {
+        let n = q.vel.len();
+        if parallel(n) {
+            // One piece per thread (a multiple of four disks): rayon hands the
+            // calling thread the first, as dem-core's segmented passes do, so
+            // each thread kicks the disks it packs and evaluates.
+            let piece = n.div_ceil(4 * rayon::current_num_threads()) * 4;
             q.vel
-                .par_chunks_mut(PASS_CHUNK)
-                .zip(q.omega.par_chunks_mut(PASS_CHUNK))
+                .par_chunks_mut(piece)
+                .zip(q.omega.par_chunks_mut(piece))
                 .enumerate()
-                .map(|(c, (v, w))| kick(c, v, w))
+                .map(|(c, (v, w))| kick.chunk(c * piece, v, w))
                 .reduce(|| 0.0, Real::max)
         } else {
-            q.vel
-                .chunks_mut(PASS_CHUNK)
-                .zip(q.omega.chunks_mut(PASS_CHUNK))
-                .enumerate()
-                .map(|(c, (v, w))| kick(c, v, w))
-                .fold(0.0, Real::max)
+            kick.chunk(0, q.vel, q.omega)
         }
+    }
+
+    /// Whether the mixing uses the mass metric.
+    fn mass_weighted(&self) -> bool {
+        self.params.mixing == Mixing::MassWeighted
     }
 
     /// The drift's time step: Δt, shortened so that no contact point moves
