@@ -8,7 +8,9 @@
 //!   report (commit, CPU, wall time) with the figures in `docs/reproduction/`.
 //! - `sensitivity`: the sweeps of the sensitivity study (resumable), then
 //!   `docs/sensitivity.md` from their merged tables and figures.
-//! - `bench`: every benchmark (criterion benches and the relaxation table).
+//! - `bench`: every benchmark but `scaling` (criterion benches, the relaxation
+//!   table, the paper protocol's shear steps); `cargo bench --bench scaling`
+//!   takes about an hour on a 2-core machine the first time (its caches).
 
 mod reproduction;
 mod sensitivity;
@@ -81,6 +83,7 @@ fn bench() -> bool {
         && cargo(&["bench", "--bench", "vs_lammps"], &[])
         && cargo(&["bench", "--bench", "machine"], &[])
         && cargo(&["bench", "--bench", "relax"], &[])
+        && cargo(&["bench", "--bench", "protocol"], &[])
         && cargo(&["bench", "-p", "forcestat", "--bench", "fits"], &[])
 }
 

@@ -31,6 +31,22 @@ pub fn fixed_order_sum<const K: usize>(
     fixed_order_sum_max::<K, 0>(len, |i| (term(i), [])).0
 }
 
+/// Whether a pass over `disks` disks is split between the threads of the
+/// current pool: the rule of the force evaluation (at least three blocks of
+/// 1 024 disks and more than one thread), so that the passes of a step
+/// over the same disks split alike.
+///
+/// ```
+/// let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+/// let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+/// assert!(!one.install(|| dem_core::reduce::splits(20_000)));
+/// assert!(two.install(|| dem_core::reduce::splits(20_000)));
+/// assert!(!two.install(|| dem_core::reduce::splits(2_000)));
+/// ```
+pub fn splits(disks: usize) -> bool {
+    !crate::schedule::runs_serially(disks)
+}
+
 /// K sums as [`fixed_order_sum`] (bit for bit: same chunks, same order)
 /// and M maxima (0 for an empty range) in one pass over the range.
 ///
@@ -83,11 +99,19 @@ pub fn fixed_order_chunks<const K: usize, const M: usize>(
 ) -> ([Real; K], [Real; M]) {
     let chunk_of = |c: usize| chunk(c * REDUCTION_CHUNK..((c + 1) * REDUCTION_CHUNK).min(len));
     let chunks = len.div_ceil(REDUCTION_CHUNK);
-    // Small ranges stay on this thread: waking workers costs more than the sum.
-    let partials: Vec<([Real; K], [Real; M])> = if rayon::current_num_threads() == 1 || chunks < 4 {
+    let partials: Vec<([Real; K], [Real; M])> = if !splits(len) || chunks < 2 {
         (0..chunks).map(chunk_of).collect()
     } else {
-        (0..chunks).into_par_iter().map(chunk_of).collect()
+        // A contiguous run of chunks per thread, the first for the calling
+        // thread, as the force evaluation's segments: each thread then
+        // mostly reads the disks it evaluated (a cache line costs ≈ 165 ns
+        // between the cores of the project's VM).
+        let per_thread = (chunks / rayon::current_num_threads()).max(1);
+        (0..chunks)
+            .into_par_iter()
+            .with_min_len(per_thread)
+            .map(chunk_of)
+            .collect()
     };
     let (mut total, mut max) = ([0.0; K], [0.0; M]);
     for (p, m) in partials {
@@ -105,4 +129,44 @@ pub fn fixed_order_chunks<const K: usize, const M: usize>(
 /// a maximum, so this is deterministic on any pool.
 pub fn max_of(len: usize, term: impl Fn(usize) -> Real + Sync + Send) -> Real {
     fixed_order_sum_max::<0, 1>(len, |i| ([], [term(i)])).1[0]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The chunked reduction gives the bits of one sequential sum per chunk,
+    /// the chunks added in order, on pools of one to three threads and for
+    /// lengths around the chunk size and the splitting threshold.
+    #[test]
+    fn chunks_reduce_alike_on_any_pool() {
+        let term = |i: usize| ((i as Real) * 0.618).sin() * (1.0 + (i % 7) as Real);
+        for len in [
+            0usize, 1, 3071, 3072, 4095, 4096, 4097, 8193, 12_288, 20_000, 33_333,
+        ] {
+            let mut expect = (0.0, 0.0);
+            for c in 0..len.div_ceil(REDUCTION_CHUNK) {
+                let range = c * REDUCTION_CHUNK..((c + 1) * REDUCTION_CHUNK).min(len);
+                expect.0 += range.clone().fold(0.0, |a, i| a + term(i));
+                expect.1 = range.fold(expect.1, |m: Real, i| m.max(term(i).abs()));
+            }
+            for threads in 1..=3 {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let ([s], [m]) = pool.install(|| {
+                    fixed_order_chunks(len, |r| {
+                        let s = r.clone().fold(0.0, |a, i| a + term(i));
+                        ([s], [r.fold(0.0, |m: Real, i| m.max(term(i).abs()))])
+                    })
+                });
+                assert_eq!(
+                    (s.to_bits(), m.to_bits()),
+                    (expect.0.to_bits(), expect.1.to_bits()),
+                    "{len} disks, {threads} threads"
+                );
+            }
+        }
+    }
 }

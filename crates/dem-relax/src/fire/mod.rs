@@ -35,14 +35,6 @@ use crate::{FireInertia, MASS_REFRESH_INTERVAL, RelaxError, RelaxReport, Residua
 
 mod passes;
 
-/// The fewest disks for which the kick is split between threads.
-const PARALLEL_KICK_MIN: usize = 8192;
-
-/// Whether the kick of `n` disks is worth splitting.
-fn parallel(n: usize) -> bool {
-    n >= PARALLEL_KICK_MIN && rayon::current_num_threads() > 1
-}
-
 /// How FIRE mixes the velocity towards the force direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Mixing {
@@ -536,7 +528,7 @@ impl Fire {
             mass_weighted: self.mass_weighted(),
         };
         let n = q.vel.len();
-        if parallel(n) {
+        if dem_core::reduce::splits(n) {
             // One piece per thread (a multiple of four disks): rayon hands the
             // calling thread the first, as dem-core's segmented passes do, so
             // each thread kicks the disks it packs and evaluates.
