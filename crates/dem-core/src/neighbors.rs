@@ -144,6 +144,11 @@ impl NeighborList {
         self.pairs.touching()
     }
 
+    /// The touching pairs of each of the `n` disks at the last evaluation.
+    pub(crate) fn contacts_per_disk(&self, n: usize) -> Vec<u32> {
+        self.pairs.contacts_per_disk(n)
+    }
+
     /// The history of every touching contact, in list order.
     pub fn history(&self, particles: &Particles) -> Vec<ContactHistory> {
         self.pairs.history(particles.images()).collect()

@@ -36,11 +36,13 @@
 //!   in the top bit of j).
 
 use dem_box::Cell;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::contact_law::effective_mass;
 use crate::history::{CarriedHistory, ContactHistory, image_of_key, key_image};
 use crate::math::{Image, Real, Vector};
+use crate::schedule::runs_serially;
 use crate::search::FoundPair;
 
 /// Disks per block of the force decomposition.
@@ -397,6 +399,35 @@ impl PairList {
     /// Number of touching pairs.
     pub(crate) fn touching(&self) -> usize {
         self.records.iter().filter(|p| p.touching()).count()
+    }
+
+    /// The touching pairs of every disk among `n` (all the list's disks
+    /// are below `n`), split between the threads when the evaluation is:
+    /// the counts are integers, so the same on any pool.
+    pub(crate) fn contacts_per_disk(&self, n: usize) -> Vec<u32> {
+        let count = |records: &[PairRecord]| {
+            let mut z = vec![0u32; n];
+            for p in records.iter().filter(|p| p.touching()) {
+                z[p.i as usize] += 1;
+                z[p.j() as usize] += 1;
+            }
+            z
+        };
+        if runs_serially(n) {
+            return count(&self.records);
+        }
+        let piece = self
+            .records
+            .len()
+            .div_ceil(rayon::current_num_threads())
+            .max(1);
+        self.records.par_chunks(piece).map(count).reduce(
+            || vec![0; n],
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                a
+            },
+        )
     }
 
     /// The history of every touching pair, in list order, keyed with the

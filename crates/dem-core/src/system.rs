@@ -116,6 +116,26 @@ impl System {
         &self.neighbors
     }
 
+    /// The contact number z_i of every disk at the last force evaluation
+    /// (its touching pairs, rattlers included), in disk order; the same on
+    /// any pool.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Dashpots, Particles, System, Vector};
+    /// // Three disks in a row, each touching the next.
+    /// let p = Particles::new(
+    ///     vec![Vector::new(2.0, 5.0), Vector::new(3.9, 5.0), Vector::new(5.8, 5.0)],
+    ///     vec![1.0; 3],
+    /// ).unwrap();
+    /// let mut sys = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// sys.compute_forces(Dashpots::Off).unwrap();
+    /// assert_eq!(sys.contacts_per_disk(), vec![1, 2, 1]);
+    /// ```
+    pub fn contacts_per_disk(&self) -> Vec<u32> {
+        self.neighbors.contacts_per_disk(self.particles.len())
+    }
+
     /// Rebuilds the neighbour list if the displacement bound requires it;
     /// returns whether it did.
     pub fn update_neighbors(&mut self) -> Result<bool, CoreError> {

@@ -154,3 +154,29 @@ fn one_grown_disk_rebuilds_the_list_on_two_threads() {
         assert_eq!(list_contacts(&sys), brute_force_contacts(&sys));
     });
 }
+
+/// z_i from the list (split between threads for this many disks) is the
+/// count of each disk's brute-force contacts, on one thread and on two.
+#[test]
+fn contacts_per_disk_count_the_brute_force_contacts() {
+    let cell = common::square_for(4_000, 0.9);
+    let mut sys = common::random_system(cell, 4_000, 11, ContactParams::default());
+    sys.compute_forces(Dashpots::Off).unwrap();
+    let mut expect = vec![0u32; sys.particles().len()];
+    for (i, j, _, _) in brute_force_contacts(&sys) {
+        expect[i as usize] += 1;
+        expect[j as usize] += 1;
+    }
+    assert!(expect.iter().sum::<u32>() > 1_000, "a dense packing");
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        assert_eq!(
+            pool.install(|| sys.contacts_per_disk()),
+            expect,
+            "{threads} thread(s)"
+        );
+    }
+}

@@ -127,12 +127,7 @@ impl FireInertia {
 
 /// m̃_i = k̄ max(z_i, 1) and Ĩ_i = k_θ R_i² max(z_i, 1) (module docs).
 fn stiffness_masses(sys: &System) -> (Vec<Real>, Vec<Real>) {
-    let n = sys.particles().len();
-    let mut z = vec![0u32; n];
-    for s in sys.neighbors().pairs().filter(|s| s.touching) {
-        z[s.i as usize] += 1;
-        z[s.j as usize] += 1;
-    }
+    let z = sys.contacts_per_disk();
     let p = sys.params();
     let k_mean = 0.5 * (p.kn + p.kt());
     let k_rot = if p.kt() > 0.0 { p.kt() } else { p.kn };
