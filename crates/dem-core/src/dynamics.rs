@@ -18,7 +18,7 @@ use crate::error::CoreError;
 use crate::forces::DiskUpdate;
 use crate::math::Real;
 use crate::particles::ParticlesMut;
-use crate::schedule::runs_serially;
+use crate::reduce::runs_serially;
 use crate::system::{Dashpots, System};
 
 /// Settings of the damped velocity-Verlet integrator.

@@ -44,7 +44,7 @@ use crate::history::{CarriedHistory, ContactHistory, ReferenceAngles};
 use crate::math::{Image, Real, Vector};
 use crate::pair_list::{MAX_DISKS, NeighborPair, PairList};
 use crate::particles::Particles;
-use crate::schedule::runs_serially;
+use crate::reduce::runs_serially;
 use crate::search::find_pairs;
 
 /// Verlet list with skin and the contact history it carries.

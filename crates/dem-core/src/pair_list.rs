@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 use crate::contact_law::effective_mass;
 use crate::history::{CarriedHistory, ContactHistory, image_of_key, key_image};
 use crate::math::{Image, Real, Vector};
-use crate::schedule::runs_serially;
+use crate::reduce::runs_serially;
 use crate::search::FoundPair;
 
 /// Disks per block of the force decomposition.

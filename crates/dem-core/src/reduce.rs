@@ -31,6 +31,19 @@ pub fn fixed_order_sum<const K: usize>(
     fixed_order_sum_max::<K, 0>(len, |i| (term(i), [])).0
 }
 
+/// Below this many disks (three blocks of the pair list) a pass runs on the
+/// calling thread even in a larger pool: waking the workers for the four
+/// short phases of an evaluation costs more than they save on so few disks
+/// (docs/performance.md has the measurement). The tasks are the same either way, so the results are too.
+pub(crate) const PARALLEL_MIN_DISKS: usize = 3 * 1024;
+
+/// Whether a pass over `disks` disks runs serially on the calling thread:
+/// below [`PARALLEL_MIN_DISKS`], or in a pool of one thread.
+#[inline]
+pub(crate) fn runs_serially(disks: usize) -> bool {
+    disks < PARALLEL_MIN_DISKS || rayon::current_num_threads() == 1
+}
+
 /// Whether a pass over `disks` disks is split between the threads of the
 /// current pool: the rule of the force evaluation (at least three blocks of
 /// 1 024 disks and more than one thread), so that the passes of a step
@@ -44,7 +57,7 @@ pub fn fixed_order_sum<const K: usize>(
 /// assert!(!two.install(|| dem_core::reduce::splits(2_000)));
 /// ```
 pub fn splits(disks: usize) -> bool {
-    !crate::schedule::runs_serially(disks)
+    !runs_serially(disks)
 }
 
 /// K sums as [`fixed_order_sum`] (bit for bit: same chunks, same order)

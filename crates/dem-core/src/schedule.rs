@@ -1,5 +1,5 @@
 //! Parallel passes that keep each thread on the same disks from pass to
-//! pass, and when a pass is not worth splitting ([`runs_serially`]).
+//! pass (whether a pass is worth splitting is `reduce::runs_serially`).
 //!
 //! A damped step makes three parallel passes over the same disks (packing
 //! with the integrator's kicks, the contact kernel, the cross-pair gather).
@@ -23,19 +23,10 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::pair_list::BLOCK;
+use crate::reduce::PARALLEL_MIN_DISKS;
 
-/// Below this many disks a pass runs on the calling thread even in a larger
-/// pool: waking the workers for the four short phases of an evaluation
-/// costs more than they save on so few disks (docs/performance.md has the
-/// measurement). The tasks are the same either way, so the results are too.
-const PARALLEL_MIN_DISKS: usize = 3 * BLOCK;
-
-/// Whether a pass over `disks` disks runs serially on the calling thread:
-/// below [`PARALLEL_MIN_DISKS`], or in a pool of one thread.
-#[inline]
-pub(crate) fn runs_serially(disks: usize) -> bool {
-    disks < PARALLEL_MIN_DISKS || rayon::current_num_threads() == 1
-}
+// The splitting threshold (`reduce::PARALLEL_MIN_DISKS`) is three blocks.
+const _: () = assert!(PARALLEL_MIN_DISKS == 3 * BLOCK);
 
 /// A segment's remaining tasks `front..back`, packed in one atomic word
 /// (front in the low half).

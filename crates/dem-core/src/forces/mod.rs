@@ -45,7 +45,8 @@ use crate::math::{Real, Vector};
 use crate::neighbors::NeighborList;
 use crate::pair_list::{BLOCK, Layout, PairRecord};
 use crate::particles::Particles;
-use crate::schedule::{run_tasks, runs_serially};
+use crate::reduce::runs_serially;
+use crate::schedule::run_tasks;
 use kernel::{BlockSink, CrossResult, CrossSink, eval_pairs};
 use pack::{PackedDisk, prepare};
 

@@ -18,7 +18,8 @@ use crate::error::CoreError;
 use crate::math::{Real, Vector};
 use crate::neighbors::{NeighborList, moved_beyond};
 use crate::particles::{Particles, ParticlesMut};
-use crate::schedule::{run_tasks, runs_serially};
+use crate::reduce::runs_serially;
+use crate::schedule::run_tasks;
 
 /// One disk's inputs of the force kernel, packed in one cache line so that
 /// a pair touches two lines and two bounds checks instead of ten; the two
