@@ -34,7 +34,8 @@ pub fn fixed_order_sum<const K: usize>(
 /// Below this many disks (three blocks of the pair list) a pass runs on the
 /// calling thread even in a larger pool: waking the workers for the four
 /// short phases of an evaluation costs more than they save on so few disks
-/// (docs/performance.md has the measurement). The tasks are the same either way, so the results are too.
+/// (docs/performance.md has the measurement). The tasks are the same
+/// either way, so the results are too.
 pub(crate) const PARALLEL_MIN_DISKS: usize = 3 * 1024;
 
 /// Whether a pass over `disks` disks runs serially on the calling thread:

@@ -142,18 +142,20 @@ pub(super) fn measure(
             &w[range.clone()],
         );
         let (m, inr) = (&m[range.clone()], &inr[range.clone()]);
-        let mut acc = [0.0; FireSums::COUNT];
-        let [mut s0, mut s1, mut s2, mut s3, mut s4, mut s5, mut s6] = acc;
+        let [mut s0, mut s1, mut s2, mut s3, mut s4, mut s5, mut s6] = [0.0; FireSums::COUNT];
         let mut max_f2: Real = 0.0;
         for i in 0..f.len() {
+            // a2 = |F_i|², the residual's term too.
             let [a0, a1, a2, a3, a4, a5, a6] =
                 FireSums::terms(f[i], t[i], v[i], w[i], m[i], inr[i], mass_weighted);
             (s0, s1, s2, s3, s4) = (s0 + a0, s1 + a1, s2 + a2, s3 + a3, s4 + a4);
             (s5, s6) = (s5 + a5, s6 + a6);
-            max_f2 = max_f2.max(f[i].length_squared());
+            max_f2 = max_f2.max(a2);
         }
-        acc = [s0, s1, s2, s3, s4, s5, s6];
-        (acc, [max_f2, max_torque_per_radius(t, &r[range])])
+        (
+            [s0, s1, s2, s3, s4, s5, s6],
+            [max_f2, max_torque_per_radius(t, &r[range])],
+        )
     });
     (
         Residuals::from_squared_maxima(totals, maxima),
