@@ -26,6 +26,8 @@ use std::time::Instant;
 
 mod common;
 
+use common::runs::median;
+
 /// LAMMPS's loop time (s) of the last run of `in.damped` on `procs`
 /// processes, or why it could not be had.
 fn lammps_seconds(procs: usize, warmup: usize, steps: usize) -> Result<f64, String> {
@@ -82,16 +84,6 @@ fn softshear_seconds(threads: usize, warmup: usize, steps: usize) -> f64 {
     })
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 fn main() {
     let rounds = common::env_count("ROUNDS", 5).max(1);
     let steps = common::env_count("STEPS", 3000).max(1);
@@ -133,12 +125,12 @@ fn main() {
         let r = &ratios[t];
         let lo = r.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = r.iter().copied().fold(0.0, f64::max);
-        let lammps = median(rates[t].iter().map(|x| x.0).collect());
-        let ours = median(rates[t].iter().map(|x| x.1).collect());
+        let lammps = median(&rates[t].iter().map(|x| x.0).collect::<Vec<_>>());
+        let ours = median(&rates[t].iter().map(|x| x.1).collect::<Vec<_>>());
         println!(
             "{threads} thread(s): softshear / LAMMPS = {:.2} (median; range {lo:.2}–{hi:.2}); \
              median rates {lammps:.3e} / {ours:.3e} particle-steps/s",
-            median(r.clone())
+            median(r)
         );
     }
 }

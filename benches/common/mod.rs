@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use dem_core::lammps::read_data_file;
 use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
 
-#[allow(dead_code)] // only the protocol benches use it
+#[allow(dead_code)] // each bench uses a part of it
 pub mod runs;
 
 /// A LAMMPS packing shipped with the repository: `pack20k.data` in
