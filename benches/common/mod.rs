@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use dem_core::lammps::read_data_file;
-use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
+use dem_core::{ContactLaw, ContactParams, Dashpots, DynamicsParams, System};
 
 #[allow(dead_code)] // each bench uses a part of it
 pub mod runs;
@@ -28,6 +28,7 @@ pub fn lammps_file(name: &str) -> PathBuf {
 pub fn pack20k() -> System {
     let d = read_data_file(lammps_file("pack20k.data")).expect("pack20k.data");
     let params = ContactParams {
+        law: ContactLaw::Linear,
         kn: 1.0,
         kt_ratio: 0.5,
         mu: 0.5,

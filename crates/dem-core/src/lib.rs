@@ -8,9 +8,10 @@
 //! - Pair vector r_ij = r_i − r_j (minimum image), normal n = r_ij/|r_ij|
 //!   (from j to i), tangent t = ẑ × n = (−n_y, n_x); overlap
 //!   δ = R_i + R_j − |r_ij|.
-//! - Force on i: F_ij = f_n n + f_t t, with f_n = k_n δ − γ_n m_eff v_n and
-//!   f_t = −k_t ξ − γ_t m_eff v_t capped at μ f_n (Coulomb), ξ the signed
-//!   tangential spring; f_n, f_t and ξ are unchanged by swapping i and j.
+//! - Force on i: F_ij = f_n n + f_t t, with f_n = k_n s δ − γ_n m_eff v_n and
+//!   f_t = −k_t s ξ − γ_t m_eff v_t capped at μ f_n (Coulomb), ξ the signed
+//!   tangential spring, s the law's stiffness factor (1, or √(R* δ)); f_n,
+//!   f_t and ξ are unchanged by swapping i and j.
 //! - Torques T_i = −ρ_i f_t, T_j = −ρ_j f_t, lever arms ρ = R − δ/2.
 //! - Spring increment from displacements between evaluations,
 //!   Δξ = d Δφ − (ρ_i Δθ_i + ρ_j Δθ_j) with Δφ the turn of the branch
@@ -23,8 +24,14 @@
 //! [`System`] is the entry point.
 //!
 //! ## The contact law
-//! The linear spring–dashpot law with Coulomb friction and a scalar
-//! tangential spring ([`ContactParams`], [`contact_force`]).
+//! The linear spring–dashpot law or the Hertz–Mindlin law
+//! ([`ContactLaw`]), with Coulomb friction and a scalar tangential spring
+//! ([`ContactParams`], [`contact_force`]). Both have the form below with a
+//! stiffness factor s that multiplies k_n and k_t: s = 1 for the linear law,
+//! s = a = √(R* δ) (the Hertzian contact radius, R* = R_i R_j/(R_i + R_j))
+//! for Hertz–Mindlin, whose normal force k_n √(R* δ) δ is Hertz's and whose
+//! tangential stiffness k_t a is Mindlin's without micro-slip (LAMMPS
+//! `pair granular hertz/material … tangential mindlin`).
 //!
 //! For a contact between i and j with r_ij = r_i − r_j (minimum image),
 //! d = |r_ij|, n = r_ij/d, t = ẑ × n and overlap δ = R_i + R_j − d > 0:
@@ -32,12 +39,12 @@
 //! - lever arms ρ_i = R_i − δ/2, ρ_j = R_j − δ/2 (contact point at the centre
 //!   of the overlap, so ρ_i + ρ_j = d);
 //! - relative velocities v_n = v_ij·n, v_t = v_ij·t − (ρ_i ω_i + ρ_j ω_j);
-//! - normal force f_n = k_n δ − γ_n m_eff v_n, m_eff = m_i m_j/(m_i + m_j);
-//! - tangential trial force f_t = −k_t ξ − γ_t m_eff v_t, with ξ the signed
+//! - normal force f_n = k_n s δ − γ_n m_eff v_n, m_eff = m_i m_j/(m_i + m_j);
+//! - tangential trial force f_t = −k_t s ξ − γ_t m_eff v_t, with ξ the signed
 //!   spring elongation along t;
 //! - Coulomb cap: if |f_t| > μ max(f_n, 0) the contact slides,
 //!   f_t = μ max(f_n, 0) sign(f_t), and the spring is reset to
-//!   ξ = −(f_t + γ_t m_eff v_t)/k_t;
+//!   ξ = −(f_t + γ_t m_eff v_t)/(k_t s);
 //! - force on i: F_ij = f_n n + f_t t (on j: −F_ij); torques
 //!   T_i = −ρ_i f_t and T_j = −ρ_j f_t (same sign, like meshing gears).
 //!
@@ -115,7 +122,7 @@ mod search;
 mod system;
 
 pub use contact_law::{
-    ContactForce, ContactGeometry, ContactParams, contact_force, contact_velocities,
+    ContactForce, ContactGeometry, ContactLaw, ContactParams, contact_force, contact_velocities,
     effective_mass, spring_increment,
 };
 pub use dynamics::DynamicsParams;

@@ -323,11 +323,51 @@ impl System {
         })
     }
 
-    /// Elastic energy Σ_c ½ k_n δ² + ½ k_t ξ² of the touching contacts.
+    /// The tangent stiffnesses (∂f_n/∂δ, ∂f_t/∂ξ) of a typical contact of
+    /// this state ([`ContactParams::tangent_stiffnesses`]): (k_n, k_t) for
+    /// the linear law; for Hertz–Mindlin, at the mean stiffness factor
+    /// ā = ⟨√(R* δ)⟩ of the touching pairs of the last evaluation (ā = 1
+    /// without contacts, where no force acts). Relaxers scale their
+    /// inertia and time steps with it.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Dashpots, Particles, System, Vector};
+    /// let p = Particles::new(vec![Vector::new(2.0, 2.0), Vector::new(3.9, 2.0)], vec![1.0; 2]).unwrap();
+    /// let law = ContactParams::hertz_mindlin(1.5, 0.0, 0.5).unwrap();
+    /// let mut sys = System::new(Cell::square(10.0).unwrap(), p, law, 0.3).unwrap();
+    /// sys.compute_forces(Dashpots::Off).unwrap();
+    /// let a = (0.5f64 * 0.1).sqrt(); // R* = 1/2, δ = 0.1
+    /// let (kn, kt) = sys.contact_stiffnesses();
+    /// assert!((kn - 1.5 * a).abs() < 1e-15 && (kt - 1.5 * a).abs() < 1e-15);
+    /// ```
+    pub fn contact_stiffnesses(&self) -> (Real, Real) {
+        if self.params.law.is_linear() {
+            return self.params.tangent_stiffnesses(1.0);
+        }
+        let pos = self.particles.positions();
+        let rad = self.particles.radii();
+        let (count, sum) =
+            self.neighbors
+                .pairs()
+                .filter(|p| p.touching)
+                .fold((0usize, 0.0), |(n, s), p| {
+                    let (i, j) = (p.i as usize, p.j as usize);
+                    let d = (pos[i] - pos[j] - p.offset).length();
+                    let delta = (rad[i] + rad[j] - d).max(0.0);
+                    let reduced = rad[i] * rad[j] / (rad[i] + rad[j]);
+                    (n + 1, s + self.params.stiffness_factor(delta, reduced))
+                });
+        let mean = if count == 0 { 1.0 } else { sum / count as Real };
+        self.params.tangent_stiffnesses(mean)
+    }
+
+    /// Elastic energy of the touching contacts,
+    /// Σ_c [`ContactParams::elastic_energy`]: Σ_c ½ k_n δ² + ½ k_t ξ² for
+    /// the linear law.
     pub fn elastic_energy(&self) -> Real {
         let pos = self.particles.positions();
         let rad = self.particles.radii();
-        let kt = self.params.kt();
         self.neighbors
             .pairs()
             .filter(|p| p.touching)
@@ -335,7 +375,8 @@ impl System {
                 let (i, j) = (p.i as usize, p.j as usize);
                 let d = (pos[i] - pos[j] - p.offset).length();
                 let delta = (rad[i] + rad[j] - d).max(0.0);
-                0.5 * self.params.kn * delta * delta + 0.5 * kt * p.xi * p.xi
+                let reduced = rad[i] * rad[j] / (rad[i] + rad[j]);
+                self.params.elastic_energy(delta, reduced, p.xi)
             })
             .sum()
     }

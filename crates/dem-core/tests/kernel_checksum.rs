@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use dem_core::lammps::read_data_file;
-use dem_core::{ContactParams, Dashpots, DynamicsParams, System};
+use dem_core::{ContactLaw, ContactParams, Dashpots, DynamicsParams, System};
 
 /// FNV-1a of the final positions' bits.
 const PINNED: u64 = 0xef22_c5b6_19ec_685e;
@@ -30,6 +30,7 @@ fn run(threads: usize) -> u64 {
         .unwrap();
     // The contact law and dynamics of the LAMMPS reference runs.
     let params = ContactParams {
+        law: ContactLaw::Linear,
         kn: 1.0,
         kt_ratio: 0.5,
         mu: 0.5,

@@ -4,15 +4,15 @@
 //! for bit, what `ContactGeometry::new`, `spring_increment`,
 //! `contact_velocities` and `contact_force` give from the state before it,
 //! with dashpots on and off, for small turns (arcsine series) and for large
-//! ones (atan2); and the forces and torques on every disk, and the totals,
+//! ones (atan2), for the linear and the Hertz–Mindlin law; and the forces and torques on every disk, and the totals,
 //! equal the scalar law's summed over the pairs (to rounding: the kernel
 //! sums in its own order).
 
 mod common;
 
 use dem_core::{
-    ContactGeometry, ContactParams, Dashpots, System, Vector, contact_force, contact_velocities,
-    effective_mass, spring_increment,
+    ContactGeometry, ContactLaw, ContactParams, Dashpots, System, Vector, contact_force,
+    contact_velocities, effective_mass, spring_increment,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -28,6 +28,8 @@ struct Expected {
     force_scale: Vec<f64>,
     torque_scale: Vec<f64>,
     contacts: usize,
+    /// Contacts at the Coulomb cap.
+    sliding: usize,
     normal_force_sum: f64,
 }
 
@@ -54,6 +56,7 @@ fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -
         force_scale: vec![0.0; n],
         torque_scale: vec![0.0; n],
         contacts: 0,
+        sliding: 0,
         normal_force_sum: 0.0,
     };
     e.pairs = sys
@@ -90,6 +93,7 @@ fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -
                     e.torque_scale[i] += ti.abs();
                     e.torque_scale[j] += tj.abs();
                     e.contacts += 1;
+                    e.sliding += usize::from(c.sliding);
                     e.normal_force_sum += c.fn_;
                     (xi.to_bits(), [g.normal.x.to_bits(), g.normal.y.to_bits()])
                 }
@@ -101,8 +105,23 @@ fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -
 
 #[test]
 fn kernel_updates_every_contact_like_the_scalar_law() {
+    kernel_matches_scalar_law(ContactParams::default());
+}
+
+#[test]
+fn kernel_updates_every_contact_like_the_scalar_hertz_mindlin_law() {
+    let law = ContactParams {
+        gamma_n: 0.5,
+        gamma_t: 0.25,
+        ..ContactParams::hertz_mindlin(1.0, 0.3, 0.5).unwrap()
+    };
+    assert_eq!(law.law, ContactLaw::HertzMindlin);
+    kernel_matches_scalar_law(law);
+}
+
+fn kernel_matches_scalar_law(law: ContactParams) {
     let cell = common::square_for(3000, 0.9);
-    let mut sys = common::random_system(cell, 3000, 17, ContactParams::default());
+    let mut sys = common::random_system(cell, 3000, 17, law);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     {
         let v = sys.particles_mut().view_mut();
@@ -112,7 +131,7 @@ fn kernel_updates_every_contact_like_the_scalar_law() {
         }
     }
     sys.compute_forces(Dashpots::On).unwrap();
-    let mut large_turns = 0;
+    let (mut large_turns, mut sliding) = (0, 0);
     for (round, amplitude) in [1e-3, 3e-3, 2e-2, 1e-3, 5e-2, 1e-4].into_iter().enumerate() {
         let dashpots = if round % 2 == 0 {
             Dashpots::On
@@ -125,6 +144,7 @@ fn kernel_updates_every_contact_like_the_scalar_law() {
         // Rebuilds keep the pair order only if none happens: stay below the skin.
         assert!(!sys.neighbors().needs_rebuild(sys.cell(), sys.particles()));
         let expected = scalar_expectation(&sys, &before_angles, dashpots);
+        sliding += expected.sliding;
         let totals = sys.compute_forces(dashpots).unwrap();
         assert_eq!(
             totals.contacts, expected.contacts,
@@ -179,5 +199,9 @@ fn kernel_updates_every_contact_like_the_scalar_law() {
     assert!(
         large_turns > 10,
         "the atan2 path must be exercised ({large_turns} large turns)"
+    );
+    assert!(
+        sliding > 100,
+        "the Coulomb cap must be exercised ({sliding} slides)"
     );
 }

@@ -7,13 +7,15 @@ use serde::{Deserialize, Serialize};
 use crate::StopReason;
 
 /// The absolute force floor below which a state counts as relaxed:
-/// max(`floor`, 32 ε k_n L_max). Overlaps cannot be resolved below the
-/// rounding of the coordinates, ε L_max (ε the f64 machine epsilon, L_max
-/// the longer cell side), so an unjammed packing can keep a few contacts of
-/// overlap ~ε L_max whose forces no relaxer can remove.
+/// max(`floor`, 32 ε k_n L_max), k_n the normal tangent stiffness of a
+/// typical contact (`System::contact_stiffnesses`; k_n itself for the
+/// linear law). Overlaps cannot be resolved below the rounding of the
+/// coordinates, ε L_max (ε the f64 machine epsilon, L_max the longer cell
+/// side), so an unjammed packing can keep a few contacts of overlap
+/// ~ε L_max whose forces no relaxer can remove.
 pub fn effective_floor(sys: &System, floor: Real) -> Real {
     let l = sys.cell().lx().max(sys.cell().ly());
-    floor.max(32.0 * Real::EPSILON * sys.params().kn * l)
+    floor.max(32.0 * Real::EPSILON * sys.contact_stiffnesses().0 * l)
 }
 
 /// Residuals of a state relative to its mean normal force:

@@ -12,7 +12,9 @@
 //! with z_i the disk's contacts, k̄ = (k_n + k_t)/2 the mean of a contact's
 //! two spring constants (half the trace of its 2×2 block k_n n nᵀ + k_t t tᵀ)
 //! and k_θ = k_t the rotational spring of a contact (k_n without tangential
-//! springs, where no torque acts), gives every disk the same local frequency
+//! springs, where no torque acts), the tangent stiffnesses of a typical
+//! contact for a law that stiffens with the overlap
+//! (`System::contact_stiffnesses`), gives every disk the same local frequency
 //! scale, √(tr K_ii / 2m̃_i) = 1 for its translations and √(K_θθ/Ĩ_i) = 1
 //! for its rotation, so one dimensionless Δt suits them all. Rattlers count
 //! as one contact. The stiffnesses are taken when FIRE starts and again
@@ -100,8 +102,8 @@ impl FireInertia {
                     .iter()
                     .copied()
                     .fold(Real::INFINITY, Real::min);
-                let p = sys.params();
-                let k_max = p.kn.max(2.0 * p.kt());
+                let (kn, kt) = sys.contact_stiffnesses();
+                let k_max = kn.max(2.0 * kt);
                 if m_min.is_finite() {
                     dt_max_factor * (m_min / k_max).sqrt()
                 } else {
@@ -128,9 +130,9 @@ impl FireInertia {
 /// m̃_i = k̄ max(z_i, 1) and Ĩ_i = k_θ R_i² max(z_i, 1) (module docs).
 fn stiffness_masses(sys: &System) -> (Vec<Real>, Vec<Real>) {
     let z = sys.contacts_per_disk();
-    let p = sys.params();
-    let k_mean = 0.5 * (p.kn + p.kt());
-    let k_rot = if p.kt() > 0.0 { p.kt() } else { p.kn };
+    let (kn, kt) = sys.contact_stiffnesses();
+    let k_mean = 0.5 * (kn + kt);
+    let k_rot = if kt > 0.0 { kt } else { kn };
     let radii = sys.particles().radii();
     z.iter()
         .zip(radii)

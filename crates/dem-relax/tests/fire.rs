@@ -434,3 +434,63 @@ fn the_static_state_does_not_depend_on_the_inertia() {
     let (p1, p2) = (sys.stress().pressure, own.stress().pressure);
     assert!(p1 > 0.0 && ((p1 - p2) / p1).abs() < 1e-9, "{p1} vs {p2}");
 }
+
+#[test]
+fn relaxes_a_dense_hertz_mindlin_packing_with_masses_of_its_stiffness() {
+    let mut sys = random_system(400, 0.88, 4);
+    let law = ContactParams::hertz_mindlin(1.5, 0.25, 0.5).unwrap();
+    sys.set_params(law).unwrap();
+    sys.compute_forces(dem_core::Dashpots::Off).unwrap();
+    // The stiffness-scaled masses use the tangent stiffnesses at the mean
+    // contact radius ā = ⟨√(R* δ)⟩, computed here from the contact list.
+    let radii = sys.particles().radii().to_vec();
+    let contacts = sys.contacts();
+    let a_mean = contacts
+        .iter()
+        .map(|c| {
+            let (ri, rj) = (radii[c.i as usize], radii[c.j as usize]);
+            (ri * rj / (ri + rj) * c.overlap).sqrt()
+        })
+        .sum::<f64>()
+        / contacts.len() as f64;
+    let k_mean = 0.5 * (1.5 * law.kn + law.kt()) * a_mean;
+    let mut z = vec![0usize; radii.len()];
+    for c in &contacts {
+        z[c.i as usize] += 1;
+        z[c.j as usize] += 1;
+    }
+    let (m, _) = FireInertia::STIFFNESS.masses(&sys);
+    for (mi, &zi) in m.iter().zip(&z).filter(|(_, z)| **z > 0) {
+        assert!((k_mean * zi as f64 / mi - 1.0).abs() < 1e-12);
+    }
+    let r = Fire::new(FireParams::default())
+        .unwrap()
+        .relax(&mut sys)
+        .unwrap();
+    assert_eq!(r.reason, StopReason::Converged);
+    assert!(r.residuals.force <= 1e-8 && r.residuals.torque <= 1e-8);
+    assert!(
+        r.residuals.contacts > 400,
+        "{} contacts",
+        r.residuals.contacts
+    );
+    // At rest in force balance: the Hertz forces of the final contacts
+    // balance on every disk (recomputed from the contact list).
+    let mut net = vec![Vector::ZERO; radii.len()];
+    for c in sys.contacts() {
+        let (ri, rj) = (radii[c.i as usize], radii[c.j as usize]);
+        let fn_ = law.kn * (ri * rj / (ri + rj) * c.overlap).sqrt() * c.overlap;
+        assert!(
+            (c.fn_ - fn_).abs() <= 1e-12 * fn_.max(1e-300),
+            "{} vs {fn_}",
+            c.fn_
+        );
+        net[c.i as usize] += c.force();
+        net[c.j as usize] -= c.force();
+    }
+    let fmean = r.residuals.mean_normal_force;
+    assert!(
+        net.iter()
+            .all(|f| f.length() <= 1e-8 * fmean * (1.0 + 1e-6))
+    );
+}

@@ -30,6 +30,8 @@ pub(crate) trait Num:
     fn splat(x: Real) -> Self;
     /// |x|.
     fn abs(self) -> Self;
+    /// √x (IEEE, correctly rounded).
+    fn sqrt(self) -> Self;
     /// max(x, y) as `f64::max` (the other operand when one is NaN).
     fn max(self, other: Self) -> Self;
     /// The magnitude of `self` with the sign of `sign`.
@@ -63,6 +65,9 @@ pub(crate) struct Geometry<T> {
     /// Lever arms ρ_i = R_i − δ/2 and ρ_j = R_j − δ/2.
     pub(crate) lever_i: T,
     pub(crate) lever_j: T,
+    /// Reduced radius R* = R_i R_j/(R_i + R_j) (only the Hertz–Mindlin law
+    /// reads it; the kernel of the linear law never computes it).
+    pub(crate) reduced_radius: T,
 }
 
 /// The geometry of a pair at separation (r_x, r_y) = r_i − r_j with
@@ -76,7 +81,8 @@ pub(crate) fn geometry<T: Num>(
     ri: T,
     rj: T,
 ) -> Geometry<T> {
-    let overlap = (ri + rj) - distance;
+    let sum = ri + rj;
+    let overlap = sum - distance;
     let half = T::splat(0.5);
     Geometry {
         nx: rx * inv_distance,
@@ -85,6 +91,34 @@ pub(crate) fn geometry<T: Num>(
         overlap,
         lever_i: ri - half * overlap,
         lever_j: rj - half * overlap,
+        reduced_radius: ri * rj / sum,
+    }
+}
+
+/// The stiffnesses of a contact as the force equations use them: k_n s and
+/// −k_t s, with the law's stiffness factor s (`ContactLaw`): 1 without
+/// `HERTZ` (the parameters themselves, no arithmetic), a = √(R* δ) with.
+#[derive(Clone, Copy)]
+pub(crate) struct Stiffness<T> {
+    pub(crate) kn: T,
+    pub(crate) neg_kt: T,
+}
+
+/// The [`Stiffness`] of the contact of geometry `g`.
+#[inline(always)]
+pub(crate) fn stiffness<T: Num, const HERTZ: bool>(
+    p: &ContactParams,
+    g: &Geometry<T>,
+) -> Stiffness<T> {
+    let (kn, neg_kt) = (T::splat(p.kn), T::splat(-p.kt()));
+    if HERTZ {
+        let a = (g.reduced_radius * g.overlap).sqrt();
+        Stiffness {
+            kn: kn * a,
+            neg_kt: neg_kt * a,
+        }
+    } else {
+        Stiffness { kn, neg_kt }
     }
 }
 
@@ -132,33 +166,41 @@ pub(crate) fn relative_velocities<T: Num>(g: &Geometry<T>, vx: T, vy: T, wi: T, 
     (vn, vt)
 }
 
-/// The normal force f_n = k_n δ − γ_n m_eff v_n (positive = repulsive).
+/// The normal force f_n = k_n s δ − γ_n m_eff v_n (positive = repulsive;
+/// `k` holds k_n s).
 #[inline(always)]
-pub(crate) fn normal_force<T: Num>(p: &ContactParams, overlap: T, vn: T, meff: T) -> T {
-    T::splat(p.kn) * overlap - T::splat(p.gamma_n) * meff * vn
+pub(crate) fn normal_force<T: Num>(
+    p: &ContactParams,
+    k: &Stiffness<T>,
+    overlap: T,
+    vn: T,
+    meff: T,
+) -> T {
+    k.kn * overlap - T::splat(p.gamma_n) * meff * vn
 }
 
 /// The tangential force of a law with friction (k_t > 0, μ > 0): the trial
-/// force f_t = −k_t ξ − γ_t m_eff v_t, capped at μ max(f_n, 0) (Coulomb).
-/// A contact that slides has its spring reset to ξ = −(f_t + γ_t m_eff v_t)/k_t,
-/// written (f_t + γ_t m_eff v_t)/(−k_t), the same bits (division is
+/// force f_t = −k_t s ξ − γ_t m_eff v_t (`k` holds −k_t s), capped at
+/// μ max(f_n, 0) (Coulomb). A contact that slides has its spring reset to
+/// ξ = −(f_t + γ_t m_eff v_t)/(k_t s), written
+/// (f_t + γ_t m_eff v_t)/(−k_t s), the same bits (division is
 /// sign-symmetric). Returns f_t and whether the contact sticks.
 #[inline(always)]
 pub(crate) fn tangential_force<T: Num>(
     p: &ContactParams,
+    k: &Stiffness<T>,
     fn_: T,
     vt: T,
     meff: T,
     xi: &mut T,
 ) -> (T, T::Mask) {
-    let kt = p.kt();
     let damp_t = T::splat(p.gamma_t) * meff * vt;
-    let trial = T::splat(-kt) * *xi - damp_t;
+    let trial = k.neg_kt * *xi - damp_t;
     let cap = T::splat(p.mu) * fn_.max(T::ZERO);
     let stick = trial.abs().at_most(cap);
     let ft = T::select_or(stick, trial, || cap.copysign(trial));
     // Where the contact slides f_t is the capped force.
-    *xi = T::select_or(stick, *xi, || (ft + damp_t) / T::splat(-kt));
+    *xi = T::select_or(stick, *xi, || (ft + damp_t) / k.neg_kt);
     (ft, stick)
 }
 
@@ -204,10 +246,11 @@ pub(crate) struct ContactResult<T> {
 /// for a new one: the history is the kernel's), the relative velocities
 /// (with `DAMPED` only; without, the dashpot terms are those of v = 0 and
 /// m_eff = 0), the forces (with `FRICTION` = `!p.is_frictionless()`;
-/// without, f_t = 0 and ξ = 0) and the torques. `meff` is called only with
-/// `DAMPED`.
+/// without, f_t = 0 and ξ = 0) and the torques, with the stiffness factor
+/// of the Hertz–Mindlin law with `HERTZ` (`p.law` is not read: the caller
+/// chose). `meff` is called only with `DAMPED`.
 #[inline(always)]
-pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool>(
+pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool, const HERTZ: bool>(
     p: &ContactParams,
     g: &Geometry<T>,
     motion: &PairMotion<T>,
@@ -223,9 +266,10 @@ pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool>(
     } else {
         (T::ZERO, T::ZERO, T::ZERO)
     };
-    let fn_ = normal_force(p, g.overlap, vn, m);
+    let k = stiffness::<T, HERTZ>(p, g);
+    let fn_ = normal_force(p, &k, g.overlap, vn, m);
     let ft = if FRICTION {
-        tangential_force(p, fn_, vt, m, &mut xi).0
+        tangential_force(p, &k, fn_, vt, m, &mut xi).0
     } else {
         xi = T::ZERO;
         T::ZERO

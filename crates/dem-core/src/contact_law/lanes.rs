@@ -25,6 +25,11 @@ impl Num for f64x4 {
     }
 
     #[inline(always)]
+    fn sqrt(self) -> f64x4 {
+        f64x4::sqrt(self)
+    }
+
+    #[inline(always)]
     fn max(self, other: f64x4) -> f64x4 {
         f64x4::max(self, other)
     }

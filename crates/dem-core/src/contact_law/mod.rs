@@ -1,5 +1,5 @@
-//! The linear spring–dashpot contact law with Coulomb friction and a scalar
-//! tangential spring.
+//! The contact laws: linear spring–dashpot or Hertz–Mindlin, with Coulomb
+//! friction and a scalar tangential spring.
 //!
 //! The equations are in the crate documentation (its section "The contact
 //! law"), the public face of this private module.
@@ -20,7 +20,7 @@ mod params;
 mod scalar;
 
 pub(crate) use equations::{ContactResult, PairMotion, geometry, touching_pair};
-pub use params::ContactParams;
+pub use params::{ContactLaw, ContactParams};
 pub use scalar::{
     ContactForce, ContactGeometry, contact_force, contact_velocities, effective_mass,
     spring_increment,

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::equations::{self, Num};
-use super::params::ContactParams;
+use super::params::{ContactLaw, ContactParams};
 use crate::math::{Real, Vector, perp};
 
 impl Num for Real {
@@ -19,6 +19,11 @@ impl Num for Real {
     #[inline(always)]
     fn abs(self) -> Real {
         Real::abs(self)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Real {
+        Real::sqrt(self)
     }
 
     #[inline(always)]
@@ -70,6 +75,9 @@ pub struct ContactGeometry {
     pub lever_i: Real,
     /// Lever arm ρ_j = R_j − δ/2.
     pub lever_j: Real,
+    /// Reduced radius R* = R_i R_j/(R_i + R_j) (the Hertz–Mindlin law's
+    /// contact radius is √(R* δ)).
+    pub reduced_radius: Real,
 }
 
 impl ContactGeometry {
@@ -122,6 +130,7 @@ impl ContactGeometry {
             overlap: g.overlap,
             lever_i: g.lever_i,
             lever_j: g.lever_j,
+            reduced_radius: g.reduced_radius,
         }
     }
 
@@ -134,7 +143,16 @@ impl ContactGeometry {
             overlap: self.overlap,
             lever_i: self.lever_i,
             lever_j: self.lever_j,
+            reduced_radius: self.reduced_radius,
         }
+    }
+
+    /// The law's stiffness factor s for this contact
+    /// ([`ContactParams::stiffness_factor`]): 1, or the contact radius
+    /// a = √(R* δ) of the Hertz–Mindlin law.
+    #[inline]
+    pub fn stiffness_factor(&self, p: &ContactParams) -> Real {
+        p.stiffness_factor(self.overlap, self.reduced_radius)
     }
 
     /// The unit tangent t = ẑ × n.
@@ -197,9 +215,15 @@ pub fn spring_increment(g: &ContactGeometry, n_prev: Vector, dthi: Real, dthj: R
     equations::spring_increment(&g.to_equations(), angle, dthi, dthj)
 }
 
-/// Evaluates the force law for a touching pair with spring `xi` (updated in
-/// place by the Coulomb cap), relative velocities (v_n, v_t) and effective
-/// mass m_eff.
+/// Evaluates the force law `p` (either [`crate::ContactLaw`]) for a
+/// touching pair with spring `xi` (updated in place by the Coulomb cap),
+/// relative velocities (v_n, v_t) and effective mass m_eff:
+///
+/// f_n = k_n s δ − γ_n m_eff v_n,  f_t = −k_t s ξ − γ_t m_eff v_t,
+/// |f_t| ≤ μ max(f_n, 0),
+///
+/// with the law's stiffness factor s (1, or √(R* δ) for Hertz–Mindlin).
+/// Where the cap holds, ξ becomes −(f_t + γ_t m_eff v_t)/(k_t s).
 ///
 /// ```
 /// use dem_core::{ContactGeometry, ContactParams, Vector, contact_force};
@@ -210,6 +234,13 @@ pub fn spring_increment(g: &ContactGeometry, n_prev: Vector, dthi: Real, dthj: R
 /// assert!((f.fn_ - 0.1).abs() < 1e-12); // k_n δ
 /// assert!((f.ft + 0.005).abs() < 1e-12); // −k_t ξ, below μ f_n = 0.05
 /// assert!(!f.sliding);
+/// // Hertz–Mindlin with k_n = 1, k_t/k_n = 1.5: a = √(R* δ) = √0.05.
+/// let h = ContactParams::hertz_mindlin(1.5, 0.0, 0.5).unwrap();
+/// let a = 0.05f64.sqrt();
+/// let mut xi = 0.01;
+/// let f = contact_force(&h, &g, 0.0, 0.0, 1.0, &mut xi);
+/// assert!((f.fn_ - a * 0.1).abs() < 1e-15);
+/// assert!((f.ft + 1.5 * a * 0.01).abs() < 1e-15);
 /// ```
 #[inline]
 pub fn contact_force(
@@ -220,7 +251,12 @@ pub fn contact_force(
     meff: Real,
     xi: &mut Real,
 ) -> ContactForce {
-    let fn_ = equations::normal_force(p, g.overlap, vn, meff);
+    let geometry = g.to_equations();
+    let k = match p.law {
+        ContactLaw::Linear => equations::stiffness::<Real, false>(p, &geometry),
+        ContactLaw::HertzMindlin => equations::stiffness::<Real, true>(p, &geometry),
+    };
+    let fn_ = equations::normal_force(p, &k, g.overlap, vn, meff);
     if p.is_frictionless() {
         *xi = 0.0;
         return ContactForce {
@@ -229,7 +265,7 @@ pub fn contact_force(
             sliding: false,
         };
     }
-    let (ft, stick) = equations::tangential_force(p, fn_, vt, meff, xi);
+    let (ft, stick) = equations::tangential_force(p, &k, fn_, vt, meff, xi);
     ContactForce {
         fn_,
         ft,

@@ -138,7 +138,12 @@ struct LaneOut {
 /// distances are given ([`distances`]): the disks' and the pairs' records
 /// are loaded as 4 × 4 transposes and handed to `contact_law::touching_pair`.
 #[inline(always)]
-fn touching_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
+fn touching_lanes<
+    const DAMPED: bool,
+    const FRICTION: bool,
+    const HERTZ: bool,
+    const OFFSET: bool,
+>(
     p: &ContactParams,
     s: &Compacted,
     t: usize,
@@ -170,7 +175,7 @@ fn touching_lanes<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
         dthi,
         dthj,
     };
-    let r: ContactResult<f64x4> = touching_pair::<_, DAMPED, FRICTION>(
+    let r: ContactResult<f64x4> = touching_pair::<_, DAMPED, FRICTION, HERTZ>(
         p,
         &g,
         &motion,
@@ -262,7 +267,12 @@ impl Sink for CrossSink<'_> {
 /// the block sums deterministic). With `OFFSET` the pairs' lattice vectors
 /// h k are `offsets` (one per slot), without it k = 0.
 #[inline(always)]
-pub(crate) fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
+pub(crate) fn eval_pairs<
+    const DAMPED: bool,
+    const FRICTION: bool,
+    const HERTZ: bool,
+    const OFFSET: bool,
+>(
     slots: &mut [PairRecord],
     offsets: &[Vector],
     meff: &[Real],
@@ -299,7 +309,7 @@ pub(crate) fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET:
         for t in (0..quads).step_by(LANES) {
             let now = ahead;
             ahead = distances(&s, t + LANES);
-            let out = touching_lanes::<DAMPED, FRICTION, OFFSET>(
+            let out = touching_lanes::<DAMPED, FRICTION, HERTZ, OFFSET>(
                 p,
                 &s,
                 t,
@@ -320,7 +330,8 @@ pub(crate) fn eval_pairs<const DAMPED: bool, const FRICTION: bool, const OFFSET:
         {
             let k = k as usize;
             let meff = if DAMPED { meff[first + k] } else { 0.0 };
-            let o = touching_single::<DAMPED, FRICTION, OFFSET>(p, &sub[k], k, d2, meff, d, off);
+            let o =
+                touching_single::<DAMPED, FRICTION, HERTZ, OFFSET>(p, &sub[k], k, d2, meff, d, off);
             record_contact(&mut sub[k], first + k, &o, &mut totals, &mut sink);
         }
     }
@@ -401,7 +412,12 @@ fn sort_by_touch<const OFFSET: bool>(
 /// effective mass `meff`, read only with `DAMPED`), alone: the arithmetic
 /// of one lane of [`touching_lanes`].
 #[inline(always)]
-fn touching_single<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>(
+fn touching_single<
+    const DAMPED: bool,
+    const FRICTION: bool,
+    const HERTZ: bool,
+    const OFFSET: bool,
+>(
     p: &ContactParams,
     slot: &PairRecord,
     k: usize,
@@ -424,7 +440,7 @@ fn touching_single<const DAMPED: bool, const FRICTION: bool, const OFFSET: bool>
         dthj: bj.dtheta(),
     };
     let (touching, xi_prev) = (slot.touching(), slot.xi);
-    let o: ContactResult<Real> = touching_pair::<_, DAMPED, FRICTION>(
+    let o: ContactResult<Real> = touching_pair::<_, DAMPED, FRICTION, HERTZ>(
         p,
         &g,
         &motion,

@@ -39,7 +39,7 @@ mod shuffle;
 
 use dem_box::Cell;
 
-use crate::contact_law::ContactParams;
+use crate::contact_law::{ContactLaw, ContactParams};
 use crate::error::CoreError;
 use crate::math::{Real, Vector};
 use crate::neighbors::NeighborList;
@@ -109,7 +109,7 @@ impl Task<'_> {
     }
 }
 
-fn run_task<const DAMPED: bool, const FRICTION: bool>(
+fn run_task<const DAMPED: bool, const FRICTION: bool, const HERTZ: bool>(
     task: Task,
     d: &[PackedDisk],
     p: &ContactParams,
@@ -129,14 +129,21 @@ fn run_task<const DAMPED: bool, const FRICTION: bool>(
                 force,
                 torque,
             };
-            eval_pairs::<DAMPED, FRICTION, false>(slots, &[], meff, d, p, sink)
+            eval_pairs::<DAMPED, FRICTION, HERTZ, false>(slots, &[], meff, d, p, sink)
         }
         Task::Cross {
             slots,
             offsets,
             meff,
             out,
-        } => eval_pairs::<DAMPED, FRICTION, true>(slots, offsets, meff, d, p, CrossSink { out }),
+        } => eval_pairs::<DAMPED, FRICTION, HERTZ, true>(
+            slots,
+            offsets,
+            meff,
+            d,
+            p,
+            CrossSink { out },
+        ),
     }
 }
 
@@ -204,11 +211,18 @@ impl Evaluator {
                 });
             }
             let friction = !params.is_frictionless();
-            let run = |task| match (damped, friction) {
-                (true, true) => run_task::<true, true>(task, inputs, params),
-                (true, false) => run_task::<true, false>(task, inputs, params),
-                (false, true) => run_task::<false, true>(task, inputs, params),
-                (false, false) => run_task::<false, false>(task, inputs, params),
+            let hertz = params.law == ContactLaw::HertzMindlin;
+            // One monomorphised kernel per combination: the law's branches
+            // are decided here, once, not per contact.
+            let run = |task| match (damped, friction, hertz) {
+                (true, true, false) => run_task::<true, true, false>(task, inputs, params),
+                (true, false, false) => run_task::<true, false, false>(task, inputs, params),
+                (false, true, false) => run_task::<false, true, false>(task, inputs, params),
+                (false, false, false) => run_task::<false, false, false>(task, inputs, params),
+                (true, true, true) => run_task::<true, true, true>(task, inputs, params),
+                (true, false, true) => run_task::<true, false, true>(task, inputs, params),
+                (false, true, true) => run_task::<false, true, true>(task, inputs, params),
+                (false, false, true) => run_task::<false, false, true>(task, inputs, params),
             };
             // In disk order (each block, then the cross chunks whose first pair
             // starts in it) for the threads' segments; the totals are still
