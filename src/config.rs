@@ -197,12 +197,17 @@ fn predictor_or_off<'de, D: serde::Deserializer<'de>>(
     d.deserialize_any(Choice)
 }
 
-/// Inserts into a configuration's JSON, as `null`, the keys it leaves out
-/// while they are unset ([`ShearParams::predictor`]), so that a sweep can
-/// name them as fields of its axes.
+/// Inserts into a configuration's JSON the keys it leaves out while they
+/// are at their defaults ([`ShearParams::predictor`] as `null`, the contact
+/// law as `"linear"`), so that a sweep can name them as fields of its axes.
 pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
     if let Some(shear) = config.get_mut("shear").and_then(|s| s.as_object_mut()) {
         shear.entry("predictor").or_insert(serde_json::Value::Null);
+    }
+    if let Some(contact) = config.get_mut("contact").and_then(|s| s.as_object_mut()) {
+        contact
+            .entry("law")
+            .or_insert_with(|| serde_json::Value::from("linear"));
     }
 }
 

@@ -28,6 +28,25 @@ pub enum Preset {
     PaperMatch,
 }
 
+/// The contact law ([`crate::dem_core::ContactLaw`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LawKind {
+    /// Linear springs: f_n = k_n δ, f_t = −k_t ξ.
+    Linear,
+    /// Hertz–Mindlin: f_n = k_n √(R* δ) δ, f_t = −k_t √(R* δ) ξ (set
+    /// `--kt-ratio` to 3(1 − ν)/(2 − ν) for a material of Poisson ratio ν).
+    HertzMindlin,
+}
+
+impl From<LawKind> for crate::dem_core::ContactLaw {
+    fn from(k: LawKind) -> Self {
+        match k {
+            LawKind::Linear => crate::dem_core::ContactLaw::Linear,
+            LawKind::HertzMindlin => crate::dem_core::ContactLaw::HertzMindlin,
+        }
+    }
+}
+
 /// FIRE's inertia.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum InertiaKind {
@@ -91,6 +110,9 @@ pub struct RunArgs {
     /// Seed of the random packing.
     #[arg(long, default_value_t = RunConfig::default().packing.seed)]
     pub seed: u64,
+    /// The contact law [default: the file's, else linear].
+    #[arg(long, value_enum)]
+    pub law: Option<LawKind>,
     /// Friction coefficient μ.
     #[arg(long, default_value_t = RunConfig::default().contact.mu)]
     pub mu: f64,
@@ -186,6 +208,9 @@ impl RunArgs {
         }
         if given(m, "seed") {
             c.packing.seed = self.seed;
+        }
+        if let Some(law) = self.law {
+            c.contact.law = law.into();
         }
         if given(m, "mu") {
             c.contact.mu = self.mu;

@@ -9,7 +9,7 @@
 //! | 12 | 8 | the run's [`RunConfig::identity`], `u64` little-endian |
 //! | 20 | 8 | the payload's length in bytes, `u64` little-endian |
 //! | 28 | 8 | the payload's XXH3-64 checksum, `u64` little-endian |
-//! | 36 | … | the payload: a [`Snapshot`] in serde + bincode 2, then, only for a run with a [`Predictor`], that predictor in bincode 2 |
+//! | 36 | … | the payload: a [`Snapshot`] in serde + bincode 2, then, only for a run with a [`Predictor`], that predictor in bincode 2, then the run's extensions (each an 8-byte tag and the extension in bincode 2) |
 //!
 //! The payload uses bincode's standard configuration: little-endian,
 //! integers as variable-length (varint) encodings, `f64` as 8
@@ -33,6 +33,13 @@
 //! rejects such a file (its payload decodes from fewer bytes than it has),
 //! and would reject it anyway, since the identity of the configuration it
 //! decodes (without the predictor) is not the header's.
+//!
+//! Likewise the contact law: the stored configuration holds the law's
+//! parameters without [`dem_core::ContactLaw`], and a run with a law other
+//! than the linear one appends it as an extension (after the predictor, if
+//! any): the tag `SSEXT` f8 ff 7f (an f64 NaN, which no predictor starts
+//! with), then the extension (an enum: variant index, then the law's
+//! variant index). Runs with the linear law write the bytes of before.
 //!
 //! ## Checks on reading
 //!
@@ -280,6 +287,12 @@ impl Snapshot {
                 .expect("a predictor serialises infallibly");
             payload.extend_from_slice(&tail);
         }
+        for extension in Extension::of(&self.config) {
+            payload.extend_from_slice(&EXTENSION_TAG);
+            let tail = bincode::serde::encode_to_vec(extension, bincode::config::standard())
+                .expect("an extension serialises infallibly");
+            payload.extend_from_slice(&tail);
+        }
         let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
         bytes.extend_from_slice(SNAPSHOT_MAGIC);
         bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -302,8 +315,8 @@ impl Snapshot {
         let (mut snap, mut used): (Snapshot, usize) =
             bincode::serde::decode_from_slice(payload, bincode::config::standard())
                 .map_err(|e| fail(format!("payload does not decode: {e}")))?;
-        if used < payload.len() {
-            // Only a predictor follows the snapshot.
+        if used < payload.len() && !payload[used..].starts_with(&EXTENSION_TAG) {
+            // A predictor follows the snapshot first, if the run has one.
             let (predictor, tail): (Predictor, usize) =
                 bincode::serde::decode_from_slice(&payload[used..], bincode::config::standard())
                     .map_err(|e| {
@@ -314,6 +327,21 @@ impl Snapshot {
                     })?;
             snap.config.shear.predictor = Some(predictor);
             used += tail;
+        }
+        while used < payload.len() {
+            let rest = &payload[used..];
+            let Some(body) = rest.strip_prefix(&EXTENSION_TAG) else {
+                return Err(fail(format!(
+                    "the {} bytes after byte {used} of the payload are not an extension",
+                    rest.len()
+                )));
+            };
+            let (extension, tail): (Extension, usize) =
+                bincode::serde::decode_from_slice(body, bincode::config::standard()).map_err(
+                    |e| fail(format!("an extension at byte {used} does not decode: {e}")),
+                )?;
+            extension.apply(&mut snap.config);
+            used += EXTENSION_TAG.len() + tail;
         }
         if used != payload.len() {
             return Err(fail(format!(
@@ -426,6 +454,41 @@ impl Snapshot {
     }
 }
 
+/// Marks an [`Extension`] after the snapshot: eight bytes that read as an
+/// f64 NaN, which a predictor (whose first field, its scale, is finite)
+/// never starts with.
+const EXTENSION_TAG: [u8; 8] = *b"SSEXT\xf8\xff\x7f";
+
+/// A part of the configuration that the stored configuration leaves out
+/// while it is at its default, appended after the snapshot (and after a
+/// predictor) as [`EXTENSION_TAG`] and the extension in bincode 2, so that
+/// runs that do not use it keep the bytes (and old states) of before it
+/// existed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+enum Extension {
+    /// A contact law other than the linear one
+    /// ([`dem_core::ContactParams::law`]).
+    ContactLaw(dem_core::ContactLaw),
+}
+
+impl Extension {
+    /// The extensions `config` needs, in their order in the file.
+    fn of(config: &RunConfig) -> Vec<Extension> {
+        let mut out = Vec::new();
+        if !config.contact.law.is_linear() {
+            out.push(Extension::ContactLaw(config.contact.law));
+        }
+        out
+    }
+
+    /// Puts the extension back into the decoded configuration.
+    fn apply(self, config: &mut RunConfig) {
+        match self {
+            Extension::ContactLaw(law) => config.contact.law = law,
+        }
+    }
+}
+
 /// The configuration as the snapshot stores it: [`RunConfig`] without
 /// [`ShearParams::predictor`](crate::ShearParams::predictor), field for
 /// field in the order of [`RunConfig`] (so the bytes are those of the
@@ -433,7 +496,7 @@ impl Snapshot {
 /// field, so a new field of [`RunConfig`] or [`ShearParams`] does not
 /// compile here until it is given a place in the format.
 mod stored_config {
-    use dem_core::ContactParams;
+    use dem_core::{ContactLaw, ContactParams};
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
     use crate::{
@@ -449,10 +512,51 @@ mod stored_config {
         on_unjam: OnUnjam,
     }
 
+    /// The contact law's parameters without the law (an extension).
+    #[derive(Serialize, Deserialize)]
+    struct StoredContact {
+        kn: f64,
+        kt_ratio: f64,
+        mu: f64,
+        gamma_n: f64,
+        gamma_t: f64,
+    }
+
+    impl StoredContact {
+        fn of(p: &ContactParams) -> StoredContact {
+            let ContactParams {
+                law: _,
+                kn,
+                kt_ratio,
+                mu,
+                gamma_n,
+                gamma_t,
+            } = *p;
+            StoredContact {
+                kn,
+                kt_ratio,
+                mu,
+                gamma_n,
+                gamma_t,
+            }
+        }
+
+        fn linear(self) -> ContactParams {
+            ContactParams {
+                law: ContactLaw::Linear,
+                kn: self.kn,
+                kt_ratio: self.kt_ratio,
+                mu: self.mu,
+                gamma_n: self.gamma_n,
+                gamma_t: self.gamma_t,
+            }
+        }
+    }
+
     #[derive(Serialize, Deserialize)]
     struct StoredConfig {
         packing: PackingParams,
-        contact: ContactParams,
+        contact: StoredContact,
         skin: f64,
         relaxer: RelaxerChoice,
         compression: CompressionParams,
@@ -477,7 +581,7 @@ mod stored_config {
         } = *config;
         StoredConfig {
             packing,
-            contact,
+            contact: StoredContact::of(&contact),
             skin,
             relaxer,
             compression,
@@ -508,7 +612,7 @@ mod stored_config {
         } = StoredConfig::deserialize(d)?;
         Ok(RunConfig {
             packing,
-            contact,
+            contact: contact.linear(),
             skin,
             relaxer,
             compression,

@@ -1,0 +1,138 @@
+//! The contact law as a configuration choice: a Hertz–Mindlin protocol run
+//! reaches force balance in every stored state (checked from the contact
+//! list with the law's own formula), the linear law's configurations keep
+//! their JSON and identity, and sweeps can name `contact.law`.
+
+use std::path::PathBuf;
+
+use softshear::dem_core::{ContactLaw, Vector};
+use softshear::store::RunDir;
+use softshear::sweep::SweepSpec;
+use softshear::{RunConfig, Silent, run};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softshear-laws-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn a_hertz_mindlin_run_is_in_force_balance_in_every_state() {
+    let mut config = RunConfig::default();
+    config.contact.law = ContactLaw::HertzMindlin;
+    config.packing.n = 300;
+    config.packing.seed = 3;
+    config.shear.gamma_max = 0.006;
+    config.shear.dgamma = 1e-3;
+    let dir = tmp("hertz");
+    let n = run(&config, &dir, &mut Silent).unwrap();
+    assert_eq!(n, config.shear.steps() + 1);
+    let store = RunDir::new(&dir);
+    let mut ratios = Vec::new();
+    for k in 0..n {
+        let s = store.load_state(k).unwrap();
+        let sys = s.system().unwrap();
+        assert_eq!(sys.params().law, ContactLaw::HertzMindlin);
+        let radii = sys.particles().radii();
+        let mut net = vec![Vector::ZERO; radii.len()];
+        let mut torque = vec![0.0; radii.len()];
+        let contacts = sys.contacts();
+        let mean_fn = contacts.iter().map(|c| c.fn_).sum::<f64>() / contacts.len() as f64;
+        for c in &contacts {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let reduced = radii[i] * radii[j] / (radii[i] + radii[j]);
+            let a = (reduced * c.overlap).sqrt();
+            // Hertz's normal force, and Mindlin's spring below its cap.
+            assert!((c.fn_ - config.contact.kn * a * c.overlap).abs() <= 1e-12 * c.fn_);
+            let ft = -config.contact.kt() * a * c.xi;
+            assert!(c.ft.abs() <= 0.5 * c.fn_ * (1.0 + 1e-12));
+            if !c.sliding {
+                assert!((c.ft - ft).abs() <= 1e-12 * c.fn_, "state {k}");
+            }
+            let f = c.force();
+            net[i] += f;
+            net[j] -= f;
+            torque[i] -= (radii[i] - c.overlap / 2.0) * c.ft;
+            torque[j] -= (radii[j] - c.overlap / 2.0) * c.ft;
+        }
+        let tol = config.relaxer.tolerance() * mean_fn * (1.0 + 1e-6);
+        for d in 0..radii.len() {
+            assert!(
+                net[d].length() <= tol,
+                "state {k}, disk {d}: |F| = {}",
+                net[d].length()
+            );
+            assert!(
+                torque[d].abs() / radii[d] <= tol,
+                "state {k}, disk {d}: torque"
+            );
+        }
+        ratios.push(sys.stress().ratio());
+    }
+    // Shear builds a stress anisotropy.
+    assert!(ratios[n - 1] > ratios[0] + 0.02, "τ/p: {ratios:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_linear_law_is_left_out_of_the_json_and_the_identity() {
+    let linear = RunConfig::default();
+    let json = serde_json::to_string(&linear).unwrap();
+    assert!(!json.contains("\"law\""), "{json}");
+    let mut hertz = linear;
+    hertz.contact.law = ContactLaw::HertzMindlin;
+    let json = serde_json::to_string(&hertz).unwrap();
+    assert!(json.contains("\"law\":\"hertz-mindlin\""), "{json}");
+    assert_ne!(hertz.identity(), linear.identity());
+    let back: RunConfig = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, hertz);
+}
+
+#[test]
+fn a_sweep_can_compare_the_laws() {
+    let spec: SweepSpec = toml::from_str(
+        "seeds = [1]\n[[axes]]\nfield = \"contact.law\"\nvalues = [\"linear\", \"hertz-mindlin\"]\n",
+    )
+    .unwrap();
+    let runs = spec.expand("laws.toml".as_ref()).unwrap();
+    let laws: Vec<ContactLaw> = runs.iter().map(|r| r.config.contact.law).collect();
+    assert_eq!(laws, [ContactLaw::Linear, ContactLaw::HertzMindlin]);
+    let mut default = RunConfig::default();
+    default.packing.seed = 1;
+    assert_eq!(runs[0].config.identity(), default.identity());
+    let bad: SweepSpec =
+        toml::from_str("[[axes]]\nfield = \"contact.law\"\nvalues = [\"hooke\"]\n").unwrap();
+    let e = bad.expand("bad.toml".as_ref()).unwrap_err().to_string();
+    assert!(e.contains("hooke"), "{e}");
+}
+
+#[test]
+fn states_of_a_hertz_mindlin_run_with_a_predictor_read_back_whole() {
+    let mut config = RunConfig::default();
+    config.contact.law = ContactLaw::HertzMindlin;
+    config.packing.n = 120;
+    config.shear.gamma_max = 0.002;
+    config.shear.predictor = Some(softshear::predictor::Predictor::default());
+    let dir = tmp("tails");
+    let n = run(&config, &dir, &mut Silent).unwrap();
+    let store = RunDir::new(&dir);
+    for k in 0..n {
+        let s = store.load_state(k).unwrap();
+        assert_eq!(s.config, config, "state {k}");
+    }
+    // Without the law's extension the payload is another configuration's:
+    // the file is rejected, not read as a linear run.
+    let path = dir.join("states/state_0000.bin");
+    let bytes = std::fs::read(&path).unwrap();
+    let snap = softshear::store::Snapshot::from_bytes(&bytes, &path).unwrap();
+    let mut linear = snap.clone();
+    linear.config.contact.law = ContactLaw::Linear;
+    let mut forged = linear.to_bytes();
+    forged[12..20].copy_from_slice(&config.identity().to_le_bytes());
+    let e = softshear::store::Snapshot::from_bytes(&forged, &path).unwrap_err();
+    assert!(
+        e.to_string().contains("checksum") || e.to_string().contains("header"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
