@@ -198,8 +198,9 @@ fn predictor_or_off<'de, D: serde::Deserializer<'de>>(
 }
 
 /// Inserts into a configuration's JSON the keys it leaves out while they
-/// are at their defaults ([`ShearParams::predictor`] as `null`, the contact
-/// law as `"linear"`), so that a sweep can name them as fields of its axes.
+/// are at their defaults ([`ShearParams::predictor`] and the rolling
+/// resistance as `null`, the contact law as `"linear"`), so that a sweep
+/// can name them as fields of its axes.
 pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
     if let Some(shear) = config.get_mut("shear").and_then(|s| s.as_object_mut()) {
         shear.entry("predictor").or_insert(serde_json::Value::Null);
@@ -208,6 +209,7 @@ pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
         contact
             .entry("law")
             .or_insert_with(|| serde_json::Value::from("linear"));
+        contact.entry("rolling").or_insert(serde_json::Value::Null);
     }
 }
 

@@ -136,3 +136,53 @@ fn states_of_a_hertz_mindlin_run_with_a_predictor_read_back_whole() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_with_rolling_resistance_balances_its_rolling_torques_and_reads_back_whole() {
+    let mut config = RunConfig::default();
+    config.contact.rolling = Some(softshear::dem_core::RollingResistance {
+        kr_ratio: 0.25,
+        mu_r: 0.05,
+    });
+    config.packing.n = 300;
+    config.packing.seed = 5;
+    config.shear.gamma_max = 0.004;
+    config.shear.dgamma = 1e-3;
+    let dir = tmp("rolling");
+    let n = run(&config, &dir, &mut Silent).unwrap();
+    let store = RunDir::new(&dir);
+    let s = store.load_state(n - 1).unwrap();
+    assert_eq!(s.config, config);
+    let sys = s.system().unwrap();
+    let radii = sys.particles().radii();
+    let contacts = sys.contacts();
+    // The rolling springs survived the file, and some are at their cap.
+    let loaded = contacts.iter().filter(|c| c.xi_roll != 0.0).count();
+    assert!(
+        loaded > contacts.len() / 2,
+        "{loaded} of {}",
+        contacts.len()
+    );
+    let capped = contacts
+        .iter()
+        .filter(|c| {
+            let (ri, rj) = (radii[c.i as usize], radii[c.j as usize]);
+            let cap = ri * rj / (ri + rj) * 0.05 * c.fn_;
+            (c.rolling_torque.abs() - cap).abs() <= 1e-9 * cap
+        })
+        .count();
+    assert!(capped > 0, "no contact at the rolling cap");
+    // Torque balance on every disk, tangential and rolling torques together.
+    let mut torque = vec![0.0; radii.len()];
+    let mean_fn = contacts.iter().map(|c| c.fn_).sum::<f64>() / contacts.len() as f64;
+    for c in &contacts {
+        let (i, j) = (c.i as usize, c.j as usize);
+        torque[i] += -(radii[i] - c.overlap / 2.0) * c.ft + c.rolling_torque;
+        torque[j] += -(radii[j] - c.overlap / 2.0) * c.ft - c.rolling_torque;
+    }
+    let tol = config.relaxer.tolerance() * mean_fn * (1.0 + 1e-6);
+    for (d, t) in torque.iter().enumerate() {
+        assert!(t.abs() / radii[d] <= tol, "disk {d}: torque {t}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

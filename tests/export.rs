@@ -238,6 +238,7 @@ fn read_history(path: &Path) -> Vec<softshear::dem_core::ContactHistory> {
                     f[5].parse().unwrap(),
                     f[6].parse().unwrap(),
                 ),
+                xi_roll: 0.0,
             }
         })
         .collect()

@@ -32,6 +32,7 @@ pub fn pack20k() -> System {
         kn: 1.0,
         kt_ratio: 0.5,
         mu: 0.5,
+        rolling: None,
         gamma_n: 0.5,
         gamma_t: 0.25,
     };

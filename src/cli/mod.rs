@@ -25,7 +25,7 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 pub use analyse::AnalyseArgs;
 pub use export::ExportArgs;
 pub use progress::Bars;
-pub use run::{InertiaKind, PredictorFlag, RelaxerKind, RunArgs};
+pub use run::{InertiaKind, LawKind, PredictorFlag, RelaxerKind, RollingFlag, RunArgs};
 pub use sweep::{SlurmArgs, SweepCommand};
 
 /// Quasi-static DEM of sheared soft frictional disks, and the statistics of

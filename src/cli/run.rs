@@ -57,6 +57,37 @@ pub enum InertiaKind {
     Own,
 }
 
+/// The value of `--rolling`: `off`, or `KR_RATIO,MU_R`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RollingFlag(pub Option<crate::dem_core::RollingResistance>);
+
+impl std::str::FromStr for RollingFlag {
+    type Err = String;
+
+    /// `off` or two numbers separated by a comma.
+    ///
+    /// ```
+    /// use softshear::cli::RollingFlag;
+    /// use softshear::dem_core::RollingResistance;
+    /// assert_eq!("off".parse::<RollingFlag>(), Ok(RollingFlag(None)));
+    /// let r = RollingResistance { kr_ratio: 0.25, mu_r: 0.1 };
+    /// assert_eq!("0.25,0.1".parse::<RollingFlag>(), Ok(RollingFlag(Some(r))));
+    /// assert!("0.25".parse::<RollingFlag>().is_err());
+    /// ```
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "off" {
+            return Ok(RollingFlag(None));
+        }
+        let bad = || format!("`{s}`: expected `off` or KR_RATIO,MU_R (two numbers)");
+        let (kr, mu) = s.split_once(',').ok_or_else(bad)?;
+        let number = |x: &str| x.trim().parse::<f64>().map_err(|_| bad());
+        Ok(RollingFlag(Some(crate::dem_core::RollingResistance {
+            kr_ratio: number(kr)?,
+            mu_r: number(mu)?,
+        })))
+    }
+}
+
 /// The value of `--predictor`: `off`, or the scale of the predicted field.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PredictorFlag {
@@ -113,6 +144,11 @@ pub struct RunArgs {
     /// The contact law [default: the file's, else linear].
     #[arg(long, value_enum)]
     pub law: Option<LawKind>,
+    /// Rolling resistance `KR_RATIO,MU_R`: a rolling spring of stiffness
+    /// k_r = KR_RATIO k_n capped at MU_R f_n (LAMMPS `rolling sds`), or
+    /// `off` [default: the file's, else off].
+    #[arg(long, value_name = "KR_RATIO,MU_R|off")]
+    pub rolling: Option<RollingFlag>,
     /// Friction coefficient μ.
     #[arg(long, default_value_t = RunConfig::default().contact.mu)]
     pub mu: f64,
@@ -211,6 +247,9 @@ impl RunArgs {
         }
         if let Some(law) = self.law {
             c.contact.law = law.into();
+        }
+        if let Some(RollingFlag(rolling)) = self.rolling {
+            c.contact.rolling = rolling;
         }
         if given(m, "mu") {
             c.contact.mu = self.mu;

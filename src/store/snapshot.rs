@@ -35,11 +35,13 @@
 //! decodes (without the predictor) is not the header's.
 //!
 //! Likewise the contact law: the stored configuration holds the law's
-//! parameters without [`dem_core::ContactLaw`], and a run with a law other
-//! than the linear one appends it as an extension (after the predictor, if
-//! any): the tag `SSEXT` f8 ff 7f (an f64 NaN, which no predictor starts
-//! with), then the extension (an enum: variant index, then the law's
-//! variant index). Runs with the linear law write the bytes of before.
+//! parameters without [`dem_core::ContactLaw`] and rolling resistance, and
+//! a run that uses either appends extensions (after the predictor, if
+//! any), each the tag `SSEXT` f8 ff 7f (an f64 NaN, which no predictor
+//! starts with) and the extension (an enum: its variant index, then its
+//! value): the law, the rolling resistance, and the history's rolling
+//! springs (a sequence, one per history entry). Runs with the linear law
+//! and no rolling resistance write the bytes of before.
 //!
 //! ## Checks on reading
 //!
@@ -287,7 +289,7 @@ impl Snapshot {
                 .expect("a predictor serialises infallibly");
             payload.extend_from_slice(&tail);
         }
-        for extension in Extension::of(&self.config) {
+        for extension in Extension::of(self) {
             payload.extend_from_slice(&EXTENSION_TAG);
             let tail = bincode::serde::encode_to_vec(extension, bincode::config::standard())
                 .expect("an extension serialises infallibly");
@@ -340,7 +342,7 @@ impl Snapshot {
                 bincode::serde::decode_from_slice(body, bincode::config::standard()).map_err(
                     |e| fail(format!("an extension at byte {used} does not decode: {e}")),
                 )?;
-            extension.apply(&mut snap.config);
+            extension.apply(&mut snap).map_err(fail)?;
             used += EXTENSION_TAG.len() + tail;
         }
         if used != payload.len() {
@@ -464,28 +466,54 @@ const EXTENSION_TAG: [u8; 8] = *b"SSEXT\xf8\xff\x7f";
 /// predictor) as [`EXTENSION_TAG`] and the extension in bincode 2, so that
 /// runs that do not use it keep the bytes (and old states) of before it
 /// existed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 enum Extension {
     /// A contact law other than the linear one
     /// ([`dem_core::ContactParams::law`]).
     ContactLaw(dem_core::ContactLaw),
+    /// Rolling resistance ([`dem_core::ContactParams::rolling`]).
+    Rolling(dem_core::RollingResistance),
+    /// The rolling springs ξ_r of the history, entry by entry (only with
+    /// rolling resistance).
+    RollingSprings(Vec<f64>),
 }
 
 impl Extension {
-    /// The extensions `config` needs, in their order in the file.
-    fn of(config: &RunConfig) -> Vec<Extension> {
+    /// The extensions `snap` needs, in their order in the file.
+    fn of(snap: &Snapshot) -> Vec<Extension> {
+        let contact = &snap.config.contact;
         let mut out = Vec::new();
-        if !config.contact.law.is_linear() {
-            out.push(Extension::ContactLaw(config.contact.law));
+        if !contact.law.is_linear() {
+            out.push(Extension::ContactLaw(contact.law));
+        }
+        if let Some(rolling) = contact.rolling {
+            out.push(Extension::Rolling(rolling));
+            out.push(Extension::RollingSprings(
+                snap.history.iter().map(|h| h.xi_roll).collect(),
+            ));
         }
         out
     }
 
-    /// Puts the extension back into the decoded configuration.
-    fn apply(self, config: &mut RunConfig) {
+    /// Puts the extension back into the decoded snapshot.
+    fn apply(self, snap: &mut Snapshot) -> std::result::Result<(), String> {
         match self {
-            Extension::ContactLaw(law) => config.contact.law = law,
+            Extension::ContactLaw(law) => snap.config.contact.law = law,
+            Extension::Rolling(rolling) => snap.config.contact.rolling = Some(rolling),
+            Extension::RollingSprings(springs) => {
+                if springs.len() != snap.history.len() {
+                    return Err(format!(
+                        "{} rolling springs for {} history entries",
+                        springs.len(),
+                        snap.history.len()
+                    ));
+                }
+                for (h, xi_roll) in snap.history.iter_mut().zip(springs) {
+                    h.xi_roll = xi_roll;
+                }
+            }
         }
+        Ok(())
     }
 }
 
@@ -512,7 +540,8 @@ mod stored_config {
         on_unjam: OnUnjam,
     }
 
-    /// The contact law's parameters without the law (an extension).
+    /// The contact law's parameters without the law and the rolling
+    /// resistance (extensions).
     #[derive(Serialize, Deserialize)]
     struct StoredContact {
         kn: f64,
@@ -526,6 +555,7 @@ mod stored_config {
         fn of(p: &ContactParams) -> StoredContact {
             let ContactParams {
                 law: _,
+                rolling: _,
                 kn,
                 kt_ratio,
                 mu,
@@ -544,6 +574,7 @@ mod stored_config {
         fn linear(self) -> ContactParams {
             ContactParams {
                 law: ContactLaw::Linear,
+                rolling: None,
                 kn: self.kn,
                 kt_ratio: self.kt_ratio,
                 mu: self.mu,

@@ -41,6 +41,11 @@ pub struct ContactHistory {
     pub xi: Real,
     /// Unit normal at the last evaluation.
     pub n_prev: Vector,
+    /// Rolling spring ξ_r (0 without rolling resistance). Left out of the
+    /// serialised form, so that snapshots of runs without rolling keep
+    /// their bytes; a snapshot stores the rolling springs apart.
+    #[serde(skip)]
+    pub xi_roll: Real,
 }
 
 impl ContactHistory {
@@ -53,7 +58,7 @@ impl ContactHistory {
     /// ```
     /// use dem_core::{ContactHistory, CoreError, Image, Particles, Vector};
     /// let p = Particles::new(vec![Vector::ZERO, Vector::X], vec![1.0, 1.0]).unwrap();
-    /// let h = ContactHistory { i: 0, j: 1, key_image: Image::ZERO, xi: 0.1, n_prev: Vector::X };
+    /// let h = ContactHistory { i: 0, j: 1, key_image: Image::ZERO, xi: 0.1, n_prev: Vector::X, xi_roll: 0.0 };
     /// assert!(ContactHistory::validate(&[h], &p).is_ok());
     /// let bad = ContactHistory { j: 7, ..h };
     /// assert!(matches!(
@@ -92,6 +97,13 @@ impl ContactHistory {
             }
             if !h.xi.is_finite() {
                 return Err(bad(index, h, format!("spring xi = {} is not finite", h.xi)));
+            }
+            if !h.xi_roll.is_finite() {
+                return Err(bad(
+                    index,
+                    h,
+                    format!("rolling spring xi_roll = {} is not finite", h.xi_roll),
+                ));
             }
             let norm2 = h.n_prev.length_squared();
             if !(h.n_prev.is_finite() && (norm2 - 1.0).abs() <= 1e-6) {

@@ -57,6 +57,12 @@
 //! In 2D the scalar ξ lives in the co-rotating contact frame, so the
 //! rotate-and-rescale step of 3D codes is exact and implicit.
 //!
+//! Optional rolling resistance ([`RollingResistance`], LAMMPS `rolling
+//! sds` in 2D without its dashpot) adds a rolling spring ξ_r with
+//! Δξ_r = R* (Δθ_i − Δθ_j), force f_r = −k_r s ξ_r capped at
+//! μ_r max(f_n, 0) like the tangential spring, and the torques
+//! T_i += R* f_r, T_j −= R* f_r ([`rolling_torque`]).
+//!
 //! ## Validation
 //! Input is checked where it enters, with typed [`CoreError`]s, so that no
 //! corrupt value reaches the hot loops: [`Particles::new`] and
@@ -122,8 +128,8 @@ mod search;
 mod system;
 
 pub use contact_law::{
-    ContactForce, ContactGeometry, ContactLaw, ContactParams, contact_force, contact_velocities,
-    effective_mass, spring_increment,
+    ContactForce, ContactGeometry, ContactLaw, ContactParams, RollingResistance, contact_force,
+    contact_velocities, effective_mass, rolling_increment, rolling_torque, spring_increment,
 };
 pub use dynamics::DynamicsParams;
 pub use error::CoreError;

@@ -7,7 +7,7 @@
 use glam::DMat2;
 use serde::{Deserialize, Serialize};
 
-use crate::contact_law::{ContactGeometry, contact_force, effective_mass};
+use crate::contact_law::{ContactGeometry, contact_force, effective_mass, rolling_torque};
 use crate::math::{Image, Real, Vector};
 use crate::system::System;
 
@@ -38,6 +38,11 @@ pub struct ContactRecord {
     pub xi: Real,
     /// Whether |f_t| = μ f_n (fully mobilised, sliding).
     pub sliding: bool,
+    /// Rolling spring ξ_r (0 without rolling resistance).
+    pub xi_roll: Real,
+    /// Rolling torque M = R* f_r on i (−M on j; 0 without rolling
+    /// resistance).
+    pub rolling_torque: Real,
 }
 
 impl ContactRecord {
@@ -181,6 +186,8 @@ impl System {
                 );
                 let sliding = !params.is_frictionless()
                     && f.ft.abs() >= params.mu * f.fn_ * (1.0 - SLIDING_TOLERANCE);
+                let mut xi_roll = s.xi_roll;
+                let rolling_torque = rolling_torque(&params, &g, f.fn_, &mut xi_roll);
                 Some(ContactRecord {
                     i: s.i,
                     j: s.j,
@@ -192,6 +199,8 @@ impl System {
                     ft: f.ft,
                     xi,
                     sliding,
+                    xi_roll,
+                    rolling_torque,
                 })
             })
             .collect()

@@ -152,6 +152,8 @@ pub struct NeighborPair {
     pub n_prev: Vector,
     /// Signed tangential spring ξ (zero unless touching).
     pub xi: Real,
+    /// Rolling spring ξ_r (zero unless touching with rolling resistance).
+    pub xi_roll: Real,
     /// Whether the disks overlapped at the last evaluation.
     pub touching: bool,
 }
@@ -263,23 +265,37 @@ pub(crate) struct PairList {
     /// Effective mass m_i m_j/(m_i + m_j) of every pair, in list order,
     /// from the masses at the build.
     masses: Vec<Real>,
+    /// Rolling spring ξ_r of every pair, in list order (zero unless
+    /// touching; only a law with rolling resistance writes it). Apart from
+    /// the records, which the linear law's kernel streams alone.
+    #[serde(default)]
+    rolling: Vec<Real>,
     layout: Layout,
 }
 
 /// The pairs as the force kernel's tasks take them: each block's internal
 /// pairs, and the cross pairs with their lattice vectors.
 pub(crate) struct KernelPairs<'a> {
-    /// Every block's internal pairs and their effective masses, in block
-    /// order.
-    pub(crate) blocks: Vec<(&'a mut [PairRecord], &'a [Real])>,
+    /// Every block's internal pairs, their effective masses and rolling
+    /// springs, in block order.
+    pub(crate) blocks: Vec<BlockPairs<'a>>,
     /// The cross pairs.
     pub(crate) cross: &'a mut [PairRecord],
     /// Their lattice vectors h k.
     pub(crate) cross_offsets: &'a [Vector],
     /// Their effective masses.
     pub(crate) cross_masses: &'a [Real],
+    /// Their rolling springs.
+    pub(crate) cross_rolling: &'a mut [Real],
     /// The layout, for the gather.
     pub(crate) layout: &'a Layout,
+}
+
+/// One block's internal pairs as the kernel takes them.
+pub(crate) struct BlockPairs<'a> {
+    pub(crate) records: &'a mut [PairRecord],
+    pub(crate) masses: &'a [Real],
+    pub(crate) rolling: &'a mut [Real],
 }
 
 impl PairList {
@@ -290,6 +306,7 @@ impl PairList {
             images: Vec::new(),
             cross_offsets: Vec::new(),
             masses: Vec::new(),
+            rolling: Vec::new(),
             layout: Layout::empty(),
         }
     }
@@ -310,21 +327,24 @@ impl PairList {
         let mut block_starts = vec![0u32; nblocks + 1];
         let mut records = Vec::with_capacity(found.len());
         let mut pair_images = Vec::with_capacity(found.len());
-        let (mut cross, mut cross_images) = (Vec::new(), Vec::new());
+        let mut rolling = Vec::with_capacity(found.len());
+        let (mut cross, mut cross_images, mut cross_rolling) = (Vec::new(), Vec::new(), Vec::new());
         for f in found {
             let key = key_image(f.image, images[f.i as usize], images[f.j as usize]);
-            let p = match carried.take(f.i, f.j, key) {
-                Some(h) => PairRecord::with_history(&h),
-                None => PairRecord::new(f.i, f.j),
+            let (p, xi_roll) = match carried.take(f.i, f.j, key) {
+                Some(h) => (PairRecord::with_history(&h), h.xi_roll),
+                None => (PairRecord::new(f.i, f.j), 0.0),
             };
             let b = f.i as usize / BLOCK;
             if b == f.j as usize / BLOCK && f.image == Image::ZERO {
                 block_starts[b + 1] += 1;
                 records.push(p);
                 pair_images.push(f.image);
+                rolling.push(xi_roll);
             } else {
                 cross.push(p);
                 cross_images.push(f.image);
+                cross_rolling.push(xi_roll);
             }
         }
         for b in 0..nblocks {
@@ -333,8 +353,10 @@ impl PairList {
         let layout = Layout::new(n, block_starts, &cross);
         records.append(&mut cross);
         pair_images.append(&mut cross_images);
+        rolling.append(&mut cross_rolling);
         let mut list = PairList {
             masses: effective_masses(&records, mass),
+            rolling,
             records,
             images: pair_images,
             cross_offsets: Vec::new(),
@@ -361,6 +383,7 @@ impl PairList {
                 .collect(),
             cross_offsets: vec![Vector::ZERO; records.len()],
             masses: effective_masses(&records, mass),
+            rolling: history.iter().map(|h| h.xi_roll).collect(),
             records,
             layout: Layout::empty(),
         }
@@ -384,14 +407,16 @@ impl PairList {
         self.records
             .iter()
             .zip(&self.images)
+            .zip(&self.rolling)
             .enumerate()
-            .map(move |(k, (p, &image))| NeighborPair {
+            .map(move |(k, ((p, &image), &xi_roll))| NeighborPair {
                 i: p.i,
                 j: p.j(),
                 image,
                 offset: self.offset(k),
                 n_prev: p.n_prev,
                 xi: p.xi,
+                xi_roll,
                 touching: p.touching(),
             })
     }
@@ -439,13 +464,15 @@ impl PairList {
         self.records
             .iter()
             .zip(&self.images)
-            .filter(|(p, _)| p.touching())
-            .map(|(p, &k)| ContactHistory {
+            .zip(&self.rolling)
+            .filter(|((p, _), _)| p.touching())
+            .map(|((p, &k), &xi_roll)| ContactHistory {
                 i: p.i,
                 j: p.j(),
                 key_image: key_image(k, images[p.i as usize], images[p.j() as usize]),
                 xi: p.xi,
                 n_prev: p.n_prev,
+                xi_roll,
             })
     }
 
@@ -507,6 +534,7 @@ impl PairList {
         let cross_start = self.cross_start();
         let (mut rest, cross) = self.records.split_at_mut(cross_start);
         let (mut rest_masses, cross_masses) = self.masses.split_at(cross_start);
+        let (mut rest_rolling, cross_rolling) = self.rolling.split_at_mut(cross_start);
         let mut blocks = Vec::with_capacity(self.layout.blocks());
         for b in 0..self.layout.blocks() {
             let len = self.layout.block_len(b);
@@ -514,7 +542,13 @@ impl PairList {
             rest = tail;
             let (masses, tail) = rest_masses.split_at(len);
             rest_masses = tail;
-            blocks.push((records, masses));
+            let (rolling, tail) = rest_rolling.split_at_mut(len);
+            rest_rolling = tail;
+            blocks.push(BlockPairs {
+                records,
+                masses,
+                rolling,
+            });
         }
         debug_assert_eq!(self.cross_offsets.len(), cross.len());
         KernelPairs {
@@ -522,6 +556,7 @@ impl PairList {
             cross,
             cross_offsets: &self.cross_offsets,
             cross_masses,
+            cross_rolling,
             layout: &self.layout,
         }
     }

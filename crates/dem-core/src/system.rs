@@ -363,8 +363,8 @@ impl System {
     }
 
     /// Elastic energy of the touching contacts,
-    /// Σ_c [`ContactParams::elastic_energy`]: Σ_c ½ k_n δ² + ½ k_t ξ² for
-    /// the linear law.
+    /// Σ_c [`ContactParams::elastic_energy`] (Σ_c ½ k_n δ² + ½ k_t ξ² for
+    /// the linear law) plus the rolling springs' ½ k_r s ξ_r².
     pub fn elastic_energy(&self) -> Real {
         let pos = self.particles.positions();
         let rad = self.particles.radii();
@@ -376,7 +376,13 @@ impl System {
                 let d = (pos[i] - pos[j] - p.offset).length();
                 let delta = (rad[i] + rad[j] - d).max(0.0);
                 let reduced = rad[i] * rad[j] / (rad[i] + rad[j]);
-                self.params.elastic_energy(delta, reduced, p.xi)
+                let rolling = if p.xi_roll != 0.0 {
+                    let s = self.params.stiffness_factor(delta, reduced);
+                    0.5 * self.params.kr() * s * p.xi_roll * p.xi_roll
+                } else {
+                    0.0
+                };
+                self.params.elastic_energy(delta, reduced, p.xi) + rolling
             })
             .sum()
     }

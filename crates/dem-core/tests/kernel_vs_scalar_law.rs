@@ -11,16 +11,17 @@
 mod common;
 
 use dem_core::{
-    ContactGeometry, ContactLaw, ContactParams, Dashpots, System, Vector, contact_force,
-    contact_velocities, effective_mass, spring_increment,
+    ContactGeometry, ContactLaw, ContactParams, Dashpots, RollingResistance, System, Vector,
+    contact_force, contact_velocities, effective_mass, rolling_increment, rolling_torque,
+    spring_increment,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// What the scalar law gives for the next evaluation.
 struct Expected {
-    /// (ξ, normal) of every pair, as bits.
-    pairs: Vec<(u64, [u64; 2])>,
+    /// (ξ, normal, ξ_r) of every pair, as bits.
+    pairs: Vec<(u64, [u64; 2], u64)>,
     /// Force and torque on every disk, summed over its contacts.
     force: Vec<Vector>,
     torque: Vec<f64>,
@@ -69,6 +70,7 @@ fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -
                 None => (
                     0.0f64.to_bits(),
                     [s.n_prev.x.to_bits(), s.n_prev.y.to_bits()],
+                    0.0f64.to_bits(),
                 ),
                 Some(g) => {
                     let (dthi, dthj) = (th[i] - angles_before[i], th[j] - angles_before[j]);
@@ -83,7 +85,13 @@ fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -
                     };
                     let c = contact_force(&params, &g, vn, vt, meff, &mut xi);
                     let f = c.vector(&g);
-                    let (ti, tj) = (-g.lever_i * c.ft, -g.lever_j * c.ft);
+                    let mut xi_r = if s.touching && params.rolling.is_some() {
+                        s.xi_roll + rolling_increment(&g, dthi, dthj)
+                    } else {
+                        0.0
+                    };
+                    let m = rolling_torque(&params, &g, c.fn_, &mut xi_r);
+                    let (ti, tj) = (-g.lever_i * c.ft + m, -g.lever_j * c.ft - m);
                     e.force[i] += f;
                     e.force[j] -= f;
                     e.torque[i] += ti;
@@ -95,7 +103,11 @@ fn scalar_expectation(sys: &System, angles_before: &[f64], dashpots: Dashpots) -
                     e.contacts += 1;
                     e.sliding += usize::from(c.sliding);
                     e.normal_force_sum += c.fn_;
-                    (xi.to_bits(), [g.normal.x.to_bits(), g.normal.y.to_bits()])
+                    (
+                        xi.to_bits(),
+                        [g.normal.x.to_bits(), g.normal.y.to_bits()],
+                        xi_r.to_bits(),
+                    )
                 }
             }
         })
@@ -117,6 +129,20 @@ fn kernel_updates_every_contact_like_the_scalar_hertz_mindlin_law() {
     };
     assert_eq!(law.law, ContactLaw::HertzMindlin);
     kernel_matches_scalar_law(law);
+}
+
+#[test]
+fn kernel_updates_every_contact_like_the_scalar_law_with_rolling_resistance() {
+    let rolling = Some(RollingResistance {
+        kr_ratio: 0.25,
+        mu_r: 0.05,
+    });
+    for law in [
+        ContactParams::default(),
+        ContactParams::hertz_mindlin(1.0, 0.3, 0.5).unwrap(),
+    ] {
+        kernel_matches_scalar_law(ContactParams { rolling, ..law });
+    }
 }
 
 fn kernel_matches_scalar_law(law: ContactParams) {
@@ -179,6 +205,13 @@ fn kernel_matches_scalar_law(law: ContactParams) {
                 "round {round}, pair {k}: ξ {} vs {}",
                 s.xi,
                 f64::from_bits(e.0)
+            );
+            assert_eq!(
+                s.xi_roll.to_bits(),
+                e.2,
+                "round {round}, pair {k}: ξ_r {} vs {}",
+                s.xi_roll,
+                f64::from_bits(e.2)
             );
             if s.touching {
                 touching += 1;

@@ -13,64 +13,11 @@
 //!   (a rectangle rule, and a new contact starts with a whole step's
 //!   v_t dt), softshear from the arc the contact turned through.
 
-use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+mod common;
 
+use common::{Snapshot, data, read_dump};
 use dem_core::lammps::read_data_file;
 use dem_core::{ContactLaw, ContactParams, Dashpots, System, Vector};
-
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
-}
-
-/// One snapshot of a LAMMPS `dump custom`: the columns by name, per atom id.
-struct Snapshot {
-    columns: Vec<String>,
-    rows: HashMap<u64, Vec<f64>>,
-}
-
-impl Snapshot {
-    fn get(&self, id: u64, column: &str) -> f64 {
-        let c = self.columns.iter().position(|n| n == column).unwrap();
-        self.rows[&id][c]
-    }
-}
-
-/// The snapshots of a dump, by timestep.
-fn read_dump(name: &str) -> HashMap<u64, Snapshot> {
-    let text = std::fs::read_to_string(data(name)).unwrap();
-    let mut out = HashMap::new();
-    let mut lines = text.lines();
-    while let Some(line) = lines.next() {
-        if line != "ITEM: TIMESTEP" {
-            continue;
-        }
-        let step: u64 = lines.next().unwrap().trim().parse().unwrap();
-        assert_eq!(lines.next(), Some("ITEM: NUMBER OF ATOMS"));
-        let n: usize = lines.next().unwrap().trim().parse().unwrap();
-        let header = lines.find(|l| l.starts_with("ITEM: ATOMS")).unwrap();
-        let columns: Vec<String> = header
-            .split_whitespace()
-            .skip(2)
-            .map(String::from)
-            .collect();
-        let rows = (0..n)
-            .map(|_| {
-                let v: Vec<f64> = lines
-                    .next()
-                    .unwrap()
-                    .split_whitespace()
-                    .map(|x| x.parse().unwrap())
-                    .collect();
-                (v[0] as u64, v)
-            })
-            .collect();
-        out.insert(step, Snapshot { columns, rows });
-    }
-    out
-}
 
 /// The law of the LAMMPS runs: E = 1.365, ν = 0.3 (k_n = 1 to rounding,
 /// k_t = 21/17), μ = 0.5, no damping.

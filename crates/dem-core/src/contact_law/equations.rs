@@ -102,6 +102,8 @@ pub(crate) fn geometry<T: Num>(
 pub(crate) struct Stiffness<T> {
     pub(crate) kn: T,
     pub(crate) neg_kt: T,
+    /// s itself (1 without `HERTZ`).
+    pub(crate) factor: T,
 }
 
 /// The [`Stiffness`] of the contact of geometry `g`.
@@ -116,9 +118,14 @@ pub(crate) fn stiffness<T: Num, const HERTZ: bool>(
         Stiffness {
             kn: kn * a,
             neg_kt: neg_kt * a,
+            factor: a,
         }
     } else {
-        Stiffness { kn, neg_kt }
+        Stiffness {
+            kn,
+            neg_kt,
+            factor: T::splat(1.0),
+        }
     }
 }
 
@@ -204,6 +211,42 @@ pub(crate) fn tangential_force<T: Num>(
     (ft, stick)
 }
 
+/// The rolling resistance of a contact (`RollingResistance`, which `p`
+/// has) of stiffness factor `k.factor`: the spring `xi_r` (as the caller
+/// loaded it: the stored ξ_r plus [`rolling_increment`], 0 for a new
+/// contact), its force
+/// f_r = −k_r s ξ_r capped at μ_r max(f_n, 0) with the spring reset to
+/// f_r/(−k_r s) where the cap holds (the tangential spring's rule); returns
+/// the rolling torque M = R* f_r on i (−M on j).
+#[inline(always)]
+pub(crate) fn rolling_torque<T: Num, const HERTZ: bool>(
+    p: &ContactParams,
+    g: &Geometry<T>,
+    k: &Stiffness<T>,
+    fn_: T,
+    xi_r: &mut T,
+) -> T {
+    let mu_r = p.rolling.map_or(0.0, |r| r.mu_r);
+    let neg_kr = if HERTZ {
+        T::splat(-p.kr()) * k.factor
+    } else {
+        T::splat(-p.kr())
+    };
+    let trial = neg_kr * *xi_r;
+    let cap = T::splat(mu_r) * fn_.max(T::ZERO);
+    let stick = trial.abs().at_most(cap);
+    let fr = T::select_or(stick, trial, || cap.copysign(trial));
+    *xi_r = T::select_or(stick, *xi_r, || fr / neg_kr);
+    g.reduced_radius * fr
+}
+
+/// The rolling spring's increment R* (Δθ_i − Δθ_j) since the last
+/// evaluation.
+#[inline(always)]
+pub(crate) fn rolling_increment<T: Num>(g: &Geometry<T>, dthi: T, dthj: T) -> T {
+    g.reduced_radius * (dthi - dthj)
+}
+
 /// The force on i, F_ij = f_n n + f_t t with t = (−n_y, n_x), as
 /// (f_n n_x − f_t n_y, f_n n_y + f_t n_x) (the same bits as adding
 /// f_t (−n_y)).
@@ -237,6 +280,8 @@ pub(crate) struct ContactResult<T> {
     pub(crate) fy: T,
     pub(crate) torque_i: T,
     pub(crate) torque_j: T,
+    /// The rolling spring ξ_r (0 without rolling resistance).
+    pub(crate) xi_r: T,
 }
 
 /// The whole law for a touching pair of geometry `g` (see [`geometry`]),
@@ -248,7 +293,9 @@ pub(crate) struct ContactResult<T> {
 /// m_eff = 0), the forces (with `FRICTION` = `!p.is_frictionless()`;
 /// without, f_t = 0 and ξ = 0) and the torques, with the stiffness factor
 /// of the Hertz–Mindlin law with `HERTZ` (`p.law` is not read: the caller
-/// chose). `meff` is called only with `DAMPED`.
+/// chose), and with `p.rolling` the rolling spring `rolling(Δξ_r)` (loaded
+/// like the tangential one) and its torque. `meff` is called only with
+/// `DAMPED`.
 #[inline(always)]
 pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool, const HERTZ: bool>(
     p: &ContactParams,
@@ -256,6 +303,7 @@ pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool, co
     motion: &PairMotion<T>,
     (prev_nx, prev_ny): (T, T),
     spring: impl FnOnce(T) -> T,
+    rolling: impl FnOnce(T) -> T,
     meff: impl FnOnce() -> T,
 ) -> ContactResult<T> {
     let angle = turn_angle(prev_nx, prev_ny, g.nx, g.ny);
@@ -275,6 +323,14 @@ pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool, co
         T::ZERO
     };
     let (fx, fy) = force_on_i(fn_, ft, g.nx, g.ny);
+    let (mut torque_i, mut torque_j) = (g.lever_i * ft, g.lever_j * ft);
+    let mut xi_r = T::ZERO;
+    if p.rolling.is_some() {
+        xi_r = rolling(rolling_increment(g, motion.dthi, motion.dthj));
+        let m = rolling_torque::<T, HERTZ>(p, g, &k, fn_, &mut xi_r);
+        // The negated torques: −T_i = ρ_i f_t − M, −T_j = ρ_j f_t + M.
+        (torque_i, torque_j) = (torque_i - m, torque_j + m);
+    }
     ContactResult {
         nx: g.nx,
         ny: g.ny,
@@ -282,7 +338,8 @@ pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool, co
         fn_,
         fx,
         fy,
-        torque_i: g.lever_i * ft,
-        torque_j: g.lever_j * ft,
+        torque_i,
+        torque_j,
+        xi_r,
     }
 }

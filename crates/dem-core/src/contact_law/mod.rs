@@ -20,8 +20,8 @@ mod params;
 mod scalar;
 
 pub(crate) use equations::{ContactResult, PairMotion, geometry, touching_pair};
-pub use params::{ContactLaw, ContactParams};
+pub use params::{ContactLaw, ContactParams, RollingResistance};
 pub use scalar::{
     ContactForce, ContactGeometry, contact_force, contact_velocities, effective_mass,
-    spring_increment,
+    rolling_increment, rolling_torque, spring_increment,
 };

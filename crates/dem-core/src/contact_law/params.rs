@@ -34,6 +34,24 @@ impl ContactLaw {
     }
 }
 
+/// Rolling resistance: a rolling spring on the relative rotation of the
+/// two disks with a Coulomb-like cap, LAMMPS `pair granular … rolling sds`
+/// in 2D (without its dashpot). The spring ξ_r grows by
+/// Δξ_r = R* (Δθ_i − Δθ_j) between evaluations (R* the reduced radius; a
+/// rigid rotation of the pair leaves it unchanged), its force is
+/// f_r = −k_r s ξ_r (k_r = (k_r/k_n) k_n, s the law's stiffness factor),
+/// capped at |f_r| ≤ μ_r max(f_n, 0) with ξ_r reset to −f_r/(k_r s) where
+/// the cap holds, and it adds the rolling torque M = R* f_r to disk i and
+/// −M to disk j (no force).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RollingResistance {
+    /// Rolling to normal stiffness ratio k_r/k_n.
+    pub kr_ratio: Real,
+    /// Rolling friction coefficient μ_r (the cap of |f_r| over f_n).
+    pub mu_r: Real,
+}
+
 /// Parameters of the contact law. Units: r̄ = 1, k_n = 1, density 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -50,6 +68,10 @@ pub struct ContactParams {
     pub kt_ratio: Real,
     /// Coulomb friction coefficient μ. Default 0.5.
     pub mu: Real,
+    /// Rolling resistance, if any. Default none (left out of the JSON while
+    /// none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rolling: Option<RollingResistance>,
     /// Normal damping rate γ_n (force −γ_n m_eff v_n). Default 0.5, as in the
     /// LAMMPS reference runs; relaxers switch dashpots off themselves.
     pub gamma_n: Real,
@@ -64,6 +86,7 @@ impl Default for ContactParams {
             kn: 1.0,
             kt_ratio: 0.5,
             mu: 0.5,
+            rolling: None,
             gamma_n: 0.5,
             gamma_t: 0.25,
         }
@@ -196,6 +219,18 @@ impl ContactParams {
         check("kt_ratio", self.kt_ratio, false)?;
         check("mu", self.mu, false)?;
         check("gamma_n", self.gamma_n, false)?;
-        check("gamma_t", self.gamma_t, false)
+        check("gamma_t", self.gamma_t, false)?;
+        if let Some(r) = self.rolling {
+            check("rolling.kr_ratio", r.kr_ratio, true)?;
+            check("rolling.mu_r", r.mu_r, false)?;
+        }
+        Ok(())
+    }
+
+    /// The rolling stiffness k_r = (k_r/k_n) k_n, 0 without rolling
+    /// resistance.
+    #[inline]
+    pub fn kr(&self) -> Real {
+        self.rolling.map_or(0.0, |r| r.kr_ratio * self.kn)
     }
 }

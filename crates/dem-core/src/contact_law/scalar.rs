@@ -273,6 +273,50 @@ pub fn contact_force(
     }
 }
 
+/// The rolling resistance of law `p` on a contact of geometry `g` with
+/// normal force f_n and rolling spring `xi_r` (updated in place by the cap;
+/// see [`crate::RollingResistance`]): returns the rolling torque
+/// M = R* f_r on i (−M on j), f_r = −k_r s ξ_r capped at μ_r max(f_n, 0).
+/// Zero (and ξ_r unchanged) without rolling resistance.
+///
+/// ```
+/// use dem_core::{ContactGeometry, ContactParams, RollingResistance, Vector, rolling_torque};
+/// let p = ContactParams {
+///     rolling: Some(RollingResistance { kr_ratio: 0.25, mu_r: 0.1 }),
+///     ..ContactParams::default()
+/// };
+/// let g = ContactGeometry::new(Vector::new(1.9, 0.0), 1.0, 1.0).unwrap(); // R* = 1/2
+/// let mut xi_r = 0.01;
+/// assert!((rolling_torque(&p, &g, 0.1, &mut xi_r) + 0.5 * 0.25 * 0.01).abs() < 1e-17);
+/// let mut far = 1.0; // capped at μ_r f_n = 0.01, the spring reset to 0.04
+/// assert!((rolling_torque(&p, &g, 0.1, &mut far) + 0.5 * 0.01).abs() < 1e-17);
+/// assert!((far - 0.04).abs() < 1e-16);
+/// ```
+pub fn rolling_torque(p: &ContactParams, g: &ContactGeometry, fn_: Real, xi_r: &mut Real) -> Real {
+    if p.rolling.is_none() {
+        return 0.0;
+    }
+    let geometry = g.to_equations();
+    match p.law {
+        ContactLaw::Linear => {
+            let k = equations::stiffness::<Real, false>(p, &geometry);
+            equations::rolling_torque::<Real, false>(p, &geometry, &k, fn_, xi_r)
+        }
+        ContactLaw::HertzMindlin => {
+            let k = equations::stiffness::<Real, true>(p, &geometry);
+            equations::rolling_torque::<Real, true>(p, &geometry, &k, fn_, xi_r)
+        }
+    }
+}
+
+/// The rolling spring's increment R* (Δθ_i − Δθ_j) of a contact of
+/// geometry `g` whose disks turned by Δθ_i and Δθ_j since the last
+/// evaluation (zero for a rigid rotation of the pair).
+#[inline]
+pub fn rolling_increment(g: &ContactGeometry, dthi: Real, dthj: Real) -> Real {
+    equations::rolling_increment(&g.to_equations(), dthi, dthj)
+}
+
 /// Effective mass m_i m_j/(m_i + m_j).
 #[inline]
 pub fn effective_mass(mi: Real, mj: Real) -> Real {

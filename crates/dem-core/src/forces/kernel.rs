@@ -127,6 +127,7 @@ fn separation<const OFFSET: bool>(
 struct LaneOut {
     normal: Vector,
     xi: Real,
+    xi_r: Real,
     fn_: Real,
     force: Vector,
     torque_i: Real,
@@ -150,6 +151,7 @@ fn touching_lanes<
     (distance, inv_distance): (f64x4, f64x4),
     sub: &[PairRecord],
     meff: &[Real],
+    rolling: &[Real],
     d: &[PackedDisk],
     off: &[Vector],
 ) -> [LaneOut; LANES] {
@@ -183,9 +185,16 @@ fn touching_lanes<
         // A continuing contact adds the increment, a new one starts at 0
         // (the touching bit is the sign bit of the record's first lane).
         |inc| select_signed(was_touching, xi_prev + inc),
+        |inc| {
+            let prev = gather(|l| rolling[s.touching[t + l] as usize]);
+            select_signed(was_touching, prev + inc)
+        },
         || gather(|l| meff[s.touching[t + l] as usize]),
     );
-    let arrays = [r.nx, r.ny, r.xi, r.fn_, r.fx, r.fy, r.torque_i, r.torque_j].map(f64x4::to_array);
+    let arrays = [
+        r.nx, r.ny, r.xi, r.fn_, r.fx, r.fy, r.torque_i, r.torque_j, r.xi_r,
+    ]
+    .map(f64x4::to_array);
     std::array::from_fn(|l| LaneOut {
         normal: Vector::new(arrays[0][l], arrays[1][l]),
         xi: arrays[2][l],
@@ -193,6 +202,7 @@ fn touching_lanes<
         force: Vector::new(arrays[4][l], arrays[5][l]),
         torque_i: arrays[6][l],
         torque_j: arrays[7][l],
+        xi_r: arrays[8][l],
     })
 }
 
@@ -276,10 +286,12 @@ pub(crate) fn eval_pairs<
     slots: &mut [PairRecord],
     offsets: &[Vector],
     meff: &[Real],
+    rolling: &mut [Real],
     d: &[PackedDisk],
     p: &ContactParams,
     mut sink: impl Sink,
 ) -> ForceTotals {
+    let with_rolling = p.rolling.is_some();
     let mut totals = ForceTotals::default();
     let mut s = Compacted::new();
     for (c, sub) in slots.chunks_mut(SUB).enumerate() {
@@ -296,6 +308,9 @@ pub(crate) fn eval_pairs<
             let slot = &mut sub[k as usize];
             if slot.touching() {
                 slot.clear();
+                if with_rolling {
+                    rolling[first + k as usize] = 0.0;
+                }
                 sink.ended(first + k as usize);
             }
         }
@@ -316,11 +331,15 @@ pub(crate) fn eval_pairs<
                 now,
                 sub,
                 &meff[first..],
+                &rolling[first..],
                 d,
                 off,
             );
             for (l, o) in out.iter().enumerate() {
                 let k = s.touching[t + l] as usize;
+                if with_rolling {
+                    rolling[first + k] = o.xi_r;
+                }
                 record_contact(&mut sub[k], first + k, o, &mut totals, &mut sink);
             }
         }
@@ -330,8 +349,23 @@ pub(crate) fn eval_pairs<
         {
             let k = k as usize;
             let meff = if DAMPED { meff[first + k] } else { 0.0 };
-            let o =
-                touching_single::<DAMPED, FRICTION, HERTZ, OFFSET>(p, &sub[k], k, d2, meff, d, off);
+            let xi_r = if with_rolling {
+                rolling[first + k]
+            } else {
+                0.0
+            };
+            let o = touching_single::<DAMPED, FRICTION, HERTZ, OFFSET>(
+                p,
+                &sub[k],
+                k,
+                d2,
+                (meff, xi_r),
+                d,
+                off,
+            );
+            if with_rolling {
+                rolling[first + k] = o.xi_r;
+            }
             record_contact(&mut sub[k], first + k, &o, &mut totals, &mut sink);
         }
     }
@@ -409,8 +443,9 @@ fn sort_by_touch<const OFFSET: bool>(
 }
 
 /// The contact law for the touching pair `slot` in slot `k` (|r|² = `d2`,
-/// effective mass `meff`, read only with `DAMPED`), alone: the arithmetic
-/// of one lane of [`touching_lanes`].
+/// effective mass `meff`, read only with `DAMPED`, and rolling spring
+/// `xi_r`, read only with rolling resistance), alone: the arithmetic of one
+/// lane of [`touching_lanes`].
 #[inline(always)]
 fn touching_single<
     const DAMPED: bool,
@@ -422,7 +457,7 @@ fn touching_single<
     slot: &PairRecord,
     k: usize,
     d2: Real,
-    meff: Real,
+    (meff, xi_r_prev): (Real, Real),
     d: &[PackedDisk],
     off: &[Vector],
 ) -> LaneOut {
@@ -446,11 +481,13 @@ fn touching_single<
         &motion,
         (slot.n_prev.x, slot.n_prev.y),
         |inc| if touching { xi_prev + inc } else { 0.0 },
+        |inc| if touching { xi_r_prev + inc } else { 0.0 },
         || meff,
     );
     LaneOut {
         normal: Vector::new(o.nx, o.ny),
         xi: o.xi,
+        xi_r: o.xi_r,
         fn_: o.fn_,
         force: Vector::new(o.fx, o.fy),
         torque_i: o.torque_i,

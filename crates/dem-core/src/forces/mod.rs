@@ -78,6 +78,7 @@ enum Task<'a> {
         base: usize,
         slots: &'a mut [PairRecord],
         meff: &'a [Real],
+        rolling: &'a mut [Real],
         force: &'a mut [Vector],
         torque: &'a mut [Real],
     },
@@ -87,6 +88,7 @@ enum Task<'a> {
         slots: &'a mut [PairRecord],
         offsets: &'a [Vector],
         meff: &'a [Real],
+        rolling: &'a mut [Real],
         out: &'a mut [CrossResult],
     },
 }
@@ -119,6 +121,7 @@ fn run_task<const DAMPED: bool, const FRICTION: bool, const HERTZ: bool>(
             base,
             slots,
             meff,
+            rolling,
             force,
             torque,
         } => {
@@ -129,17 +132,19 @@ fn run_task<const DAMPED: bool, const FRICTION: bool, const HERTZ: bool>(
                 force,
                 torque,
             };
-            eval_pairs::<DAMPED, FRICTION, HERTZ, false>(slots, &[], meff, d, p, sink)
+            eval_pairs::<DAMPED, FRICTION, HERTZ, false>(slots, &[], meff, rolling, d, p, sink)
         }
         Task::Cross {
             slots,
             offsets,
             meff,
+            rolling,
             out,
         } => eval_pairs::<DAMPED, FRICTION, HERTZ, true>(
             slots,
             offsets,
             meff,
+            rolling,
             d,
             p,
             CrossSink { out },
@@ -182,7 +187,7 @@ impl Evaluator {
             let inputs: &[PackedDisk] = &self.disks;
             let mut tasks =
                 Vec::with_capacity(pairs.blocks.len() + results.len().div_ceil(CROSS_CHUNK));
-            for (((b, f), t), (slots, meff)) in force
+            for (((b, f), t), block) in force
                 .chunks_mut(BLOCK)
                 .enumerate()
                 .zip(torque.chunks_mut(BLOCK))
@@ -190,23 +195,26 @@ impl Evaluator {
             {
                 tasks.push(Task::Block {
                     base: b * BLOCK,
-                    slots,
-                    meff,
+                    slots: block.records,
+                    meff: block.masses,
+                    rolling: block.rolling,
                     force: f,
                     torque: t,
                 });
             }
-            for (((slots, offsets), meff), out) in pairs
+            for ((((slots, offsets), meff), rolling), out) in pairs
                 .cross
                 .chunks_mut(CROSS_CHUNK)
                 .zip(pairs.cross_offsets.chunks(CROSS_CHUNK))
                 .zip(pairs.cross_masses.chunks(CROSS_CHUNK))
+                .zip(pairs.cross_rolling.chunks_mut(CROSS_CHUNK))
                 .zip(results.chunks_mut(CROSS_CHUNK))
             {
                 tasks.push(Task::Cross {
                     slots,
                     offsets,
                     meff,
+                    rolling,
                     out,
                 });
             }

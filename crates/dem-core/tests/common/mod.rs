@@ -1,6 +1,9 @@
 //! Shared helpers of the dem-core integration tests.
 #![allow(dead_code)]
 
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
 use dem_box::Cell;
 use dem_core::{ContactParams, Particles, System, Vector};
 use rand::{Rng, SeedableRng};
@@ -88,4 +91,58 @@ pub fn recomputed_contacts(sys: &System) -> Vec<Recomputed> {
             }
         })
         .collect()
+}
+
+/// A file of the tests' data directory.
+pub fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// One snapshot of a LAMMPS `dump custom`: the columns by name, per atom id.
+pub struct Snapshot {
+    pub columns: Vec<String>,
+    pub rows: HashMap<u64, Vec<f64>>,
+}
+
+impl Snapshot {
+    pub fn get(&self, id: u64, column: &str) -> f64 {
+        let c = self.columns.iter().position(|n| n == column).unwrap();
+        self.rows[&id][c]
+    }
+}
+
+/// The snapshots of a dump, by timestep.
+pub fn read_dump(name: &str) -> HashMap<u64, Snapshot> {
+    let text = std::fs::read_to_string(data(name)).unwrap();
+    let mut out = HashMap::new();
+    let mut lines = text.lines();
+    while let Some(line) = lines.next() {
+        if line != "ITEM: TIMESTEP" {
+            continue;
+        }
+        let step: u64 = lines.next().unwrap().trim().parse().unwrap();
+        assert_eq!(lines.next(), Some("ITEM: NUMBER OF ATOMS"));
+        let n: usize = lines.next().unwrap().trim().parse().unwrap();
+        let header = lines.find(|l| l.starts_with("ITEM: ATOMS")).unwrap();
+        let columns: Vec<String> = header
+            .split_whitespace()
+            .skip(2)
+            .map(String::from)
+            .collect();
+        let rows = (0..n)
+            .map(|_| {
+                let v: Vec<f64> = lines
+                    .next()
+                    .unwrap()
+                    .split_whitespace()
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                (v[0] as u64, v)
+            })
+            .collect();
+        out.insert(step, Snapshot { columns, rows });
+    }
+    out
 }
