@@ -180,6 +180,28 @@ impl Cell {
         self.scale_to_area(disk_area / phi)
     }
 
+    /// Stretches the axes independently: F = diag(λ_x, λ_y), L_x → λ_x L_x,
+    /// L_y → λ_y L_y (the tilt scales with λ_x). The loading of biaxial and
+    /// stress-controlled protocols.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// let mut cell = Cell::rectangular(10.0, 8.0).unwrap();
+    /// let map = cell.stretch_axes(1.01, 0.98).unwrap();
+    /// assert!((cell.lx() - 10.1).abs() < 1e-12 && (cell.ly() - 7.84).abs() < 1e-12);
+    /// assert!((map.apply(glam::DVec2::new(1.0, 1.0)).y - 0.98).abs() < 1e-15);
+    /// assert!(cell.stretch_axes(0.0, 1.0).is_err());
+    /// ```
+    pub fn stretch_axes(&mut self, lambda_x: f64, lambda_y: f64) -> Result<AffineMap, CellError> {
+        positive_finite("lambda_x", lambda_x)?;
+        positive_finite("lambda_y", lambda_y)?;
+        self.deform_by(
+            DMat2::from_diagonal(DVec2::new(lambda_x, lambda_y)),
+            "lambda_x",
+            lambda_x,
+        )
+    }
+
     /// Pure shear at constant area to aspect ratio a = L_y/L_x:
     /// F = diag(f_x, f_y) with f_x f_y = 1, L_x′ = √(A/a), L_y′ = √(A a).
     ///
