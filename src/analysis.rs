@@ -1,12 +1,16 @@
 //! The analysis pipeline: every stored state → the paper's statistics, and
 //! the fits across states.
 //!
-//! Orientations are measured from the compression axis of the cell (y, the
-//! axis that shortens, α′ = α − π/2 folded into [0, π)) for everything that
-//! is binned or fitted, so bin 0 is centred on the compression direction and
-//! phases near 0 mean "along the compression". Fourier anisotropies keep free
-//! phases on the raw α; tensor anisotropies are signed in the principal frame
-//! of each state's stress tensor (docs/physics.md §5.2).
+//! Orientations are measured from the compression direction for everything
+//! that is binned or fitted, so bin 0 is centred on it and phases near 0
+//! mean "along the compression". Under pure shear that is the compression
+//! axis of the cell (y, the axis that shortens: α′ = α − π/2 folded into
+//! [0, π)); under simple shear, whose principal axes rotate with the
+//! strain, it is each state's own major principal stress axis θ_σ
+//! (α′ = α − θ_σ), so that the statistics mean the same in the rotating
+//! frame ([`crate::ShearProtocol::rotating_frame`]). Fourier anisotropies
+//! keep free phases on the raw α; tensor anisotropies are signed in the
+//! principal frame of each state's stress tensor (docs/physics.md §5.2).
 
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::Path;
@@ -33,7 +37,7 @@ use dem_core::observables::Stress;
 use dem_relax::StopReason;
 
 use crate::store::{RunDir, ShearRecord, Snapshot};
-use crate::{Error, Result};
+use crate::{Error, Result, ShearProtocol};
 
 /// Options of the per-state analysis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -74,8 +78,9 @@ pub struct StateAnalysis {
     pub shear_stress: f64,
     /// τ/p.
     pub stress_ratio: f64,
-    /// Angle of the major principal stress from the compression axis (y),
-    /// degrees in (−90, 90].
+    /// Angle of the major principal stress from the strain's compression
+    /// axis ([`crate::ShearProtocol::compression_axis_deg`]: y under pure
+    /// shear, −45° from x under simple shear), degrees in (−90, 90].
     pub axis_rotation_deg: f64,
     /// Coordination number Z.
     pub z: f64,
@@ -215,6 +220,10 @@ pub struct RunAnalysis {
     pub options: AnalysisOptions,
     /// Number of disks.
     pub disks: usize,
+    /// The shear protocol of the run (pure shear for contact data from
+    /// elsewhere); left out of the JSON while pure shear.
+    #[serde(default, skip_serializing_if = "ShearProtocol::is_pure_shear")]
+    pub protocol: ShearProtocol,
     /// States left out because they cannot be analysed (an unjammed state
     /// with too few contacts, and every state after it), with the reason.
     pub not_analysed: Vec<String>,
@@ -243,9 +252,24 @@ pub struct StateContacts {
     pub mean_overlap: f64,
     /// Fraction of sliding contacts (NaN when unknown).
     pub sliding_fraction: f64,
+    /// The shear protocol that made the state: it sets the direction
+    /// orientations are measured from (pure shear for contact data from
+    /// elsewhere: the y axis).
+    pub protocol: ShearProtocol,
 }
 
 impl StateContacts {
+    /// The direction α′ = 0 of the binned and fitted orientations, radians
+    /// from x: the compression axis y (π/2) under pure shear, the state's
+    /// major principal stress axis under simple shear.
+    pub fn orientation_origin(&self) -> f64 {
+        if self.protocol.rotating_frame() {
+            self.stress.major_axis
+        } else {
+            FRAC_PI_2
+        }
+    }
+
     /// The contacts of a stored state, from its rebuilt system.
     pub fn of_snapshot(snap: &Snapshot) -> Result<StateContacts> {
         let sys = snap.system()?;
@@ -262,6 +286,7 @@ impl StateContacts {
             ],
             mean_overlap: summary.mean_overlap,
             sliding_fraction: summary.sliding_fraction,
+            protocol: snap.config.shear.protocol,
         })
     }
 }
@@ -313,8 +338,9 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
     };
     let p_fn = histogram(&fnorm, &lin(opt.force_bins))?;
     let p_ft = histogram(&ftnorm, &lin(opt.force_bins))?;
-    // Orientations from the compression axis, bins centred on it.
-    let rel: Vec<f64> = alpha.iter().map(|a| fold(a - FRAC_PI_2)).collect();
+    // Orientations from the compression direction, bins centred on it.
+    let origin = input.orientation_origin();
+    let rel: Vec<f64> = alpha.iter().map(|a| fold(a - origin)).collect();
     let angular = AngularBinning {
         bins: opt.angular_bins,
         offset: fold(-PI / (2.0 * opt.angular_bins as f64)),
@@ -369,7 +395,7 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
         None => (Vec::new(), None),
     };
     let theta = input.stress.major_axis.to_degrees();
-    let mut rot = theta - 90.0;
+    let mut rot = theta - input.protocol.compression_axis_deg();
     while rot <= -90.0 {
         rot += 180.0;
     }
@@ -418,18 +444,22 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
     // The last state's shear log covers the series, and it knows the
     // number of disks: both kept from its load.
     let last = steps.len() - 1;
-    type Loaded = (Result<StateAnalysis>, Option<(Vec<ShearRecord>, usize)>);
+    type Kept = (Vec<ShearRecord>, usize, ShearProtocol);
+    type Loaded = (Result<StateAnalysis>, Option<Kept>);
     let mut loaded: Vec<Loaded> = steps
         .par_iter()
         .map(|&k| match store.load_state(k) {
             Ok(snap) => (
                 analyse_state(&snap, opt),
-                (k == last).then(|| (snap.shear_log.clone(), snap.particles.len())),
+                (k == last).then(|| {
+                    let protocol = snap.config.shear.protocol;
+                    (snap.shear_log.clone(), snap.particles.len(), protocol)
+                }),
             ),
             Err(e) => (Err(e), None),
         })
         .collect();
-    let (log, disks) = match loaded[last].1.take() {
+    let (log, disks, protocol) = match loaded[last].1.take() {
         Some(kept) => kept,
         None => {
             let (result, _) = loaded.swap_remove(last);
@@ -465,6 +495,7 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
         });
     }
     let mut a = analyse_series(states, disks, opt);
+    a.protocol = protocol;
     if !not_analysed.is_empty() {
         let first = a.states.len();
         a.unjammed_at = a.unjammed_at.or(Some(log[first].gamma));
@@ -497,6 +528,7 @@ pub fn analyse_series(
         ab_bins_fit: all.ab_bins,
         options: *opt,
         disks,
+        protocol: ShearProtocol::PureShear,
         not_analysed: Vec::new(),
     }
 }

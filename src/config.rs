@@ -118,11 +118,85 @@ pub enum OnUnjam {
     Continue,
 }
 
-/// Quasi-static pure shear at constant area: γ = k Δγ for k = 0, 1, …, up to
-/// γ_max, with a = L_y/L_x = √(1 + γ²) − γ.
+/// How the cell is sheared at constant area, step by step
+/// ([`ShearParams::protocol`]).
+///
+/// In a file: `protocol = "pure-shear"` (the default, left out of the
+/// JSON) or `"simple-shear"`. The enum is open (`#[non_exhaustive]`, and
+/// only `PartialEq`) so that a later variant may carry parameters, e.g. a
+/// biaxial test with a stress-controlled lateral axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum ShearProtocol {
+    /// Pure shear (default): the cell's aspect ratio a = L_y/L_x decreases
+    /// from 1 with γ = (1 − a²)/(2a), y the compressed axis; state k is at
+    /// the aspect ratio of γ = k Δγ
+    /// ([`dem_box::Cell::pure_shear_to_aspect`]).
+    #[default]
+    PureShear,
+    /// Simple shear along x: every step tilts the cell by Δγ L_y
+    /// ([`dem_box::Cell::simple_shear`], F = [[1, Δγ], [0, 1]]); when the
+    /// tilt leaves [−L_x/2, L_x/2] the cell flips to the equivalent
+    /// Lees–Edwards cell (tilt − L_x) and the contacts keep their history.
+    /// The strain of state k is γ = k Δγ, the accumulated tilt over L_y
+    /// (the current tilt over L_y is γ modulo the flips). The strain rate
+    /// compresses most along (1, −1), at −45° from x.
+    SimpleShear,
+}
+
+impl ShearProtocol {
+    /// Whether this is the default, [`ShearProtocol::PureShear`] (which the
+    /// JSON of a configuration leaves out).
+    pub fn is_pure_shear(&self) -> bool {
+        *self == ShearProtocol::PureShear
+    }
+
+    /// The protocol's name in files and on the command line.
+    ///
+    /// ```
+    /// assert_eq!(softshear::ShearProtocol::SimpleShear.name(), "simple-shear");
+    /// ```
+    pub fn name(&self) -> &'static str {
+        match self {
+            ShearProtocol::PureShear => "pure-shear",
+            ShearProtocol::SimpleShear => "simple-shear",
+        }
+    }
+
+    /// The direction the strain rate shortens most, degrees from x: 90
+    /// (the y axis) for pure shear, −45 for simple shear with Δγ > 0. The
+    /// analysis reports the major principal stress's angle from it
+    /// ([`crate::StateAnalysis::axis_rotation_deg`]).
+    pub fn compression_axis_deg(&self) -> f64 {
+        match self {
+            ShearProtocol::PureShear => 90.0,
+            ShearProtocol::SimpleShear => -45.0,
+        }
+    }
+
+    /// Whether the analysis measures orientations from each state's own
+    /// major principal stress axis (simple shear, whose principal axes
+    /// rotate with the strain) rather than from the fixed compression axis
+    /// y (pure shear).
+    pub fn rotating_frame(&self) -> bool {
+        match self {
+            ShearProtocol::PureShear => false,
+            ShearProtocol::SimpleShear => true,
+        }
+    }
+}
+
+/// Quasi-static shear at constant area ([`ShearProtocol`]: pure shear by
+/// default, or simple shear): γ = k Δγ for k = 0, 1, …, up to γ_max.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShearParams {
+    /// How the cell is sheared. Default pure shear, left out of the JSON
+    /// (so the configurations and identities of pure-shear runs are those
+    /// of before simple shear existed).
+    #[serde(skip_serializing_if = "ShearProtocol::is_pure_shear")]
+    pub protocol: ShearProtocol,
     /// Largest strain γ_max. Default 0.03 (the saturated regime γ ≳ 0.01 is
     /// covered twice over).
     pub gamma_max: f64,
@@ -149,6 +223,7 @@ pub struct ShearParams {
 impl Default for ShearParams {
     fn default() -> Self {
         ShearParams {
+            protocol: ShearProtocol::PureShear,
             gamma_max: 0.03,
             dgamma: 5e-4,
             spring_loading: SpringLoading::Affine,
@@ -199,11 +274,15 @@ fn predictor_or_off<'de, D: serde::Deserializer<'de>>(
 
 /// Inserts into a configuration's JSON the keys it leaves out while they
 /// are at their defaults ([`ShearParams::predictor`] and the rolling
-/// resistance as `null`, the contact law as `"linear"`), so that a sweep
-/// can name them as fields of its axes.
+/// resistance as `null`, the contact law as `"linear"`,
+/// [`ShearParams::protocol`] as `"pure-shear"`), so that a sweep can name
+/// them as fields of its axes.
 pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
     if let Some(shear) = config.get_mut("shear").and_then(|s| s.as_object_mut()) {
         shear.entry("predictor").or_insert(serde_json::Value::Null);
+        shear
+            .entry("protocol")
+            .or_insert_with(|| ShearProtocol::PureShear.name().into());
     }
     if let Some(contact) = config.get_mut("contact").and_then(|s| s.as_object_mut()) {
         contact
@@ -217,6 +296,17 @@ pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
 pub const MAX_SHEAR_STATES: usize = 100_000;
 
 impl ShearParams {
+    /// The strain γ of a state in `cell`: k Δγ for state k of simple shear
+    /// (`shear_state` = `Some(k)`), otherwise the cell's pure-shear strain
+    /// (1 − a²)/(2a) (every state of pure shear, and the compression's
+    /// states of either protocol, whose square cell has γ = 0).
+    pub(crate) fn strain_of(&self, shear_state: Option<usize>, cell: &dem_box::Cell) -> f64 {
+        match (self.protocol, shear_state) {
+            (ShearProtocol::SimpleShear, Some(k)) => k as f64 * self.dgamma,
+            _ => cell.pure_shear_strain(),
+        }
+    }
+
     /// Number of shear steps after γ = 0: the largest k with k Δγ ≤ γ_max
     /// (to a relative 1e-9, so that 0.03/5e-4 is 60 despite rounding).
     /// [`RunConfig::validate`] bounds it by [`MAX_SHEAR_STATES`].
@@ -390,8 +480,19 @@ impl RunConfig {
         if !(s.dgamma > 0.0 && s.dgamma.is_finite()) {
             return bad("dgamma", s.dgamma, "must be positive");
         }
-        if !(s.gamma_max >= 0.0 && s.gamma_max < 1.0) {
-            return bad("gamma_max", s.gamma_max, "must be in [0, 1)");
+        match s.protocol {
+            // a = √(1 + γ²) − γ: from 1 down to 0.41 at γ = 1.
+            ShearProtocol::PureShear => {
+                if !(s.gamma_max >= 0.0 && s.gamma_max < 1.0) {
+                    return bad("gamma_max", s.gamma_max, "must be in [0, 1)");
+                }
+            }
+            // Lees–Edwards flips keep the cell reduced at any strain.
+            ShearProtocol::SimpleShear => {
+                if !(s.gamma_max >= 0.0 && s.gamma_max.is_finite()) {
+                    return bad("gamma_max", s.gamma_max, "must be finite and ≥ 0");
+                }
+            }
         }
         if s.gamma_max > 0.0 && s.dgamma > s.gamma_max * (1.0 + 1e-9) {
             return bad(

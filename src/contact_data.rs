@@ -15,7 +15,10 @@
 //! it for absolute stresses; τ/p and every anisotropy are independent of
 //! it) and the number of disks (give it for Z = 2 N_c/N; Z without rattlers
 //! needs the disks and is not reported). The jamming criterion then uses
-//! the pressure alone.
+//! the pressure alone. Orientations are measured from the y axis (the
+//! compression axis of pure shear) unless the data are said to come from
+//! simple shear ([`ContactDataOptions::protocol`]), whose states are
+//! analysed in their own principal stress frames.
 
 use std::path::{Path, PathBuf};
 
@@ -24,7 +27,7 @@ use dem_core::observables::Stress;
 use crate::analysis::{
     AnalysisOptions, RunAnalysis, StateContacts, analyse_contacts, analyse_series,
 };
-use crate::{Error, Result};
+use crate::{Error, Result, ShearProtocol};
 
 /// What contact data leave open.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -33,6 +36,10 @@ pub struct ContactDataOptions {
     pub area: Option<f64>,
     /// Number of particles (for the coordination number Z).
     pub particles: Option<usize>,
+    /// The shear that made the states, which sets the direction
+    /// orientations are measured from (default pure shear: the y axis;
+    /// simple shear: each state's major principal stress axis).
+    pub protocol: ShearProtocol,
 }
 
 fn data_error(path: &Path, message: impl Into<String>) -> Error {
@@ -112,6 +119,7 @@ pub fn read_state(path: &Path, step: usize, opt: &ContactDataOptions) -> Result<
         z: [z, f64::NAN],
         mean_overlap: mean(overlap),
         sliding_fraction: mean(sliding),
+        protocol: opt.protocol,
     })
 }
 
@@ -169,9 +177,7 @@ pub fn analyse_contact_data(
             Ok(a)
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(analyse_series(
-        analysed,
-        opt.particles.unwrap_or(0),
-        analysis,
-    ))
+    let mut run = analyse_series(analysed, opt.particles.unwrap_or(0), analysis);
+    run.protocol = opt.protocol;
+    Ok(run)
 }

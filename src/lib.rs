@@ -58,7 +58,7 @@ pub use analysis::{
 };
 pub use config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
-    SpringLoading,
+    ShearProtocol, SpringLoading,
 };
 pub use error::{Error, Result};
 pub use packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};

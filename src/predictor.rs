@@ -16,8 +16,17 @@
 //! with F_k the affine map of step k (the deformation from the cell of
 //! state k−1 to that of state k, [`step_map`]) and
 //! s = [`Predictor::scale`] · Δγ_{k+1}/Δγ_k (the protocol's steps are equal,
-//! so s is the scale). Pure shear has a symmetric gradient: the affine map
-//! turns no disk, so all of θ(k) − θ(k−1) is non-affine.
+//! so s is the scale). The affine map turns no disk (dem-core maps the
+//! positions only), so all of θ(k) − θ(k−1) counts as non-affine: for pure
+//! shear, whose gradient is symmetric, that is all of it; for simple shear
+//! it includes the disks' mean turn with the flow's vorticity (−Δγ/2 per
+//! step), which the relaxation has to make and the predictor predicts
+//! with the rest.
+//!
+//! Nothing else depends on the protocol: F_k is [`step_map`]'s, pure
+//! shear's or simple shear's, and a Lees–Edwards flip between the states
+//! changes the cell's basis but not its lattice, so the minimum image of
+//! x_i(k) − F_k x_i(k−1) in the cell of state k is the same.
 //!
 //! The field is computed from the two stored states k−1 and k only
 //! ([`NonAffineField::between`]), so an interrupted run that reads them back
@@ -80,7 +89,7 @@ use dem_box::{AffineMap, Cell, CellError, aspect_from_strain};
 use dem_core::{CoreError, Dashpots, Particles, Real, System, Vector};
 use serde::{Deserialize, Serialize};
 
-use crate::{Result, RunConfig};
+use crate::{Result, RunConfig, ShearProtocol};
 
 /// The predictor of a shear step's relaxation ([`crate::ShearParams::predictor`]).
 ///
@@ -111,12 +120,18 @@ impl Default for Predictor {
 }
 
 /// The affine map of shear step `step` of `config` from the cell of state
-/// `step − 1`: pure shear at constant area to the aspect ratio of
-/// γ = step · Δγ. The protocol deforms with it, and the predictor maps
-/// state k−1 with it.
+/// `step − 1`: for pure shear at constant area to the aspect ratio of
+/// γ = step · Δγ, for simple shear the tilt by Δγ L_y (with the
+/// Lees–Edwards flip, if any, that [`Cell::simple_shear`] reports). The
+/// protocol deforms with it, and the predictor maps state k−1 with it.
 pub fn step_map(config: &RunConfig, step: usize, cell: &mut Cell) -> Result<AffineMap, CellError> {
-    let gamma = step as f64 * config.shear.dgamma;
-    cell.pure_shear_to_aspect(aspect_from_strain(gamma))
+    match config.shear.protocol {
+        ShearProtocol::PureShear => {
+            let gamma = step as f64 * config.shear.dgamma;
+            cell.pure_shear_to_aspect(aspect_from_strain(gamma))
+        }
+        ShearProtocol::SimpleShear => cell.simple_shear(config.shear.dgamma),
+    }
 }
 
 /// A non-affine displacement field: per disk a displacement and a rotation.

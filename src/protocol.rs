@@ -1,6 +1,7 @@
 //! The quasi-static protocol: random packing → isotropic compression to a
-//! target mean overlap → pure shear at constant area, relaxing after every
-//! step and storing every shear state.
+//! target mean overlap → shear at constant area (pure shear, or simple
+//! shear with Lees–Edwards flips: [`crate::ShearProtocol`]), relaxing after
+//! every step and storing every shear state.
 //!
 //! A run is a pure function of its [`RunConfig`]: it can be interrupted at
 //! any point and resumed from its output directory, and produces exactly
@@ -65,9 +66,10 @@ fn relax(
     })
 }
 
-/// The record of a shear state; `p0` is the pressure of state 0 (`None`
-/// for state 0 itself).
+/// The record of shear state `step` of `config`; `p0` is the pressure of
+/// state 0 (`None` for state 0 itself).
 fn shear_record(
+    config: &RunConfig,
     sys: &System,
     step: usize,
     report: Option<&RelaxReport>,
@@ -77,7 +79,7 @@ fn shear_record(
     let p = s.stress.pressure;
     ShearRecord {
         step,
-        gamma: sys.cell().pure_shear_strain(),
+        gamma: config.shear.strain_of(Some(step), sys.cell()),
         aspect: sys.cell().aspect_ratio(),
         pressure: s.stress.pressure,
         shear_stress: s.stress.shear,
@@ -198,7 +200,7 @@ pub(crate) fn run_locked(
             format!("shear state {step} (γ = {gamma})")
         })?;
         let mut log = snap.shear_log.clone();
-        let record = shear_record(&sys, step, Some(&report), p0);
+        let record = shear_record(config, &sys, step, Some(&report), p0);
         log.push(record);
         let next = Snapshot::of(
             &sys,
@@ -418,7 +420,7 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
 fn shear_state_zero(config: &RunConfig, mut snap: Snapshot) -> Result<Snapshot> {
     snap.stage = Stage::Shear { step: 0 };
     let sys = snap.system()?;
-    let record = shear_record(&sys, 0, snap.relax.as_ref(), None);
+    let record = shear_record(config, &sys, 0, snap.relax.as_ref(), None);
     Ok(Snapshot::of(
         &sys,
         config,

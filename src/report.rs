@@ -379,12 +379,21 @@ fn saturation_values(sm: &Summary) -> Vec<ReportValue> {
             sm.at_over_an_saturated,
             "≈ 0.1 (an order of magnitude below)",
         ),
-        summary_value(
-            "largest principal-axis rotation for γ ≥ 0.005 [deg]",
-            "max_axis_rotation_deg",
-            sm.max_axis_rotation_deg,
-            "< 1.13",
-        ),
+        if sm.protocol.rotating_frame() {
+            summary_value(
+                "largest angle of the major principal stress from the strain's compression axis (−45°) for γ ≥ 0.005 [deg]",
+                "max_axis_rotation_deg",
+                sm.max_axis_rotation_deg,
+                "— (pure shear: < 1.13)",
+            )
+        } else {
+            summary_value(
+                "largest principal-axis rotation for γ ≥ 0.005 [deg]",
+                "max_axis_rotation_deg",
+                sm.max_axis_rotation_deg,
+                "< 1.13",
+            )
+        },
         summary_value(
             "largest |τ/p − (a + a_n + a_t)/2|",
             "max_stress_ratio_deviation",
@@ -496,15 +505,26 @@ pub fn report_markdown(a: &RunAnalysis, figures: &[FigureFiles], run_dir: &Path)
     let mut md = String::new();
     let _ = writeln!(md, "# softshear report: {}", run_dir.display());
     let _ = writeln!(md);
+    let simple = a.protocol.rotating_frame();
     let _ = writeln!(
         md,
-        "Quasi-static pure shear of {} frictional disks, {} stored states up to γ = {}, analysed as in Boberski, Shaebani & Wolf (arXiv:1409.7804). \
+        "Quasi-static {} of {} frictional disks, {} stored states up to γ = {}, analysed as in Boberski, Shaebani & Wolf (arXiv:1409.7804){} \
          Tables are in `analysis/` (one CSV per figure and `summary.json`), figures in `figures/` (SVG, and PNG for quick viewing). \
          The states singled out by the figures are γ = {} (start), {} (middle of the τ/p rise, nearest to the fitted γ₀), {} (saturation, nearest to max(3γ₀, 0.01)) and {} (largest). \
          The paper's named states are γ = 0, 0.005, 0.01 and 0.015; softshear takes them from its own τ/p fit instead.",
+        if simple {
+            "simple shear (Lees–Edwards cell, γ = k Δγ the accumulated tilt over L_y)"
+        } else {
+            "pure shear"
+        },
         sm.disks,
         sm.states,
         format_value(sm.selected_gamma[3]),
+        if simple {
+            ", in each state's principal stress frame; the paper's values are for pure shear."
+        } else {
+            "."
+        },
         format_value(sm.selected_gamma[0]),
         format_value(sm.selected_gamma[1]),
         format_value(sm.selected_gamma[2]),
@@ -629,8 +649,13 @@ fn write_conventions(md: &mut String, a: &RunAnalysis) {
     let _ = writeln!(
         md,
         "1. **Orientation origin and signs (Eqs. 1 and 5 conflict).** Eq. (1) puts the maxima of P(α) and f̄_n(α) at α = 0 with positive a, a_n, while Eq. (5) writes b(α) = b[1 − a_b cos 2α] with a_b > 0 peaked along the compression. \
-         softshear measures α′ from the compression axis (y) for all binning and fits, fits with free phases, and reports magnitudes with phases: b(α′) = b[1 + a_b cos 2(α′ − θ_b)], a_b ≥ 0. \
-         The anisotropies a, a_n, a_t of Fig. 1 are signed tensor anisotropies in the principal stress frame of each state (docs/physics.md §5.2)."
+         softshear measures α′ from {} for all binning and fits, fits with free phases, and reports magnitudes with phases: b(α′) = b[1 + a_b cos 2(α′ − θ_b)], a_b ≥ 0. \
+         The anisotropies a, a_n, a_t of Fig. 1 are signed tensor anisotropies in the principal stress frame of each state (docs/physics.md §5.2).",
+        if a.protocol.rotating_frame() {
+            "each state's major principal stress axis (simple shear turns the principal axes; the paper's pure shear keeps them on y)"
+        } else {
+            "the compression axis (y)"
+        }
     );
     let _ = writeln!(
         md,
@@ -655,8 +680,13 @@ fn write_conventions(md: &mut String, a: &RunAnalysis) {
     );
     let _ = writeln!(
         md,
-        "5. **Minor.** 'Volume' is the cell area (kept constant); γ = (1 − a²)/(2a) with a = L_y/L_x decreasing from 1 (y is the compressed axis); the relaxation criterion adds a torque test to the paper's force test. \
-         Histograms are on [0, π) folded orientations; multinomial σ assumes independent contacts and so underestimates the scatter of correlated force chains."
+        "5. **Minor.** 'Volume' is the cell area (kept constant); {}; the relaxation criterion adds a torque test to the paper's force test. \
+         Histograms are on [0, π) folded orientations; multinomial σ assumes independent contacts and so underestimates the scatter of correlated force chains.",
+        if a.protocol.rotating_frame() {
+            "γ = k Δγ is the accumulated simple shear (the tilt over L_y; the cell flips to its Lees–Edwards equivalent when the tilt leaves [−L_x/2, L_x/2]), where the paper's pure shear has γ = (1 − a²)/(2a)"
+        } else {
+            "γ = (1 − a²)/(2a) with a = L_y/L_x decreasing from 1 (y is the compressed axis)"
+        }
     );
     let _ = writeln!(md);
 }

@@ -14,6 +14,10 @@ use crate::store::write_atomic;
 pub struct Summary {
     /// Number of disks.
     pub disks: usize,
+    /// The shear protocol (left out of the JSON while pure shear, so that
+    /// pure-shear summaries are those of before simple shear existed).
+    #[serde(default, skip_serializing_if = "crate::ShearProtocol::is_pure_shear")]
+    pub protocol: crate::ShearProtocol,
     /// Number of analysed states.
     pub states: usize,
     /// Mean number of contacts per state.
@@ -29,7 +33,8 @@ pub struct Summary {
     /// a_b = m tanh(nγ), Fourier fits of the per-bin b.
     pub ab_bins_fit: Option<forcestat::tanh_fit::TanhFit>,
     /// Largest |principal-axis rotation| over jammed states with γ ≥ 0.005,
-    /// degrees.
+    /// degrees: the angle of the major principal stress from the strain's
+    /// compression axis ([`crate::StateAnalysis::axis_rotation_deg`]).
     pub max_axis_rotation_deg: f64,
     /// Largest |τ/p − (a + a_n + a_t)/2| over states with γ > 0.
     pub max_stress_ratio_deviation: f64,
@@ -277,6 +282,7 @@ pub fn summary(a: &RunAnalysis) -> Summary {
     };
     Summary {
         disks: a.disks,
+        protocol: a.protocol,
         states: st.len(),
         mean_contacts: mean(st.iter().map(|s| s.contacts as f64).collect()),
         selected: sel,

@@ -40,6 +40,7 @@ fn exported_contacts_analyse_to_the_runs_numbers() {
         &ContactDataOptions {
             area: Some(area),
             particles: Some(600),
+            ..Default::default()
         },
         &AnalysisOptions::default(),
     )

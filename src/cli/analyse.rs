@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use super::ProtocolKind;
 use crate::contact_data::{ContactDataOptions, analyse_contact_data};
 
 /// The options of `softshear analyse`.
@@ -21,6 +22,11 @@ pub struct AnalyseArgs {
     /// Number of particles, for the coordination number.
     #[arg(long)]
     pub particles: Option<usize>,
+    /// The shear that made the states: `pure-shear` measures orientations
+    /// from the y axis, `simple-shear` from each state's major principal
+    /// stress axis [default: pure-shear].
+    #[arg(long, value_enum, default_value_t = ProtocolKind::PureShear)]
+    pub protocol: ProtocolKind,
     /// Output directory for tables, figures and report [default: INPUT.analysis].
     #[arg(short, long)]
     pub out: Option<PathBuf>,
@@ -35,6 +41,7 @@ pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
     let data = ContactDataOptions {
         area: args.area,
         particles: args.particles,
+        protocol: args.protocol.into(),
     };
     let analysis = analyse_contact_data(&args.input, &data, &options)?;
     let out = args.out.clone().unwrap_or_else(|| {

@@ -25,7 +25,9 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 pub use analyse::AnalyseArgs;
 pub use export::ExportArgs;
 pub use progress::Bars;
-pub use run::{InertiaKind, LawKind, PredictorFlag, RelaxerKind, RollingFlag, RunArgs};
+pub use run::{
+    InertiaKind, LawKind, PredictorFlag, ProtocolKind, RelaxerKind, RollingFlag, RunArgs,
+};
 pub use sweep::{SlurmArgs, SweepCommand};
 
 /// Quasi-static DEM of sheared soft frictional disks, and the statistics of
@@ -42,7 +44,8 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run (or resume) the protocol: random packing, isotropic compression,
-    /// quasi-static pure shear, analysis, report.
+    /// quasi-static pure (or, with `--protocol simple-shear`, simple) shear,
+    /// analysis, report.
     Run(RunArgs),
     /// Sweeps and ensembles over seeds and configuration fields.
     #[command(subcommand)]

@@ -9,7 +9,7 @@ use clap::{ArgMatches, Args, ValueEnum};
 use super::progress::Bars;
 use crate::dem_relax::{DampedParams, FireInertia, FireParams};
 use crate::predictor::Predictor;
-use crate::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
+use crate::{OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, SpringLoading};
 
 /// Which relaxer brings every step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -18,6 +18,25 @@ pub enum RelaxerKind {
     Fire,
     /// Damped dynamics (for cross-checks; much slower).
     Damped,
+}
+
+/// The shear protocol of `--protocol` ([`ShearProtocol`]'s variants
+/// without parameters).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ProtocolKind {
+    /// Pure shear at constant area (a = L_y/L_x from 1 downward).
+    PureShear,
+    /// Simple shear at constant area (the cell tilts; Lees–Edwards flips).
+    SimpleShear,
+}
+
+impl From<ProtocolKind> for ShearProtocol {
+    fn from(kind: ProtocolKind) -> ShearProtocol {
+        match kind {
+            ProtocolKind::PureShear => ShearProtocol::PureShear,
+            ProtocolKind::SimpleShear => ShearProtocol::SimpleShear,
+        }
+    }
 }
 
 /// A named protocol ([`RunConfig`]'s constructors).
@@ -138,6 +157,12 @@ pub struct RunArgs {
     /// the flags.
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
+    /// How the cell is sheared at constant area: `pure-shear` (the aspect
+    /// ratio decreases from 1) or `simple-shear` (the cell tilts, γ = k Δγ
+    /// the accumulated tilt over L_y, with Lees–Edwards flips) [default:
+    /// pure-shear].
+    #[arg(long, value_enum)]
+    pub protocol: Option<ProtocolKind>,
     /// Seed of the random packing.
     #[arg(long, default_value_t = RunConfig::default().packing.seed)]
     pub seed: u64,
@@ -201,11 +226,12 @@ pub struct RunArgs {
     /// Worker threads (0 = all cores). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Output directory (default `out/pure_shear_N{n}_s{seed}`).
+    /// Output directory (default `out/pure_shear_N{n}_s{seed}`, or
+    /// `out/simple_shear_N{n}_s{seed}`).
     #[arg(
         short,
         long,
-        help = "Output directory [default: out/pure_shear_N<n>_s<seed>]"
+        help = "Output directory [default: out/pure_shear_N<n>_s<seed>, out/simple_shear_… for simple shear]"
     )]
     pub out: Option<PathBuf>,
     /// Skip the simulation: analyse the states already in the output
@@ -241,6 +267,9 @@ impl RunArgs {
         }
         if let Some(n) = self.n {
             c.packing.n = n;
+        }
+        if let Some(kind) = self.protocol {
+            c.shear.protocol = kind.into();
         }
         if given(m, "seed") {
             c.packing.seed = self.seed;
@@ -340,8 +369,10 @@ impl RunArgs {
     pub fn out_dir(&self, config: &RunConfig) -> PathBuf {
         self.out.clone().unwrap_or_else(|| {
             PathBuf::from(format!(
-                "out/pure_shear_N{}_s{}",
-                config.packing.n, config.packing.seed
+                "out/{}_N{}_s{}",
+                config.shear.protocol.name().replace('-', "_"),
+                config.packing.n,
+                config.packing.seed
             ))
         })
     }
@@ -361,7 +392,8 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
         .num_threads(args.threads)
         .build()?;
     say!(
-        "softshear pure shear: {} disks, seed {}, output {}",
+        "softshear {}: {} disks, seed {}, output {}",
+        config.shear.protocol.name().replace('-', " "),
         config.packing.n,
         config.packing.seed,
         out.display()

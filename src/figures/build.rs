@@ -30,6 +30,17 @@ pub(crate) const PAPER_STRESS_RATIO: (f64, f64) = (0.167, 0.005);
 /// The paper's a_b fit, m tanh(nγ).
 pub(crate) const PAPER_AB: (f64, f64) = (0.51, 124.5);
 
+/// The direction α′ = 0, in words: the fixed compression axis under pure
+/// shear, each state's major principal stress axis under simple shear
+/// ([`crate::ShearProtocol::rotating_frame`]).
+fn origin_name(a: &RunAnalysis) -> &'static str {
+    if a.protocol.rotating_frame() {
+        "major principal stress axis"
+    } else {
+        "compression axis"
+    }
+}
+
 pub(crate) fn panel(area: [f64; 4], title: impl Into<String>, x: Axis, y: Axis) -> Panel {
     Panel {
         area,
@@ -228,7 +239,10 @@ pub fn fig1_stress(a: &RunAnalysis) -> Figure {
     Figure {
         name: "fig1_stress".into(),
         title: "Fig. 1 — anisotropies, stress ratio and pressure versus shear strain".into(),
-        caption: "a, a_n, a_t (signed, principal stress frame), τ/p with its tanh fit (dashed) and the paper's fit (dotted), p; polar plots of the mean normal force per orientation f̄_n(α′) at γ = 0, the middle of the rise and saturation (compression axis vertical, dashed circle f̄_n = 1).".into(),
+        caption: format!(
+            "a, a_n, a_t (signed, principal stress frame), τ/p with its tanh fit (dashed) and the paper's fit (dotted), p; polar plots of the mean normal force per orientation f̄_n(α′) at γ = 0, the middle of the rise and saturation ({} vertical, dashed circle f̄_n = 1).",
+            origin_name(a)
+        ),
         size: (1300, 860),
         panels,
     }
@@ -408,7 +422,15 @@ pub fn fig3_conditional(a: &RunAnalysis) -> Figure {
             "Fig. 3 — P(f_n | α′) along three directions at the middle of the rise ({})",
             gamma_label(s.gamma)
         ),
-        caption: "Conditional distributions of the normal force in the bins along the compression axis, the diagonal and the extension axis (symbols, multinomial ±σ) with the per-bin maximum-likelihood fits of Eq. (3) (lines).".into(),
+        caption: format!(
+            "Conditional distributions of the normal force in the bins along the {}, the diagonal and the {} (symbols, multinomial ±σ) with the per-bin maximum-likelihood fits of Eq. (3) (lines).",
+            origin_name(a),
+            if a.protocol.rotating_frame() {
+                "minor principal stress axis"
+            } else {
+                "extension axis"
+            }
+        ),
         size: (1400, 640),
         panels,
     }
@@ -482,7 +504,7 @@ pub fn fig4_params_vs_alpha(a: &RunAnalysis) -> Figure {
         let mut p = panel(
             [col, row, col + 0.5, row + 0.5],
             title,
-            Axis::linear("α′ [deg] (0 = compression axis)").range(0.0, 180.0),
+            Axis::linear(format!("α′ [deg] (0 = {})", origin_name(a))).range(0.0, 180.0),
             y,
         );
         p.legend = if n == 1 {
@@ -793,6 +815,7 @@ pub fn force_network(snap: &Snapshot) -> Result<Figure> {
         })
         .collect();
     let radii = particles.radii();
+    let simple = snap.config.shear.protocol.rotating_frame();
     let (lx, ly) = (cell.lx(), cell.ly());
     let xmax = lx + cell.tilt().max(0.0);
     let xmin = cell.tilt().min(0.0);
@@ -853,7 +876,12 @@ pub fn force_network(snap: &Snapshot) -> Result<Figure> {
         ),
         kind: PanelKind::Network,
         x: Axis::linear("x [r̄]").range(rect[0], rect[1]),
-        y: Axis::linear("y [r̄] (compression axis)").range(rect[2], rect[3]),
+        y: Axis::linear(if simple {
+            "y [r̄]"
+        } else {
+            "y [r̄] (compression axis)"
+        })
+        .range(rect[2], rect[3]),
         series: vec![
             Series::new("disks", Style::Disks, [150, 150, 150], shown).with_sizes(shown_r),
             Series::new("contacts", Style::Bonds, [170, 20, 20], bonds).with_sizes(widths),
@@ -867,8 +895,13 @@ pub fn force_network(snap: &Snapshot) -> Result<Figure> {
         name: "force_network".into(),
         title: format!("Force network at {}", gamma_label(snap.gamma)),
         caption: format!(
-            "Disks (grey) and contacts (red bars from each centre towards the contact, width ∝ f_n) of the state at {}, {region}; compression along y.",
-            gamma_label(snap.gamma)
+            "Disks (grey) and contacts (red bars from each centre towards the contact, width ∝ f_n) of the state at {}, {region}; {}.",
+            gamma_label(snap.gamma),
+            if simple {
+                "simple shear along x (the cell's tilt is γ L_y modulo its Lees–Edwards flips)"
+            } else {
+                "compression along y"
+            }
         ),
         size: (width, height.min(2400)),
         panels: vec![p],

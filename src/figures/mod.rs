@@ -11,8 +11,9 @@
 //! shows without parsing images.
 //!
 //! Orientations are those of the analysis: α′ measured from the compression
-//! axis (y), so α′ = 0 is the compression direction and α′ = 90° the
-//! extension direction.
+//! axis (y) under pure shear, from each state's major principal stress axis
+//! under simple shear, so α′ = 0 is the compression direction and α′ = 90°
+//! the extension direction.
 //!
 //! PNG text is rendered with DejaVu Sans, embedded from `assets/fonts/`
 //! (Bitstream Vera licence, see `assets/fonts/LICENSE-DejaVu.txt`), so no

@@ -261,8 +261,12 @@ impl RunDir {
             extended.shear.gamma_max = config.shear.gamma_max;
             let extends = extended == *config && config.shear.gamma_max > old.shear.gamma_max;
             if old != *config && !extends {
-                let a = serde_json::to_value(old).expect("config serialises");
-                let b = serde_json::to_value(config).expect("config serialises");
+                // With the keys left out at their defaults spelled out, so
+                // that a difference there names both values.
+                let mut a = serde_json::to_value(old).expect("config serialises");
+                let mut b = serde_json::to_value(config).expect("config serialises");
+                crate::config::spell_out_unset(&mut a);
+                crate::config::spell_out_unset(&mut b);
                 return Err(Error::ConfigMismatch {
                     dir: self.root.clone(),
                     what: first_difference(&a, &b, ""),

@@ -41,7 +41,11 @@
 //! starts with) and the extension (an enum: its variant index, then its
 //! value): the law, the rolling resistance, and the history's rolling
 //! springs (a sequence, one per history entry). Runs with the linear law
-//! and no rolling resistance write the bytes of before.
+//! and no rolling resistance write the bytes of before. The shear protocol
+//! ([`ShearParams::protocol`](crate::ShearParams::protocol)) is such an
+//! extension too: a run of another protocol than pure shear appends it
+//! (variant index 3, then the [`crate::ShearProtocol`]: its variant index,
+//! 1 for simple shear), and pure-shear runs write the bytes of before.
 //!
 //! ## Checks on reading
 //!
@@ -66,7 +70,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{CompressionState, ShearRecord};
 use crate::predictor::Predictor;
-use crate::{Error, Result, RunConfig};
+use crate::{Error, Result, RunConfig, ShearProtocol};
 
 /// Version of the snapshot format; bumped on incompatible changes
 /// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`];
@@ -217,13 +221,16 @@ impl SnapshotHeader {
 pub struct Snapshot {
     /// [`FORMAT_VERSION`] at writing.
     pub format_version: u32,
-    /// The run's configuration (stored without its predictor, which
-    /// follows the snapshot; see the module docs).
+    /// The run's configuration (stored without its predictor and
+    /// extensions, which follow the snapshot; see the module docs).
     #[serde(with = "stored_config")]
     pub config: RunConfig,
     /// Where in the protocol.
     pub stage: Stage,
-    /// Pure-shear strain γ of the cell.
+    /// The state's strain γ: the cell's pure-shear strain (1 − a²)/(2a)
+    /// for pure shear (and every compression state), k Δγ for state k of
+    /// simple shear (the accumulated tilt over L_y; the cell's own tilt
+    /// over L_y is γ modulo its Lees–Edwards flips).
     pub gamma: f64,
     /// The cell.
     pub cell: Cell,
@@ -253,7 +260,7 @@ impl Snapshot {
             format_version: FORMAT_VERSION,
             config: *config,
             stage,
-            gamma: sys.cell().pure_shear_strain(),
+            gamma: config.shear.strain_of(shear_state(stage), sys.cell()),
             cell: sys.cell().clone(),
             particles: sys.particles().clone(),
             history: sys.history(),
@@ -403,12 +410,16 @@ impl Snapshot {
         }
         ContactHistory::validate(&self.history, &self.particles)
             .map_err(|e| format!("its contact history is invalid: {e}"))?;
-        if self.gamma.to_bits() != self.cell.pure_shear_strain().to_bits() {
+        let shear = &self.config.shear;
+        let strain = shear.strain_of(shear_state(self.stage), &self.cell);
+        if self.gamma.to_bits() != strain.to_bits() {
             return Err(format!(
-                "γ = {} is not its cell's strain {}",
+                "γ = {} is not its state's strain {strain}",
                 self.gamma,
-                self.cell.pure_shear_strain()
             ));
+        }
+        if shear.protocol == ShearProtocol::SimpleShear {
+            check_simple_shear_cell(&self.cell, self.gamma)?;
         }
         let c = &self.compression;
         if c.log.len() != c.steps {
@@ -456,6 +467,30 @@ impl Snapshot {
     }
 }
 
+/// The shear state number of a stage (`None` while compressing).
+fn shear_state(stage: Stage) -> Option<usize> {
+    match stage {
+        Stage::Shear { step } => Some(step),
+        Stage::Compression { .. } => None,
+    }
+}
+
+/// Whether `cell` is the cell of a simple-shear state at strain `gamma`:
+/// its tilt is γ L_y modulo L_x (the Lees–Edwards flips), to the rounding
+/// the steps accumulate, and within [−L_x/2, L_x/2].
+fn check_simple_shear_cell(cell: &Cell, gamma: f64) -> std::result::Result<(), String> {
+    let (lx, ly, tilt) = (cell.lx(), cell.ly(), cell.tilt());
+    let turns = (gamma * ly - tilt) / lx;
+    let off = (turns - turns.round()).abs();
+    if !(off <= 1e-9 * (1.0 + gamma) && tilt.abs() <= 0.5 * lx * (1.0 + 1e-12)) {
+        return Err(format!(
+            "its cell's tilt {tilt} is not γ L_y = {} modulo L_x = {lx} within [−L_x/2, L_x/2]",
+            gamma * ly
+        ));
+    }
+    Ok(())
+}
+
 /// Marks an [`Extension`] after the snapshot: eight bytes that read as an
 /// f64 NaN, which a predictor (whose first field, its scale, is finite)
 /// never starts with.
@@ -476,6 +511,9 @@ enum Extension {
     /// The rolling springs ξ_r of the history, entry by entry (only with
     /// rolling resistance).
     RollingSprings(Vec<f64>),
+    /// A shear protocol other than pure shear
+    /// ([`ShearParams::protocol`](crate::ShearParams::protocol)).
+    ShearProtocol(ShearProtocol),
 }
 
 impl Extension {
@@ -491,6 +529,10 @@ impl Extension {
             out.push(Extension::RollingSprings(
                 snap.history.iter().map(|h| h.xi_roll).collect(),
             ));
+        }
+        let protocol = snap.config.shear.protocol;
+        if !protocol.is_pure_shear() {
+            out.push(Extension::ShearProtocol(protocol));
         }
         out
     }
@@ -512,13 +554,18 @@ impl Extension {
                     h.xi_roll = xi_roll;
                 }
             }
+            Extension::ShearProtocol(ShearProtocol::PureShear) => {
+                return Err("an extension names pure shear, which is never stored".into());
+            }
+            Extension::ShearProtocol(protocol) => snap.config.shear.protocol = protocol,
         }
         Ok(())
     }
 }
 
 /// The configuration as the snapshot stores it: [`RunConfig`] without
-/// [`ShearParams::predictor`](crate::ShearParams::predictor), field for
+/// [`ShearParams::predictor`](crate::ShearParams::predictor), the
+/// extensions' fields (contact law, rolling resistance, shear protocol), field for
 /// field in the order of [`RunConfig`] (so the bytes are those of the
 /// configurations before the predictor). The destructurings name every
 /// field, so a new field of [`RunConfig`] or [`ShearParams`] does not
@@ -603,6 +650,7 @@ mod stored_config {
             compression,
             shear:
                 ShearParams {
+                    protocol: _,
                     gamma_max,
                     dgamma,
                     spring_loading,
@@ -648,6 +696,7 @@ mod stored_config {
             relaxer,
             compression,
             shear: ShearParams {
+                protocol: crate::ShearProtocol::PureShear,
                 gamma_max,
                 dgamma,
                 spring_loading,

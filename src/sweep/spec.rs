@@ -27,7 +27,8 @@ pub enum Combine {
 pub struct SweepAxis {
     /// Dotted path of a [`RunConfig`] field, as in its JSON:
     /// `contact.mu`, `contact.kt_ratio`, `compression.target_overlap`,
-    /// `shear.dgamma`, `relaxer.Fire.tolerance`, `packing.n`, ….
+    /// `shear.dgamma`, `shear.protocol` (`"pure-shear"`, `"simple-shear"`),
+    /// `relaxer.Fire.tolerance`, `packing.n`, ….
     pub field: String,
     /// The values it takes (of the field's type).
     pub values: Vec<Value>,
