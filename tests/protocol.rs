@@ -1,12 +1,19 @@
-//! The compression / pure-shear protocol end to end, on small packings.
+//! The compression / shear protocol end to end, on small packings, for
+//! every shear protocol (pure and simple shear): each test runs them all.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 
+use common::brute_force_residual;
 use softshear::dem_box::strain_from_aspect;
-use softshear::dem_core::{ContactGeometry, ContactParams, Dashpots, System, contact_force};
+use softshear::dem_core::{ContactParams, Dashpots, System};
 use softshear::dem_relax::{DampedDynamics, DampedParams, Fire, FireParams};
 use softshear::store::{RunDir, ShearRecord};
-use softshear::{Control, Observer, RunConfig, Silent, run};
+use softshear::{Control, Observer, RunConfig, ShearProtocol, Silent, run};
+
+/// Every shear protocol.
+const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-test-{}-{name}", std::process::id()));
@@ -14,10 +21,11 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn small_config(n: usize, seed: u64) -> RunConfig {
+fn small_config(n: usize, seed: u64, protocol: ShearProtocol) -> RunConfig {
     let mut c = RunConfig::default();
     c.packing.n = n;
     c.packing.seed = seed;
+    c.shear.protocol = protocol;
     c.shear.gamma_max = 0.02;
     c.shear.dgamma = 1e-3;
     c
@@ -54,10 +62,24 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn full_run_obeys_the_protocol() {
+    for protocol in PROTOCOLS {
+        full_run(protocol);
+    }
+}
+
+fn full_run(protocol: ShearProtocol) {
     // 1 000 disks: smaller packings can lose their stress anisotropy in a
     // single avalanche within the 21 states, whatever the relaxer.
-    let config = small_config(1000, 7);
-    let dir = tmp("full");
+    let mut config = small_config(1000, 7, protocol);
+    let simple = protocol == ShearProtocol::SimpleShear;
+    if simple {
+        // Simple shear by γ deforms the cell as much as pure shear by γ/2
+        // (principal strains ±γ/2 against ±γ): the same range of
+        // deformation takes twice the strain.
+        config.shear.gamma_max *= 2.0;
+        config.shear.dgamma *= 2.0;
+    }
+    let dir = tmp(&format!("full-{}", protocol.name()));
     let n = run_in(&config, &dir, &mut Silent);
     assert_eq!(n, config.shear.steps() + 1);
     let store = RunDir::new(&dir);
@@ -81,24 +103,54 @@ fn full_run_obeys_the_protocol() {
     let mut axes = Vec::new();
     for k in 0..n {
         let s = store.load_state(k).unwrap();
-        // Constant area, and γ = kΔγ matches the aspect ratio.
+        // Constant area, and γ = kΔγ matches the aspect ratio (pure shear)
+        // or the tilt (simple shear: L_x and L_y stay those of state 0, and
+        // no flip before γ = 1/2).
         assert!(((s.cell.area() - a0) / a0).abs() < 1e-12, "state {k}");
         let gamma = k as f64 * config.shear.dgamma;
-        assert!(
-            (strain_from_aspect(s.cell.aspect_ratio()) - gamma).abs() < 1e-12,
-            "state {k}"
-        );
+        if simple {
+            assert_eq!((s.cell.lx(), s.cell.ly()), (s0.cell.lx(), s0.cell.ly()));
+            assert!(
+                (s.cell.tilt() / s.cell.ly() - gamma).abs() < 1e-12,
+                "state {k}"
+            );
+            assert_eq!(s.gamma, gamma);
+        } else {
+            assert!(
+                (strain_from_aspect(s.cell.aspect_ratio()) - gamma).abs() < 1e-12,
+                "state {k}"
+            );
+            assert_eq!(s.cell.tilt(), 0.0);
+        }
         assert!((s.gamma - gamma).abs() < 1e-12);
         let st = s.system().unwrap().stress();
         ratios.push(st.ratio());
         axes.push(st.major_axis.to_degrees());
     }
-    // τ/p grows from ≈ 0 with γ.
+    // τ/p grows from ≈ 0 with γ: the median of the late half of the
+    // states is well above τ/p(0), and under pure shear so is the mean of
+    // the last five. (Simple shear admits slip along x through the whole
+    // periodic cell: at 1 000 disks single avalanches take τ/p back near
+    // τ/p(0), as at γ = 0.036 here.)
     assert!(ratios[0] < 0.05, "τ/p(0) = {}", ratios[0]);
-    let late: f64 = ratios[n - 5..].iter().sum::<f64>() / 5.0;
-    assert!(late > ratios[0] + 0.05, "τ/p: {ratios:?}");
-    // The major principal stress lies along the shortened axis (y, 90°), not
-    // along x (0°): closer to y in every late state. A finite packing's own
+    let mut late_half = ratios[n / 2..].to_vec();
+    late_half.sort_by(f64::total_cmp);
+    let median = late_half[late_half.len() / 2];
+    assert!(
+        median > ratios[0] + 0.04,
+        "{}: τ/p: {ratios:?}",
+        protocol.name()
+    );
+    if !simple {
+        let late: f64 = ratios[n - 5..].iter().sum::<f64>() / 5.0;
+        assert!(late > ratios[0] + 0.05, "τ/p: {ratios:?}");
+    }
+    // The major principal stress lies along the axis the strain rate
+    // shortens (pure shear: y, 90°; simple shear: (1, −1), −45°), not along
+    // the one it stretches: closer to it in every late state. Under simple
+    // shear the offset includes the rotation of the stress axis from −45°
+    // towards the shear direction (non-coaxiality, ≈ 10° at 1 000 disks for
+    // γ ≤ 0.04 over seeds 1, 2, 3, 7). A finite packing's own
     // initial fabric tilts it by a persistent offset of order 200°/√N
     // (≈ 6° at 1 000 disks, ≈ 1.4° at the paper's 20 000, which reports
     // < 1.13°). At 1 000 disks the mean offset of the late states of one
@@ -106,7 +158,14 @@ fn full_run_obeys_the_protocol() {
     // differs by rounding (mean 6.9°), so one packing is held to three times
     // the scale.
     let late_axes = &axes[n / 2..];
-    let offsets: Vec<f64> = late_axes.iter().map(|t| (t.abs() - 90.0).abs()).collect();
+    let axis = protocol.compression_axis_deg();
+    // The angle between two axes, in [0°, 90°].
+    let between = |t: f64| {
+        (t - axis)
+            .rem_euclid(180.0)
+            .min((axis - t).rem_euclid(180.0))
+    };
+    let offsets: Vec<f64> = late_axes.iter().map(|&t| between(t)).collect();
     assert!(
         offsets.iter().all(|&d| d < 45.0),
         "major axes {late_axes:?}"
@@ -148,11 +207,17 @@ impl Observer for StopAfter {
 
 #[test]
 fn interrupt_and_resume_equals_an_uninterrupted_run() {
-    let mut config = small_config(250, 11);
+    for protocol in PROTOCOLS {
+        interrupt_and_resume(protocol);
+    }
+}
+
+fn interrupt_and_resume(protocol: ShearProtocol) {
+    let mut config = small_config(250, 11, protocol);
     config.shear.gamma_max = 0.006;
-    let whole = tmp("whole");
+    let whole = tmp(&format!("whole-{}", protocol.name()));
     run_in(&config, &whole, &mut Silent);
-    let parts = tmp("parts");
+    let parts = tmp(&format!("parts-{}", protocol.name()));
     // Stop during compression, twice, then during shear, then finish.
     let stopped = run_in(
         &config,
@@ -199,7 +264,7 @@ fn interrupt_and_resume_equals_an_uninterrupted_run() {
         b.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
     for (x, y) in a.iter().zip(&b) {
-        assert!(x.1 == y.1, "{} differs", x.0);
+        assert!(x.1 == y.1, "{}: {} differs", protocol.name(), x.0);
     }
     std::fs::remove_dir_all(&whole).unwrap();
     std::fs::remove_dir_all(&parts).unwrap();
@@ -207,8 +272,14 @@ fn interrupt_and_resume_equals_an_uninterrupted_run() {
 
 #[test]
 fn resuming_with_another_configuration_is_refused() {
-    let config = small_config(60, 1);
-    let dir = tmp("mismatch");
+    for protocol in PROTOCOLS {
+        resuming_with_another_configuration(protocol);
+    }
+}
+
+fn resuming_with_another_configuration(protocol: ShearProtocol) {
+    let config = small_config(60, 1, protocol);
+    let dir = tmp(&format!("mismatch-{}", protocol.name()));
     run_in(
         &config,
         &dir,
@@ -224,52 +295,34 @@ fn resuming_with_another_configuration_is_refused() {
     let err = run(&other, &dir, &mut Silent).unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains("contact.mu") || msg.contains("mu"), "{msg}");
+    // Nor may the states of one protocol be continued by another; the
+    // message names both values (the default spelled out).
+    let other = PROTOCOLS.into_iter().find(|&p| p != protocol).unwrap();
+    let mut other_protocol = config;
+    other_protocol.shear.protocol = other;
+    let msg = run(&other_protocol, &dir, &mut Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("shear.protocol")
+            && msg.contains(protocol.name())
+            && msg.contains(other.name()),
+        "{msg}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-/// Independent residual: brute-force O(N²) pair search with the exact
-/// minimum image, the stored springs, and the contact law at rest.
-fn brute_force_residual(sys: &System) -> (f64, f64) {
-    let p = sys.particles();
-    let n = p.len();
-    let hist: std::collections::HashMap<(u32, u32), f64> =
-        sys.history().iter().map(|h| ((h.i, h.j), h.xi)).collect();
-    let law = sys.params().without_damping();
-    let mut f = vec![softshear::dem_core::Vector::ZERO; n];
-    let mut t = vec![0.0; n];
-    let (mut sum_fn, mut nc) = (0.0, 0);
-    for i in 0..n {
-        for j in i + 1..n {
-            let (r, _) = sys
-                .cell()
-                .minimum_image(p.positions()[i] - p.positions()[j]);
-            if let Some(g) = ContactGeometry::new(r, p.radii()[i], p.radii()[j]) {
-                let mut xi = *hist.get(&(i as u32, j as u32)).unwrap_or(&0.0);
-                let c = contact_force(&law, &g, 0.0, 0.0, 1.0, &mut xi);
-                let v = c.vector(&g);
-                f[i] += v;
-                f[j] -= v;
-                t[i] -= g.lever_i * c.ft;
-                t[j] -= g.lever_j * c.ft;
-                sum_fn += c.fn_;
-                nc += 1;
-            }
-        }
-    }
-    let mean = sum_fn / nc as f64;
-    let rf = f.iter().map(|v| v.length()).fold(0.0, f64::max) / mean;
-    let rt = (0..n)
-        .map(|i| t[i].abs() / p.radii()[i])
-        .fold(0.0, f64::max)
-        / mean;
-    (rf, rt)
 }
 
 #[test]
 fn fire_reaches_the_criterion_confirmed_independently() {
-    let mut config = small_config(300, 3);
+    for protocol in PROTOCOLS {
+        fire_reaches_the_criterion(protocol);
+    }
+}
+
+fn fire_reaches_the_criterion(protocol: ShearProtocol) {
+    let mut config = small_config(300, 3, protocol);
     config.shear.gamma_max = 0.002;
-    let dir = tmp("fire");
+    let dir = tmp(&format!("fire-{}", protocol.name()));
     run_in(&config, &dir, &mut Silent);
     let store = RunDir::new(&dir);
     for k in store.stored_states().unwrap() {
@@ -330,4 +383,100 @@ fn fire_and_damped_dynamics_agree_on_a_frictionless_packing() {
         "FIRE p = {pa}, damped p = {pb}"
     );
     let _ = Dashpots::Off;
+}
+
+/// A frictionless packing sheared in small steps, every state relaxed: the
+/// stress tensor σ = (1/A) Σ_c F ⊗ l, summed here from the contacts, is the
+/// system's and symmetric to rounding (no tangential force turns a
+/// contact's force off its branch vector), and τ/p → 0 as γ → 0: it starts
+/// at the packing's finite-size anisotropy (≲ 1/√N) and the deviatoric
+/// stress gained since γ = 0, Δs(γ) = s(γ) − s(0), is O(γ) (|Δs|/p below
+/// 20 γ; measured 4–11 γ over seeds 3–5), its major axis at the first step
+/// the axis the step compresses: y for pure shear, −45° for simple shear
+/// (45° apart, so the check tells the protocols apart; measured within
+/// 16° of it over seeds 3–5).
+#[test]
+fn a_frictionless_packing_has_a_symmetric_stress_and_tau_over_p_vanishing_with_gamma() {
+    for protocol in PROTOCOLS {
+        frictionless(protocol);
+    }
+}
+
+fn frictionless(protocol: ShearProtocol) {
+    let mut config = small_config(300, 4, protocol);
+    config.contact.mu = 0.0;
+    config.shear.dgamma = 1e-4;
+    config.shear.gamma_max = 5e-4;
+    let dir = tmp(&format!("frictionless-{}", protocol.name()));
+    assert_eq!(run_in(&config, &dir, &mut Silent), 6);
+    let store = RunDir::new(&dir);
+    let name = protocol.name();
+    // [σ_xx, σ_xy, σ_yx, σ_yy] and p of every state, by hand.
+    let stresses: Vec<([f64; 4], f64)> = (0..6)
+        .map(|k| {
+            let s = store.load_state(k).unwrap();
+            let sys = s.system().unwrap();
+            let mut t = [0.0; 4];
+            for c in sys.contacts() {
+                assert!(c.ft == 0.0 && c.xi == 0.0, "{name} state {k}: {c:?}");
+                let n = c.branch.normalize();
+                let f = c.fn_ * n;
+                t[0] += f.x * c.branch.x;
+                t[1] += f.x * c.branch.y;
+                t[2] += f.y * c.branch.x;
+                t[3] += f.y * c.branch.y;
+            }
+            let area = s.cell.area();
+            let t = t.map(|v| v / area);
+            let p = 0.5 * (t[0] + t[3]);
+            let lib = sys.stress();
+            let lib_t = [
+                lib.tensor[0][0],
+                lib.tensor[0][1],
+                lib.tensor[1][0],
+                lib.tensor[1][1],
+            ];
+            for (a, b) in t.iter().zip(&lib_t) {
+                assert!(
+                    (a - b).abs() < 1e-12 * p,
+                    "{name} state {k}: {t:?} vs {lib_t:?}"
+                );
+            }
+            assert!(
+                (t[1] - t[2]).abs() < 1e-12 * p,
+                "{name} state {k}: σ_xy = {}, σ_yx = {}",
+                t[1],
+                t[2]
+            );
+            assert!(lib.antisymmetric.abs() < 1e-12 * p);
+            (t, p)
+        })
+        .collect();
+    let deviator = |t: &[f64; 4]| [0.5 * (t[0] - t[3]), 0.5 * (t[1] + t[2])];
+    let (t0, p0) = &stresses[0];
+    let ratio0 = deviator(t0)[0].hypot(deviator(t0)[1]) / p0;
+    let bound = 2.0 / (config.packing.n as f64).sqrt();
+    assert!(ratio0 < bound, "{name}: τ/p(0) = {ratio0}, above {bound}");
+    for (k, (t, p)) in stresses.iter().enumerate().skip(1) {
+        let gamma = k as f64 * config.shear.dgamma;
+        let (s, s0) = (deviator(t), deviator(t0));
+        let d = [s[0] - s0[0], s[1] - s0[1]];
+        let gained = d[0].hypot(d[1]) / p;
+        assert!(
+            gained > 0.0 && gained < 20.0 * gamma,
+            "{name} state {k}: |Δs|/p = {gained:e} at γ = {gamma}"
+        );
+        if k == 1 {
+            let theta = 0.5 * d[1].atan2(d[0]).to_degrees();
+            let axis = protocol.compression_axis_deg();
+            let off = (theta - axis)
+                .rem_euclid(180.0)
+                .min((axis - theta).rem_euclid(180.0));
+            assert!(
+                off < 30.0,
+                "{name}: Δs has its major axis at {theta}°, {off}° from {axis}°"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
