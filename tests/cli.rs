@@ -161,6 +161,8 @@ fn help_lists_every_option_with_its_default() {
         "--paper",
         "--preset",
         "paper-match",
+        "--protocol",
+        "simple-shear",
         "--mu-compression",
         "relaxation-only",
         "continue",
@@ -325,6 +327,59 @@ fn the_predictor_flags_reach_the_configuration() {
     assert!(e.contains("neither `off` nor a scale"), "{e}");
     let e = failed(run(&["--predictor", "3"], &d.join("big")));
     assert!(e.contains("predictor.scale"), "{e}");
+}
+
+/// `--protocol simple-shear` reaches the configuration (and, by default,
+/// names the output directory), `--protocol pure-shear` over a file that
+/// says simple shear restores the default, which `config.json` then leaves
+/// out; an unknown protocol lists the known ones. `softshear analyse`
+/// takes the flag too.
+#[test]
+fn the_protocol_flag_reaches_the_configuration_and_the_output_directory() {
+    let d = tmp("protocol");
+    let run = |extra: &[&str]| {
+        exe()
+            .current_dir(&d)
+            .args(["run", "-n", "150", "--gamma-max", "0", "--seed", "2"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let said = ok(run(&["--protocol", "simple-shear"]));
+    assert!(said.contains("softshear simple shear"), "{said}");
+    let out = d.join("out/simple_shear_N150_s2");
+    let c = RunConfig::from_file(out.join("config.json")).unwrap();
+    let mut expect = RunConfig::default();
+    expect.packing.n = 150;
+    expect.packing.seed = 2;
+    expect.shear.gamma_max = 0.0;
+    expect.shear.protocol = softshear::ShearProtocol::SimpleShear;
+    assert_eq!(c, expect);
+    let text = std::fs::read_to_string(out.join("config.json")).unwrap();
+    assert!(text.contains(r#""protocol": "simple-shear""#), "{text}");
+    let file = out.join("config.json");
+    ok(run(&[
+        "--config",
+        file.to_str().unwrap(),
+        "--protocol",
+        "pure-shear",
+    ]));
+    let pure = d.join("out/pure_shear_N150_s2");
+    let c = RunConfig::from_file(pure.join("config.json")).unwrap();
+    expect.shear.protocol = softshear::ShearProtocol::PureShear;
+    assert_eq!(c, expect);
+    let text = std::fs::read_to_string(pure.join("config.json")).unwrap();
+    assert!(!text.contains("protocol"), "{text}");
+    let e = failed(run(&["--protocol", "biaxial"]));
+    assert!(
+        e.contains("pure-shear") && e.contains("simple-shear"),
+        "{e}"
+    );
+    let help = ok(exe().args(["analyse", "--help"]).output().unwrap());
+    assert!(
+        help.contains("--protocol") && help.contains("simple-shear"),
+        "{help}"
+    );
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! A run directory is a checked unit: a cut, edited or deleted log is
 //! rebuilt from the states, a corrupt, foreign or missing state is moved
 //! aside and recomputed bit for bit, a second process is locked out, and
-//! the states of another configuration are refused.
+//! the states of another configuration are refused: for every shear
+//! protocol (each test runs them all on its own reference run).
 
 mod common;
 
@@ -11,12 +12,16 @@ use std::path::{Path, PathBuf};
 use softshear::store::audit::IntegrityEvent;
 use softshear::store::{LockState, SnapshotHeader};
 use softshear::store::{RunDir, Snapshot};
-use softshear::{Error, Observer, RunConfig, Silent, run};
+use softshear::{Error, Observer, RunConfig, ShearProtocol, Silent, run};
 
-fn small() -> RunConfig {
+/// Every shear protocol.
+const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
+
+fn small(protocol: ShearProtocol) -> RunConfig {
     let mut c = RunConfig::default();
     c.packing.n = 300;
     c.packing.seed = 3;
+    c.shear.protocol = protocol;
     c.shear.gamma_max = 0.002;
     c
 }
@@ -44,21 +49,24 @@ impl Observer for Events {
     }
 }
 
-/// The reference: one uninterrupted run of [`small`], computed once.
-fn reference() -> &'static BTreeMap<PathBuf, Vec<u8>> {
-    static REF: std::sync::OnceLock<BTreeMap<PathBuf, Vec<u8>>> = std::sync::OnceLock::new();
-    REF.get_or_init(|| {
-        let dir = fresh("reference");
-        assert_eq!(run(&small(), &dir, &mut Silent).unwrap(), 5);
+/// The reference: one uninterrupted run of [`small`] per protocol, computed
+/// once.
+fn reference(protocol: ShearProtocol) -> &'static BTreeMap<PathBuf, Vec<u8>> {
+    type Files = std::sync::OnceLock<BTreeMap<PathBuf, Vec<u8>>>;
+    static REF: [Files; 2] = [Files::new(), Files::new()];
+    let at = PROTOCOLS.iter().position(|&p| p == protocol).unwrap();
+    REF[at].get_or_init(|| {
+        let dir = fresh(&format!("reference-{}", protocol.name()));
+        assert_eq!(run(&small(protocol), &dir, &mut Silent).unwrap(), 5);
         let c = contents(&dir);
         std::fs::remove_dir_all(&dir).unwrap();
         c
     })
 }
 
-fn copy_reference(name: &str) -> PathBuf {
-    let dir = fresh(name);
-    for (rel, bytes) in reference() {
+fn copy_reference(protocol: ShearProtocol, name: &str) -> PathBuf {
+    let dir = fresh(&format!("{name}-{}", protocol.name()));
+    for (rel, bytes) in reference(protocol) {
         let p = dir.join(rel);
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
         std::fs::write(p, bytes).unwrap();
@@ -67,190 +75,205 @@ fn copy_reference(name: &str) -> PathBuf {
 }
 
 /// Runs again and returns the events.
-fn rerun(dir: &Path) -> Vec<IntegrityEvent> {
+fn rerun(protocol: ShearProtocol, dir: &Path) -> Vec<IntegrityEvent> {
     let mut ev = Events::default();
-    assert_eq!(run(&small(), dir, &mut ev).unwrap(), 5);
+    assert_eq!(run(&small(protocol), dir, &mut ev).unwrap(), 5);
     ev.0
 }
 
 #[test]
 fn cut_edited_and_deleted_logs_are_rebuilt_from_the_states() {
-    let dir = copy_reference("logs");
-    let shear = dir.join("shear.csv");
-    let text = std::fs::read_to_string(&shear).unwrap();
-    let cut: Vec<&str> = text.lines().collect();
-    std::fs::write(&shear, cut[..cut.len() - 1].join("\n") + "\n").unwrap();
-    std::fs::remove_file(dir.join("compression.csv")).unwrap();
-    std::fs::write(dir.join("states/state_0004.bin.tmp"), b"half a write").unwrap();
-    std::fs::write(dir.join("shear.csv.tmp"), b"half a write").unwrap();
-    let ev = rerun(&dir);
-    assert_eq!(contents(&dir), *reference());
-    let rewrote = ev
-        .iter()
-        .filter(|e| matches!(e, IntegrityEvent::RewroteLog(_)))
-        .count();
-    let removed = ev
-        .iter()
-        .filter(|e| matches!(e, IntegrityEvent::RemovedTemporary(_)))
-        .count();
-    assert_eq!((rewrote, removed), (2, 2), "{ev:?}");
-    // An edited value is rewritten too.
-    std::fs::write(&shear, text.replacen("0.", "9.", 1)).unwrap();
-    assert_eq!(rerun(&dir).len(), 1);
-    assert_eq!(contents(&dir), *reference());
-    std::fs::remove_dir_all(&dir).unwrap();
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "logs");
+        let shear = dir.join("shear.csv");
+        let text = std::fs::read_to_string(&shear).unwrap();
+        let cut: Vec<&str> = text.lines().collect();
+        std::fs::write(&shear, cut[..cut.len() - 1].join("\n") + "\n").unwrap();
+        std::fs::remove_file(dir.join("compression.csv")).unwrap();
+        std::fs::write(dir.join("states/state_0004.bin.tmp"), b"half a write").unwrap();
+        std::fs::write(dir.join("shear.csv.tmp"), b"half a write").unwrap();
+        let ev = rerun(protocol, &dir);
+        assert_eq!(contents(&dir), *reference(protocol));
+        let rewrote = ev
+            .iter()
+            .filter(|e| matches!(e, IntegrityEvent::RewroteLog(_)))
+            .count();
+        let removed = ev
+            .iter()
+            .filter(|e| matches!(e, IntegrityEvent::RemovedTemporary(_)))
+            .count();
+        assert_eq!((rewrote, removed), (2, 2), "{ev:?}");
+        // An edited value is rewritten too.
+        std::fs::write(&shear, text.replacen("0.", "9.", 1)).unwrap();
+        assert_eq!(rerun(protocol, &dir).len(), 1);
+        assert_eq!(contents(&dir), *reference(protocol));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
 
 #[test]
 fn a_flipped_bit_in_a_state_is_detected_quarantined_and_recomputed_exactly() {
-    for (name, at) in [("first", 0usize), ("middle", 2), ("last", 4)] {
-        let dir = copy_reference(&format!("bitflip-{name}"));
-        let path = dir.join(format!("states/state_{at:04}.bin"));
-        let mut bytes = std::fs::read(&path).unwrap();
-        let k = bytes.len() / 2 + 17 * at;
-        bytes[k] ^= 0x10;
-        std::fs::write(&path, &bytes).unwrap();
-        let e = Snapshot::load(&path).unwrap_err().to_string();
-        assert!(e.contains("checksum mismatch"), "{e}");
-        let ev = rerun(&dir);
-        let quarantined: Vec<_> = ev
-            .iter()
-            .filter_map(|e| match e {
-                IntegrityEvent::Quarantined { file, .. } => Some(file.clone()),
-                _ => None,
-            })
-            .collect();
-        // The corrupt state and every state after it.
-        assert_eq!(quarantined.len(), 5 - at, "{ev:?}");
-        assert_eq!(quarantined[0], path);
-        assert_eq!(contents(&dir), *reference(), "{name}");
-        let why = std::fs::read_to_string(dir.join(format!("quarantine/state_{at:04}.bin.reason")))
-            .unwrap();
-        assert!(why.contains("checksum"), "{why}");
-        std::fs::remove_dir_all(&dir).unwrap();
+    for protocol in PROTOCOLS {
+        for (name, at) in [("first", 0usize), ("middle", 2), ("last", 4)] {
+            let dir = copy_reference(protocol, &format!("bitflip-{name}"));
+            let path = dir.join(format!("states/state_{at:04}.bin"));
+            let mut bytes = std::fs::read(&path).unwrap();
+            let k = bytes.len() / 2 + 17 * at;
+            bytes[k] ^= 0x10;
+            std::fs::write(&path, &bytes).unwrap();
+            let e = Snapshot::load(&path).unwrap_err().to_string();
+            assert!(e.contains("checksum mismatch"), "{e}");
+            let ev = rerun(protocol, &dir);
+            let quarantined: Vec<_> = ev
+                .iter()
+                .filter_map(|e| match e {
+                    IntegrityEvent::Quarantined { file, .. } => Some(file.clone()),
+                    _ => None,
+                })
+                .collect();
+            // The corrupt state and every state after it.
+            assert_eq!(quarantined.len(), 5 - at, "{ev:?}");
+            assert_eq!(quarantined[0], path);
+            assert_eq!(contents(&dir), *reference(protocol), "{name}");
+            let why =
+                std::fs::read_to_string(dir.join(format!("quarantine/state_{at:04}.bin.reason")))
+                    .unwrap();
+            assert!(why.contains("checksum"), "{why}");
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
     }
 }
 
 #[test]
 fn a_nan_or_huge_position_written_into_a_state_is_rejected() {
-    let dir = copy_reference("nan");
-    let path = dir.join("states/state_0003.bin");
-    let good = Snapshot::load(&path).unwrap();
-    for bad in [f64::NAN, 1e300] {
-        let mut snap = good.clone();
-        snap.particles.positions_mut()[7].x = bad;
-        // Re-encoded with a valid checksum: only the content check can tell.
-        std::fs::write(&path, snap.to_bytes()).unwrap();
-        let e = Snapshot::load(&path).unwrap_err().to_string();
-        assert!(e.contains("state_0003.bin"), "{e}");
-        assert!(e.contains("invalid"), "{e}");
-    }
-    // Without its checksum fixed, the edit is a checksum mismatch.
-    let mut bytes = good.to_bytes();
-    let at = bytes.len() - 200;
-    bytes[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
-    std::fs::write(&path, &bytes).unwrap();
-    assert!(
-        Snapshot::load(&path)
-            .unwrap_err()
-            .to_string()
-            .contains("checksum")
-    );
-    rerun(&dir);
-    assert_eq!(contents(&dir), *reference());
-    std::fs::remove_dir_all(&dir).unwrap();
-}
-
-#[test]
-fn a_corrupt_compression_checkpoint_is_recomputed() {
-    let dir = copy_reference("compression");
-    // An interrupted run: the compression is stored, no shear state yet.
-    std::fs::remove_dir_all(dir.join("states")).unwrap();
-    let ckpt = dir.join("compression.bin");
-    let mut bytes = std::fs::read(&ckpt).unwrap();
-    bytes.truncate(bytes.len() - 100);
-    std::fs::write(&ckpt, &bytes).unwrap();
-    let ev = rerun(&dir);
-    assert!(
-        ev.iter().any(|e| matches!(e, IntegrityEvent::Quarantined { reason, .. } if reason.contains("truncated"))),
-        "{ev:?}"
-    );
-    assert_eq!(contents(&dir), *reference());
-    std::fs::remove_dir_all(&dir).unwrap();
-}
-
-#[test]
-fn gaps_are_recomputed_and_an_analysis_refuses_them() {
-    for missing in [0usize, 2] {
-        let dir = copy_reference(&format!("gap-{missing}"));
-        std::fs::remove_file(dir.join(format!("states/state_{missing:04}.bin"))).unwrap();
-        let e = softshear::analyse_run(&dir, &Default::default())
-            .unwrap_err()
-            .to_string();
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "nan");
+        let path = dir.join("states/state_0003.bin");
+        let good = Snapshot::load(&path).unwrap();
+        for bad in [f64::NAN, 1e300] {
+            let mut snap = good.clone();
+            snap.particles.positions_mut()[7].x = bad;
+            // Re-encoded with a valid checksum: only the content check can tell.
+            std::fs::write(&path, snap.to_bytes()).unwrap();
+            let e = Snapshot::load(&path).unwrap_err().to_string();
+            assert!(e.contains("state_0003.bin"), "{e}");
+            assert!(e.contains("invalid"), "{e}");
+        }
+        // Without its checksum fixed, the edit is a checksum mismatch.
+        let mut bytes = good.to_bytes();
+        let at = bytes.len() - 200;
+        bytes[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
         assert!(
-            e.contains(&format!("state_{missing:04}.bin")) && e.contains("missing"),
-            "{e}"
+            Snapshot::load(&path)
+                .unwrap_err()
+                .to_string()
+                .contains("checksum")
         );
-        let ev = rerun(&dir);
-        let quarantined = ev
-            .iter()
-            .filter(|e| matches!(e, IntegrityEvent::Quarantined { .. }))
-            .count();
-        assert_eq!(quarantined, 4 - missing, "{ev:?}");
-        assert_eq!(contents(&dir), *reference());
+        rerun(protocol, &dir);
+        assert_eq!(contents(&dir), *reference(protocol));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
 
 #[test]
-fn a_state_of_another_configuration_is_quarantined_and_analyses_refuse_it() {
-    let dir = copy_reference("foreign");
-    let other_dir = fresh("foreign-other");
-    let mut other = small();
-    other.packing.seed = 4;
-    run(&other, &other_dir, &mut Silent).unwrap();
-    std::fs::copy(
-        other_dir.join("states/state_0003.bin"),
-        dir.join("states/state_0003.bin"),
-    )
-    .unwrap();
-    let e = softshear::analyse_run(&dir, &Default::default())
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("state_0003.bin") && e.contains("another configuration"),
-        "{e}"
-    );
-    let ev = rerun(&dir);
-    assert!(
-        matches!(&ev[0], IntegrityEvent::Quarantined { reason, .. } if reason.contains("another configuration")),
+fn a_corrupt_compression_checkpoint_is_recomputed() {
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "compression");
+        // An interrupted run: the compression is stored, no shear state yet.
+        std::fs::remove_dir_all(dir.join("states")).unwrap();
+        let ckpt = dir.join("compression.bin");
+        let mut bytes = std::fs::read(&ckpt).unwrap();
+        bytes.truncate(bytes.len() - 100);
+        std::fs::write(&ckpt, &bytes).unwrap();
+        let ev = rerun(protocol, &dir);
+        assert!(
+        ev.iter().any(|e| matches!(e, IntegrityEvent::Quarantined { reason, .. } if reason.contains("truncated"))),
         "{ev:?}"
     );
-    assert_eq!(contents(&dir), *reference());
-    std::fs::remove_dir_all(&dir).unwrap();
-    std::fs::remove_dir_all(&other_dir).unwrap();
+        assert_eq!(contents(&dir), *reference(protocol));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[test]
+fn gaps_are_recomputed_and_an_analysis_refuses_them() {
+    for protocol in PROTOCOLS {
+        for missing in [0usize, 2] {
+            let dir = copy_reference(protocol, &format!("gap-{missing}"));
+            std::fs::remove_file(dir.join(format!("states/state_{missing:04}.bin"))).unwrap();
+            let e = softshear::analyse_run(&dir, &Default::default())
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("state_{missing:04}.bin")) && e.contains("missing"),
+                "{e}"
+            );
+            let ev = rerun(protocol, &dir);
+            let quarantined = ev
+                .iter()
+                .filter(|e| matches!(e, IntegrityEvent::Quarantined { .. }))
+                .count();
+            assert_eq!(quarantined, 4 - missing, "{ev:?}");
+            assert_eq!(contents(&dir), *reference(protocol));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_state_of_another_configuration_is_quarantined_and_analyses_refuse_it() {
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "foreign");
+        let other_dir = fresh("foreign-other");
+        let mut other = small(protocol);
+        other.packing.seed = 4;
+        run(&other, &other_dir, &mut Silent).unwrap();
+        std::fs::copy(
+            other_dir.join("states/state_0003.bin"),
+            dir.join("states/state_0003.bin"),
+        )
+        .unwrap();
+        let e = softshear::analyse_run(&dir, &Default::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("state_0003.bin") && e.contains("another configuration"),
+            "{e}"
+        );
+        let ev = rerun(protocol, &dir);
+        assert!(
+            matches!(&ev[0], IntegrityEvent::Quarantined { reason, .. } if reason.contains("another configuration")),
+            "{ev:?}"
+        );
+        assert_eq!(contents(&dir), *reference(protocol));
+        std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_dir_all(&other_dir).unwrap();
+    }
 }
 
 #[test]
 fn a_deleted_config_does_not_let_another_configuration_continue_the_states() {
-    let dir = copy_reference("config");
-    // An unfinished run of μ = 0.5 ...
-    std::fs::remove_file(dir.join("states/state_0004.bin")).unwrap();
-    std::fs::remove_file(dir.join("config.json")).unwrap();
-    // ... continued with μ = 0.3: refused, naming the field.
-    let mut c = small();
-    c.contact.mu = 0.3;
-    match run(&c, &dir, &mut Silent) {
-        Err(Error::ConfigMismatch { what, .. }) => {
-            assert!(what.contains("mu") && what.contains("0.5"), "{what}")
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "config");
+        // An unfinished run of μ = 0.5 ...
+        std::fs::remove_file(dir.join("states/state_0004.bin")).unwrap();
+        std::fs::remove_file(dir.join("config.json")).unwrap();
+        // ... continued with μ = 0.3: refused, naming the field.
+        let mut c = small(protocol);
+        c.contact.mu = 0.3;
+        match run(&c, &dir, &mut Silent) {
+            Err(Error::ConfigMismatch { what, .. }) => {
+                assert!(what.contains("mu") && what.contains("0.5"), "{what}")
+            }
+            other => panic!("expected a configuration mismatch, got {other:?}"),
         }
-        other => panic!("expected a configuration mismatch, got {other:?}"),
+        assert!(!dir.join("states/state_0004.bin").exists());
+        // The right configuration restores config.json and finishes the run.
+        rerun(protocol, &dir);
+        assert_eq!(contents(&dir), *reference(protocol));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
-    assert!(!dir.join("states/state_0004.bin").exists());
-    // The right configuration restores config.json and finishes the run.
-    rerun(&dir);
-    assert_eq!(contents(&dir), *reference());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -264,7 +287,7 @@ fn a_second_process_is_locked_out_naming_the_holder() {
         other => panic!("{other:?}"),
     }
     // A second lock (its own open file description: as another process) fails.
-    let e = run(&small(), &dir, &mut Silent).unwrap_err();
+    let e = run(&small(ShearProtocol::PureShear), &dir, &mut Silent).unwrap_err();
     let text = e.to_string();
     assert!(matches!(e, Error::Locked { .. }), "{text}");
     assert!(
@@ -287,62 +310,114 @@ fn a_second_process_is_locked_out_naming_the_holder() {
 
 #[test]
 fn headers_name_the_configuration_and_catch_truncation_and_appending() {
-    let dir = copy_reference("header");
-    let path = dir.join("states/state_0001.bin");
-    let bytes = std::fs::read(&path).unwrap();
-    let h = SnapshotHeader::read(&bytes, &path).unwrap();
-    assert_eq!(h.config_identity, small().identity());
-    let mut longer = bytes.clone();
-    longer.push(0);
-    let e = SnapshotHeader::read(&longer, &path)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("appended"), "{e}");
-    let e = SnapshotHeader::read(&bytes[..20], &path)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("truncated"), "{e}");
-    let e = SnapshotHeader::read(b"not a snapshot at all, really", &path)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("magic"), "{e}");
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "header");
+        let path = dir.join("states/state_0001.bin");
+        let bytes = std::fs::read(&path).unwrap();
+        let h = SnapshotHeader::read(&bytes, &path).unwrap();
+        assert_eq!(h.config_identity, small(protocol).identity());
+        let mut longer = bytes.clone();
+        longer.push(0);
+        let e = SnapshotHeader::read(&longer, &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("appended"), "{e}");
+        let e = SnapshotHeader::read(&bytes[..20], &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("truncated"), "{e}");
+        let e = SnapshotHeader::read(b"not a snapshot at all, really", &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("magic"), "{e}");
 
-    // The header alone (what an analysis checks across its states) agrees
-    // with the full read, catches what needs no payload, and leaves the
-    // checksum to the load.
-    assert_eq!(SnapshotHeader::peek_file(&path).unwrap(), h);
-    let write = |name: &str, b: &[u8]| {
-        let p = dir.join(name);
-        std::fs::write(&p, b).unwrap();
-        p
-    };
-    let e = SnapshotHeader::peek_file(&write("longer.bin", &longer)).unwrap_err();
-    assert!(e.to_string().contains("appended"), "{e}");
-    let e = SnapshotHeader::peek_file(&write("short.bin", &bytes[..20])).unwrap_err();
-    assert!(e.to_string().contains("truncated"), "{e}");
-    let mut flipped = bytes.clone();
-    let last = flipped.len() - 1;
-    flipped[last] ^= 1;
-    let p = write("flipped.bin", &flipped);
-    assert_eq!(SnapshotHeader::peek_file(&p).unwrap(), h);
-    let e = SnapshotHeader::read_file(&p).unwrap_err();
-    assert!(e.to_string().contains("checksum"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
+        // The header alone (what an analysis checks across its states) agrees
+        // with the full read, catches what needs no payload, and leaves the
+        // checksum to the load.
+        assert_eq!(SnapshotHeader::peek_file(&path).unwrap(), h);
+        let write = |name: &str, b: &[u8]| {
+            let p = dir.join(name);
+            std::fs::write(&p, b).unwrap();
+            p
+        };
+        let e = SnapshotHeader::peek_file(&write("longer.bin", &longer)).unwrap_err();
+        assert!(e.to_string().contains("appended"), "{e}");
+        let e = SnapshotHeader::peek_file(&write("short.bin", &bytes[..20])).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+        let mut flipped = bytes.clone();
+        let last = flipped.len() - 1;
+        flipped[last] ^= 1;
+        let p = write("flipped.bin", &flipped);
+        assert_eq!(SnapshotHeader::peek_file(&p).unwrap(), h);
+        let e = SnapshotHeader::read_file(&p).unwrap_err();
+        assert!(e.to_string().contains("checksum"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
 
 #[test]
 fn an_analysis_refuses_a_state_whose_payload_is_corrupt() {
-    let dir = copy_reference("corrupt-payload");
-    let path = dir.join("states/state_0002.bin");
-    let mut bytes = std::fs::read(&path).unwrap();
-    let k = bytes.len() / 2;
-    bytes[k] ^= 0x10;
-    std::fs::write(&path, &bytes).unwrap();
-    let e = softshear::analyse_run(&dir, &Default::default())
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("state_0002") && e.contains("checksum"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
+    for protocol in PROTOCOLS {
+        let dir = copy_reference(protocol, "corrupt-payload");
+        let path = dir.join("states/state_0002.bin");
+        let mut bytes = std::fs::read(&path).unwrap();
+        let k = bytes.len() / 2;
+        bytes[k] ^= 0x10;
+        std::fs::write(&path, &bytes).unwrap();
+        let e = softshear::analyse_run(&dir, &Default::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("state_0002") && e.contains("checksum"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+/// A simple-shear state carries its protocol after the snapshot
+/// ([`softshear::store::snapshot::PROTOCOL_TAG`]): without it, with
+/// pure shear or an unknown protocol in its place, or cut short, the file
+/// is refused (resealed, so that the content check is what refuses it),
+/// and a pure-shear state carries nothing there.
+#[test]
+fn the_protocol_after_a_snapshot_is_checked() {
+    use softshear::store::snapshot::{HEADER_LEN, PROTOCOL_TAG};
+    let path = Path::new("edited.bin");
+    let pure = &reference(ShearProtocol::PureShear)[Path::new("states/state_0002.bin")];
+    assert!(!pure.windows(8).any(|w| w == PROTOCOL_TAG));
+    let simple = &reference(ShearProtocol::SimpleShear)[Path::new("states/state_0002.bin")];
+    let snap = Snapshot::from_bytes(simple, path).unwrap();
+    assert_eq!(snap.config, small(ShearProtocol::SimpleShear));
+    // The tag and the variant index 1 end the payload.
+    let tail = simple.len() - PROTOCOL_TAG.len() - 1;
+    assert_eq!(&simple[tail..tail + 8], PROTOCOL_TAG);
+    assert_eq!(simple[simple.len() - 1], 1);
+    let reseal = |mut b: Vec<u8>| {
+        let len = (b.len() - HEADER_LEN) as u64;
+        let sum = xxhash_rust::xxh3::xxh3_64(&b[HEADER_LEN..]);
+        b[20..28].copy_from_slice(&len.to_le_bytes());
+        b[28..36].copy_from_slice(&sum.to_le_bytes());
+        b
+    };
+    let error = |b: Vec<u8>| {
+        Snapshot::from_bytes(&reseal(b), path)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = error(simple[..tail].to_vec());
+    assert!(e.contains("not the one its header names"), "{e}");
+    let mut as_pure = simple.clone();
+    *as_pure.last_mut().unwrap() = 0;
+    let e = error(as_pure);
+    assert!(e.contains("names pure shear"), "{e}");
+    let mut unknown = simple.clone();
+    *unknown.last_mut().unwrap() = 9;
+    let e = error(unknown);
+    assert!(e.contains("not a shear protocol"), "{e}");
+    let e = error(simple[..simple.len() - 1].to_vec());
+    assert!(e.contains("not a shear protocol"), "{e}");
+    let mut longer = simple.clone();
+    longer.push(0);
+    let e = error(longer);
+    assert!(e.contains("decodes from"), "{e}");
 }
 
 mod fuzz {
@@ -361,8 +436,8 @@ mod fuzz {
         bytes
     }
 
-    fn state_bytes() -> &'static Vec<u8> {
-        &reference()[Path::new("states/state_0003.bin")]
+    fn state_bytes(protocol: ShearProtocol) -> &'static Vec<u8> {
+        &reference(protocol)[Path::new("states/state_0003.bin")]
     }
 
     #[derive(Debug, Clone)]
@@ -420,7 +495,11 @@ mod fuzz {
         /// typed error or a snapshot that rebuilds into a system (or fails
         /// to, with a typed error) — it never panics.
         #[test]
-        fn edited_snapshots_are_ok_or_typed_errors(edits in prop::collection::vec(edit(), 1..4)) {
+        fn edited_snapshots_are_ok_or_typed_errors(
+            edits in prop::collection::vec(edit(), 1..4),
+            protocol in prop::sample::select(PROTOCOLS.to_vec()),
+        ) {
+            let state_bytes = || state_bytes(protocol);
             let mut bytes = state_bytes().clone();
             for e in &edits {
                 apply(&mut bytes, e);

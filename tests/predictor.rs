@@ -3,13 +3,17 @@
 //! run bit for bit, on one thread as on two; it differs from the run
 //! without a predictor from the first predicted step on; its snapshots and
 //! configuration files carry the predictor, and runs without one keep the
-//! files and identities they had before it existed.
+//! files and identities they had before it existed. The runs are of every
+//! shear protocol (the predictor takes each protocol's affine map).
 
 use std::path::{Path, PathBuf};
 
 use softshear::predictor::Predictor;
 use softshear::store::{RunDir, ShearRecord, Snapshot};
-use softshear::{Control, Observer, RunConfig, Silent, run};
+use softshear::{Control, Observer, RunConfig, ShearProtocol, Silent, run};
+
+/// Every shear protocol.
+const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-predictor-{}-{name}", std::process::id()));
@@ -17,8 +21,9 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn predicted() -> RunConfig {
+fn predicted(protocol: ShearProtocol) -> RunConfig {
     let mut c = RunConfig::default();
+    c.shear.protocol = protocol;
     c.packing.n = 250;
     c.packing.seed = 11;
     c.shear.gamma_max = 0.005;
@@ -94,7 +99,14 @@ fn states(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_predicted_run_resumed_equals_the_uninterrupted_run_on_any_threads() {
-    let config = predicted();
+    for protocol in PROTOCOLS {
+        predicted_run_resumed(protocol);
+    }
+}
+
+fn predicted_run_resumed(protocol: ShearProtocol) {
+    let config = predicted(protocol);
+    let tmp = |name: &str| tmp(&format!("{name}-{}", protocol.name()));
     let whole = tmp("whole");
     assert_eq!(run_on(2, &config, &whole, &mut Silent), 6);
     // Stopped after state 1 (the first predicted step, 2, then reads
@@ -134,9 +146,16 @@ fn a_predicted_run_resumed_equals_the_uninterrupted_run_on_any_threads() {
 
 #[test]
 fn a_predictor_of_scale_zero_is_the_run_without_predictor() {
+    for protocol in PROTOCOLS {
+        scale_zero(protocol);
+    }
+}
+
+fn scale_zero(protocol: ShearProtocol) {
     // Scale 0 only adds an evaluation at the affinely mapped state, which
     // the relaxation's first evaluation repeats without changing a bit.
-    let mut zero = predicted();
+    let tmp = |name: &str| tmp(&format!("{name}-{}", protocol.name()));
+    let mut zero = predicted(protocol);
     zero.shear.predictor = Some(Predictor {
         scale: 0.0,
         max_displacement: None,
@@ -148,7 +167,7 @@ fn a_predictor_of_scale_zero_is_the_run_without_predictor() {
     run_on(2, &off, &b, &mut Silent);
     assert_eq!(states(&a), states(&b));
     // A gate that no step passes predicts nothing either.
-    let mut gated = predicted();
+    let mut gated = predicted(protocol);
     gated.shear.predictor = Some(Predictor {
         scale: 1.0,
         max_displacement: Some(1e-12),
@@ -163,8 +182,14 @@ fn a_predictor_of_scale_zero_is_the_run_without_predictor() {
 
 #[test]
 fn snapshots_carry_the_predictor_after_the_old_layout() {
-    let config = predicted();
-    let dir = tmp("snapshot");
+    for protocol in PROTOCOLS {
+        snapshots_carry_the_predictor(protocol);
+    }
+}
+
+fn snapshots_carry_the_predictor(protocol: ShearProtocol) {
+    let config = predicted(protocol);
+    let dir = tmp(&format!("snapshot-{}", protocol.name()));
     let mut stop = StopAfter(3);
     run_on(2, &config, &dir, &mut stop);
     let path = RunDir::new(&dir).state_path(2);
@@ -174,18 +199,25 @@ fn snapshots_carry_the_predictor_after_the_old_layout() {
     assert_eq!(snap.to_bytes(), bytes);
 
     // Without the predictor the payload is the same snapshot minus the
-    // predictor's bytes at its end: scale (8), the option's tag (1).
+    // predictor's bytes: scale (8), the option's tag (1), at its end, or
+    // for simple shear before the protocol (the tag, 8, and its index, 1).
     let mut plain = snap.clone();
     plain.config.shear.predictor = None;
     let plain_bytes = plain.to_bytes();
     const HEADER: usize = softshear::store::snapshot::HEADER_LEN;
+    let after = match protocol {
+        ShearProtocol::PureShear => 0,
+        _ => 9,
+    };
+    let at = bytes.len() - after - 9;
+    let without_predictor = [&bytes[..at], &bytes[at + 9..]].concat();
     assert_eq!(bytes.len() - plain_bytes.len(), 9);
-    assert_eq!(plain_bytes[HEADER..], bytes[HEADER..bytes.len() - 9]);
+    assert_eq!(plain_bytes[HEADER..], without_predictor[HEADER..]);
     assert_eq!(Snapshot::from_bytes(&plain_bytes, &path).unwrap(), plain);
 
     // The predicted state with its predictor cut off (header repaired) is
     // a state of another configuration: refused.
-    let mut cut = bytes[..bytes.len() - 9].to_vec();
+    let mut cut = without_predictor;
     let payload = (cut.len() - HEADER) as u64;
     cut[20..28].copy_from_slice(&payload.to_le_bytes());
     let sum = xxhash_rust::xxh3::xxh3_64(&cut[HEADER..]);

@@ -1,10 +1,14 @@
 //! The protocol's open choices (friction during compression, what loads
-//! the springs at a strain step) and the unjamming guard, on small runs.
+//! the springs at a strain step) and the unjamming guard, on small runs;
+//! the spring loading and extending a run for every shear protocol.
 
 use std::path::{Path, PathBuf};
 
 use softshear::store::RunDir;
-use softshear::{OnUnjam, RunConfig, Silent, SpringLoading, analyse_run, run};
+use softshear::{OnUnjam, RunConfig, ShearProtocol, Silent, SpringLoading, analyse_run, run};
+
+/// Every shear protocol.
+const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-knobs-{}-{name}", std::process::id()));
@@ -86,10 +90,21 @@ fn frictionless_compression_shears_from_unloaded_springs_with_friction_on() {
 
 #[test]
 fn relaxation_only_loading_changes_the_path_but_not_the_compressed_state() {
-    let affine = small_config();
-    let mut relaxed = small_config();
+    for protocol in PROTOCOLS {
+        relaxation_only_loading(protocol);
+    }
+}
+
+fn relaxation_only_loading(protocol: ShearProtocol) {
+    let mut affine = small_config();
+    affine.shear.protocol = protocol;
+    let mut relaxed = affine;
     relaxed.shear.spring_loading = SpringLoading::RelaxationOnly;
-    let (a, b) = (tmp("affine"), tmp("relax-only"));
+    let name = protocol.name();
+    let (a, b) = (
+        tmp(&format!("affine-{name}")),
+        tmp(&format!("relax-only-{name}")),
+    );
     run_in(&affine, &a);
     run_in(&relaxed, &b);
     let (sa, sb) = (states(&a), states(&b));
@@ -164,10 +179,24 @@ fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
 
 #[test]
 fn a_finished_run_extends_to_a_larger_gamma_max_as_if_run_at_once() {
-    let short = small_config();
+    for protocol in PROTOCOLS {
+        extends(protocol);
+    }
+}
+
+fn extends(protocol: ShearProtocol) {
+    let mut short = small_config();
+    short.shear.protocol = protocol;
+    // This packing (φ = 0.789, below frictionless jamming) liquefies at
+    // γ = 0.005 under simple shear: going on past it keeps every state.
+    short.shear.on_unjam = OnUnjam::Continue;
     let mut long = short;
     long.shear.gamma_max = 0.006;
-    let (a, b) = (tmp("extend"), tmp("at-once"));
+    let name = protocol.name();
+    let (a, b) = (
+        tmp(&format!("extend-{name}")),
+        tmp(&format!("at-once-{name}")),
+    );
     assert_eq!(run_in(&short, &a), 5);
     assert_eq!(run_in(&long, &a), 7);
     assert_eq!(run_in(&long, &b), 7);

@@ -405,3 +405,120 @@ fn a_whole_run_through_a_lees_edwards_flip_keeps_the_contact_history() {
     std::fs::remove_dir_all(&dir).unwrap();
     std::fs::remove_dir_all(&parts).unwrap();
 }
+
+/// The analysis takes the protocol from the stored configuration: under
+/// simple shear it bins orientations from each state's own major principal
+/// stress axis θ_σ (α′ = α − θ_σ), under pure shear from y (α′ = α − π/2),
+/// counted here by hand from the contacts' branch vectors; the principal
+/// axis's rotation is reported from the strain's compression axis (−45°
+/// or 90°); the summary names the protocol only when it is not pure shear.
+#[test]
+fn the_analysis_measures_orientations_in_the_protocols_frame() {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    for protocol in [ShearProtocol::PureShear, ShearProtocol::SimpleShear] {
+        let mut config = RunConfig::default();
+        config.packing.n = 300;
+        config.packing.seed = 5;
+        config.shear.protocol = protocol;
+        config.shear.gamma_max = 0.002;
+        config.shear.dgamma = 1e-3;
+        let dir = tmp(&format!("frame-{}", protocol.name()));
+        assert_eq!(run_on(2, &config, &dir, &mut Silent), 3);
+        let analysis = softshear::analyse_run(&dir, &Default::default()).unwrap();
+        assert_eq!(analysis.protocol, protocol);
+        let store = RunDir::new(&dir);
+        let w = PI / 12.0;
+        let bins = |rel: &dyn Fn(f64) -> f64, contacts: &[ContactRecord]| {
+            let mut counts = vec![0u64; 12];
+            for c in contacts {
+                let a = rel(c.branch.y.atan2(c.branch.x));
+                let bin = ((a + 0.5 * w).rem_euclid(PI) / w).floor() as usize;
+                counts[bin.min(11)] += 1;
+            }
+            counts
+        };
+        for (k, state) in analysis.states.iter().enumerate() {
+            let sys = store.load_state(k).unwrap().system().unwrap();
+            let contacts = sys.contacts();
+            let theta = sys.stress().major_axis;
+            let from_y = bins(&|a| a - FRAC_PI_2, &contacts);
+            let from_stress = bins(&|a| a - theta, &contacts);
+            let (expected, axis) = match protocol {
+                ShearProtocol::PureShear => (&from_y, 90.0),
+                _ => (&from_stress, -45.0),
+            };
+            assert_eq!(
+                &state.p_alpha.counts,
+                expected,
+                "{} state {k}",
+                protocol.name()
+            );
+            assert_ne!(from_y, from_stress, "the frames differ");
+            let rotation = (theta.to_degrees() - axis + 90.0).rem_euclid(180.0) - 90.0;
+            assert!((state.axis_rotation_deg - rotation).abs() < 1e-9);
+        }
+        let summary = softshear::tables::summary(&analysis);
+        assert_eq!(summary.protocol, protocol);
+        let json = serde_json::to_string(&summary).unwrap();
+        assert_eq!(
+            json.contains("\"protocol\":\"simple-shear\""),
+            protocol != ShearProtocol::PureShear
+        );
+        assert_eq!(
+            json.contains("protocol"),
+            protocol != ShearProtocol::PureShear
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+/// `shear.protocol` in configuration files: left out of the JSON for pure
+/// shear (so the identity of every pure-shear run is that of before it
+/// existed), written and read back for simple shear, read from TOML, an
+/// unknown protocol named with the known ones; γ_max ≥ 1 is a pure-shear
+/// limit (a = √(1 + γ²) − γ) that simple shear, with its flips, has not.
+#[test]
+fn configuration_files_name_the_protocol_only_when_not_pure_shear() {
+    let plain = RunConfig::default();
+    let json = serde_json::to_string(&plain).unwrap();
+    assert!(!json.contains("protocol"), "{json}");
+    let sheared = simple(plain);
+    assert_ne!(sheared.identity(), plain.identity());
+    let text = serde_json::to_string(&sheared).unwrap();
+    assert!(
+        text.contains(r#""shear":{"protocol":"simple-shear","#),
+        "{text}"
+    );
+    assert_eq!(serde_json::from_str::<RunConfig>(&text).unwrap(), sheared);
+    assert_eq!(
+        serde_json::from_str::<RunConfig>(
+            &json.replace(r#""shear":{"#, r#""shear":{"protocol":"pure-shear","#)
+        )
+        .unwrap(),
+        plain
+    );
+    let dir = tmp("config-files");
+    std::fs::create_dir_all(&dir).unwrap();
+    let read = |name: &str, body: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, body).unwrap();
+        RunConfig::from_file(&path)
+    };
+    let c = read("simple.toml", "[shear]\nprotocol = \"simple-shear\"\n").unwrap();
+    assert_eq!(c, sheared);
+    let e = read("bad.toml", "[shear]\nprotocol = \"biaxial\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("biaxial") && e.contains("simple-shear"), "{e}");
+    let e = read("far.toml", "[shear]\ngamma_max = 1.5\ndgamma = 0.1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gamma_max"), "{e}");
+    let c = read(
+        "far-simple.toml",
+        "[shear]\nprotocol = \"simple-shear\"\ngamma_max = 1.5\ndgamma = 0.1\n",
+    )
+    .unwrap();
+    assert_eq!(c.shear.steps(), 15);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

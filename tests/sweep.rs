@@ -1,5 +1,6 @@
 //! Sweeps: spec expansion and task order, bad input, task assignment, and
-//! the merged tables against numbers recomputed from the tasks' results.
+//! the merged tables against numbers recomputed from the tasks' results,
+//! for every shear protocol; the protocol itself as a swept field.
 
 use std::path::{Path, PathBuf};
 
@@ -10,7 +11,10 @@ use softshear::sweep::{
     LocalOptions, SweepPlan, SweepSpec, TaskDir, TaskOutcome, TaskStatus, assignment, merge_sweep,
     plan_sweep, run_local, run_task,
 };
-use softshear::{Error, RunConfig, Silent};
+use softshear::{Error, RunConfig, ShearProtocol, Silent};
+
+/// Every shear protocol.
+const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-sweep-{}-{name}", std::process::id()));
@@ -27,6 +31,17 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 const SMALL: &str = "seeds = [1, 2]\n\n[base]\npacking.n = 300\nshear.gamma_max = 0.002\n\n\
                      [[axes]]\nfield = \"contact.mu\"\nvalues = [0.3, 0.5]\n";
+
+/// [`SMALL`] with the base sheared by `protocol` (pure shear: [`SMALL`]).
+fn small_spec(protocol: ShearProtocol) -> String {
+    match protocol {
+        ShearProtocol::PureShear => SMALL.to_string(),
+        p => SMALL.replace(
+            "[base]\n",
+            &format!("[base]\nshear.protocol = \"{}\"\n", p.name()),
+        ),
+    }
+}
 
 fn spec_error(text: &str) -> String {
     let d = tmp("bad");
@@ -263,10 +278,21 @@ fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
 
 #[test]
 fn local_sweep_merges_into_seed_to_seed_errors_and_resumes() {
-    let d = tmp("local");
-    let spec = write(&d, "a.toml", SMALL);
+    for protocol in PROTOCOLS {
+        local_sweep(protocol);
+    }
+}
+
+fn local_sweep(protocol: ShearProtocol) {
+    let d = tmp(&format!("local-{}", protocol.name()));
+    let spec = write(&d, "a.toml", &small_spec(protocol));
     let out = d.join("sweep");
     let plan = plan_sweep(&spec, &out).unwrap();
+    assert!(
+        plan.tasks
+            .iter()
+            .all(|t| t.config.shear.protocol == protocol)
+    );
     // Half finished: the merge says what is missing.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -331,11 +357,18 @@ fn local_sweep_merges_into_seed_to_seed_errors_and_resumes() {
             );
         }
     }
-    // The seeds of one point differ: the errors are not zero.
-    let m_err: f64 = points[0][ph.iter().position(|h| h == "m_err").unwrap()]
-        .parse()
-        .unwrap();
-    assert!(m_err > 0.0);
+    // The seeds of one point differ: the errors are not zero (the τ/p fit
+    // of these five small simple-shear states is not determined, so that
+    // protocol's m is NaN: its pressures tell instead).
+    let error = |name: &str| -> f64 {
+        points[0][ph.iter().position(|h| h == name).unwrap()]
+            .parse()
+            .unwrap()
+    };
+    assert!(error("p_end_err") > 0.0);
+    if protocol == ShearProtocol::PureShear {
+        assert!(error("m_err") > 0.0);
+    }
     // Each task's result is that of a plain run of its configuration.
     let task = &plan.tasks[3];
     let solo = d.join("solo");
@@ -380,4 +413,57 @@ fn a_task_that_unjams_is_done_with_the_states_before_it() {
         run_task(&out, &plan, 0, "--task", &mut Silent).unwrap(),
         softshear::sweep::TaskOutcome::Skipped(_)
     ));
+}
+
+/// `shear.protocol` is a field like any other: an axis over both protocols
+/// expands into runs of each (the default spelled out in the base), runs
+/// and merges, with the protocol in the merged tables; an unknown protocol
+/// is named with its place in the spec.
+#[test]
+fn the_protocol_is_a_field_a_sweep_can_name() {
+    let spec = "seeds = [1]\n\n[base]\npacking.n = 200\nshear.gamma_max = 0.002\n\n\
+                [[axes]]\nfield = \"shear.protocol\"\nvalues = [\"pure-shear\", \"simple-shear\"]\n";
+    let e = spec_error(&spec.replace("\"simple-shear\"", "\"biaxial\""));
+    assert!(
+        e.contains("axes[0].values[1]") && e.contains("biaxial"),
+        "{e}"
+    );
+    let d = tmp("protocol-axis");
+    let out = d.join("sweep");
+    let plan = plan_sweep(write(&d, "p.toml", spec), &out).unwrap();
+    let protocols: Vec<ShearProtocol> =
+        plan.tasks.iter().map(|t| t.config.shear.protocol).collect();
+    assert_eq!(protocols, PROTOCOLS);
+    // The pure-shear task is the plain default run: its configuration (and
+    // identity) leave the protocol out.
+    let mut plain = RunConfig::default();
+    plain.packing.n = 200;
+    plain.packing.seed = 1;
+    plain.shear.gamma_max = 0.002;
+    assert_eq!(plan.tasks[0].config, plain);
+    assert!(
+        !serde_json::to_string(&plan.tasks[0].config)
+            .unwrap()
+            .contains("protocol")
+    );
+    let report = run_local(
+        &out,
+        LocalOptions {
+            jobs: 2,
+            threads: 1,
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(report.ran, [0, 1]);
+    let merged = merge_sweep(&out).unwrap();
+    assert_eq!(merged.summary.done, 2);
+    let (header, rows) = parse_csv(&std::fs::read_to_string(out.join("merged/runs.csv")).unwrap());
+    let col = header.iter().position(|h| h == "shear.protocol").unwrap();
+    let named: Vec<&str> = rows.iter().map(|r| r[col].as_str()).collect();
+    assert_eq!(named, ["pure-shear", "simple-shear"]);
+    for (t, task) in plan.tasks.iter().enumerate() {
+        let last = RunDir::new(out.join(&task.dir)).load_state(2).unwrap();
+        assert_eq!(last.config.shear.protocol, PROTOCOLS[t]);
+    }
 }
