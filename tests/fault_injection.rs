@@ -3,7 +3,9 @@
 //! it, and compare every output byte for byte with an uninterrupted run.
 //! Resumes alternate between 1 and 2 threads. A run with the shear
 //! predictor, which reads the two states before each step back, is killed
-//! around every state it writes.
+//! around every state it writes, and a simple-shear run around two of its
+//! states (its files differ from pure shear's only by the protocol after
+//! each snapshot; `tests/integrity.rs` repairs both protocols' files).
 
 mod common;
 
@@ -45,6 +47,13 @@ fn command(dir: &Path, threads: usize) -> Command {
 fn predicted(dir: &Path, threads: usize) -> Command {
     let mut c = command(dir, threads);
     c.args(["--predictor", "1"]);
+    c
+}
+
+/// [`command`] of a simple-shear run.
+fn simple(dir: &Path, threads: usize) -> Command {
+    let mut c = command(dir, threads);
+    c.args(["--protocol", "simple-shear"]);
     c
 }
 
@@ -210,12 +219,21 @@ fn sigkill_at_any_moment_then_resume_gives_the_uninterrupted_output() {
     std::fs::remove_file(&writes_log).unwrap();
 }
 
-#[test]
-fn sigkill_around_every_state_of_a_predicted_run_then_resume_gives_its_output() {
-    let dir = fresh("kill-predicted");
+/// Runs `make`'s command to the end (the reference), then kills it right
+/// before and right after writing each state that `pick` chooses (by its
+/// place among the state writes) and resumes it, alternating 1 and 2
+/// threads: every resumed run's files are the reference's. Returns the
+/// run's directory (`name`, holding the last resumed run), which the
+/// caller removes.
+fn kill_around_states(
+    name: &str,
+    make: &dyn Fn(&Path, usize) -> Command,
+    pick: &dyn Fn(usize, usize) -> bool,
+) -> PathBuf {
+    let dir = fresh(name);
     let writes_log = dir.with_extension("writes");
     let _ = std::fs::remove_file(&writes_log);
-    let status = predicted(&dir, 2)
+    let status = make(&dir, 2)
         .env("SOFTSHEAR_FAULT_LOG", &writes_log)
         .status()
         .unwrap();
@@ -226,32 +244,53 @@ fn sigkill_around_every_state_of_a_predicted_run_then_resume_gives_its_output() 
         .lines()
         .map(String::from)
         .collect();
-    let plain = fresh("kill-plain");
-    assert!(command(&plain, 2).status().unwrap().success());
-    let last = |d: &Path| std::fs::read(d.join("states/state_0004.bin")).unwrap();
-    assert_ne!(last(&dir), last(&plain), "the predictor changed nothing");
-    std::fs::remove_dir_all(&plain).unwrap();
     let states: Vec<usize> = (1..=writes.len())
         .filter(|&n| kind(&writes[n - 1]) == "state")
         .collect();
     assert!(states.len() >= 5, "{writes:?}");
     for (i, &n) in states.iter().enumerate() {
+        if !pick(i, states.len()) {
+            continue;
+        }
         for at in ["before", "after"] {
             let _ = std::fs::remove_dir_all(&dir);
-            let status = predicted(&dir, 1 + i % 2)
+            let status = make(&dir, 1 + i % 2)
                 .env("SOFTSHEAR_FAULT_KILL", format!("{n}:{at}"))
                 .status()
                 .unwrap();
             assert_eq!(status.signal(), Some(9), "write {n} {at}: not killed");
-            let status = predicted(&dir, 2 - i % 2).status().unwrap();
+            let status = make(&dir, 2 - i % 2).status().unwrap();
             assert!(status.success(), "resume after write {n} {at}: {status}");
             assert_same(
                 &dir,
                 &reference,
-                &format!("predicted run killed at write {n} ({}) {at}", writes[n - 1]),
+                &format!("{name}: killed at write {n} ({}) {at}", writes[n - 1]),
             );
         }
     }
-    std::fs::remove_dir_all(&dir).unwrap();
     std::fs::remove_file(&writes_log).unwrap();
+    dir
+}
+
+#[test]
+fn sigkill_around_every_state_of_a_predicted_run_then_resume_gives_its_output() {
+    let dir = kill_around_states("kill-predicted", &predicted, &|_, _| true);
+    let plain = fresh("kill-plain");
+    assert!(command(&plain, 2).status().unwrap().success());
+    let last = |d: &Path| std::fs::read(d.join("states/state_0004.bin")).unwrap();
+    assert_ne!(last(&dir), last(&plain), "the predictor changed nothing");
+    std::fs::remove_dir_all(&plain).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sigkill_around_states_of_a_simple_shear_run_then_resume_gives_its_output() {
+    // A shear state in the middle and the last one.
+    let dir = kill_around_states("kill-simple", &simple, &|i, n| i == 2 || i == n - 1);
+    let snap = softshear::store::RunDir::new(&dir).load_state(4).unwrap();
+    assert_eq!(
+        snap.config.shear.protocol,
+        softshear::ShearProtocol::SimpleShear
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
