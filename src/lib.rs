@@ -16,6 +16,8 @@
 //! the mean overlap reaches a target; it is then sheared quasi-statically at
 //! constant area, a = L_y/L_x decreasing from 1 with γ = (1 − a²)/(2a),
 //! relaxing and storing the state after every step ([`run`], [`store`]).
+//! The shear may be simple shear instead ([`ShearProtocol`]: the cell
+//! tilts, with Lees–Edwards flips, γ = k Δγ).
 
 /// The README's code blocks, compiled as doctests (`cargo test --doc`).
 #[doc = include_str!("../README.md")]

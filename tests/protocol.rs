@@ -73,9 +73,11 @@ fn full_run(protocol: ShearProtocol) {
     let mut config = small_config(1000, 7, protocol);
     let simple = protocol == ShearProtocol::SimpleShear;
     if simple {
-        // Simple shear by γ deforms the cell as much as pure shear by γ/2
-        // (principal strains ±γ/2 against ±γ): the same range of
-        // deformation takes twice the strain.
+        // Both protocols stretch and compress by ±Δγ/2 per step, but simple
+        // shear also turns the packing with the flow (by −Δγ/2), away from
+        // the fixed axes the strain rate compresses: its τ/p rises more
+        // slowly (this packing: 0.09 at γ = 0.02, against 0.14 under pure
+        // shear), so it is sheared twice as far.
         config.shear.gamma_max *= 2.0;
         config.shear.dgamma *= 2.0;
     }
@@ -148,9 +150,9 @@ fn full_run(protocol: ShearProtocol) {
     // The major principal stress lies along the axis the strain rate
     // shortens (pure shear: y, 90°; simple shear: (1, −1), −45°), not along
     // the one it stretches: closer to it in every late state. Under simple
-    // shear the offset includes the rotation of the stress axis from −45°
-    // towards the shear direction (non-coaxiality, ≈ 10° at 1 000 disks for
-    // γ ≤ 0.04 over seeds 1, 2, 3, 7). A finite packing's own
+    // shear the offset includes the stress axis's departure from −45° as
+    // the packing turns with the flow (non-coaxiality: up to ≈ 15° at
+    // 1 000 disks for γ ≤ 0.04 over seeds 1, 2, 3, 7). A finite packing's own
     // initial fabric tilts it by a persistent offset of order 200°/√N
     // (≈ 6° at 1 000 disks, ≈ 1.4° at the paper's 20 000, which reports
     // < 1.13°). At 1 000 disks the mean offset of the late states of one
