@@ -372,24 +372,26 @@ fn an_analysis_refuses_a_state_whose_payload_is_corrupt() {
     }
 }
 
-/// A simple-shear state carries its protocol after the snapshot
-/// ([`softshear::store::snapshot::PROTOCOL_TAG`]): without it, with
+/// A simple-shear state carries its protocol after the snapshot, as an
+/// extension (the tag `SSEXT` f8 ff 7f, the extension's variant index 3,
+/// the protocol's index 1; `softshear::store::snapshot`): without it, with
 /// pure shear or an unknown protocol in its place, or cut short, the file
 /// is refused (resealed, so that the content check is what refuses it),
 /// and a pure-shear state carries nothing there.
 #[test]
 fn the_protocol_after_a_snapshot_is_checked() {
-    use softshear::store::snapshot::{HEADER_LEN, PROTOCOL_TAG};
+    use softshear::store::snapshot::HEADER_LEN;
+    const TAG: &[u8; 8] = b"SSEXT\xf8\xff\x7f";
     let path = Path::new("edited.bin");
     let pure = &reference(ShearProtocol::PureShear)[Path::new("states/state_0002.bin")];
-    assert!(!pure.windows(8).any(|w| w == PROTOCOL_TAG));
+    assert!(!pure.windows(8).any(|w| w == TAG));
     let simple = &reference(ShearProtocol::SimpleShear)[Path::new("states/state_0002.bin")];
     let snap = Snapshot::from_bytes(simple, path).unwrap();
     assert_eq!(snap.config, small(ShearProtocol::SimpleShear));
-    // The tag and the variant index 1 end the payload.
-    let tail = simple.len() - PROTOCOL_TAG.len() - 1;
-    assert_eq!(&simple[tail..tail + 8], PROTOCOL_TAG);
-    assert_eq!(simple[simple.len() - 1], 1);
+    // The extension ends the payload.
+    let tail = simple.len() - TAG.len() - 2;
+    assert_eq!(&simple[tail..tail + 8], TAG);
+    assert_eq!(simple[simple.len() - 2..], [3, 1]);
     let reseal = |mut b: Vec<u8>| {
         let len = (b.len() - HEADER_LEN) as u64;
         let sum = xxhash_rust::xxh3::xxh3_64(&b[HEADER_LEN..]);
@@ -411,13 +413,13 @@ fn the_protocol_after_a_snapshot_is_checked() {
     let mut unknown = simple.clone();
     *unknown.last_mut().unwrap() = 9;
     let e = error(unknown);
-    assert!(e.contains("not a shear protocol"), "{e}");
+    assert!(e.contains("does not decode"), "{e}");
     let e = error(simple[..simple.len() - 1].to_vec());
-    assert!(e.contains("not a shear protocol"), "{e}");
+    assert!(e.contains("does not decode"), "{e}");
     let mut longer = simple.clone();
     longer.push(0);
     let e = error(longer);
-    assert!(e.contains("decodes from"), "{e}");
+    assert!(e.contains("not an extension"), "{e}");
 }
 
 mod fuzz {

@@ -200,14 +200,15 @@ fn snapshots_carry_the_predictor(protocol: ShearProtocol) {
 
     // Without the predictor the payload is the same snapshot minus the
     // predictor's bytes: scale (8), the option's tag (1), at its end, or
-    // for simple shear before the protocol (the tag, 8, and its index, 1).
+    // for simple shear before the protocol's extension (the extension tag,
+    // 8, its variant index and the protocol's, 1 each).
     let mut plain = snap.clone();
     plain.config.shear.predictor = None;
     let plain_bytes = plain.to_bytes();
     const HEADER: usize = softshear::store::snapshot::HEADER_LEN;
     let after = match protocol {
         ShearProtocol::PureShear => 0,
-        _ => 9,
+        _ => 10,
     };
     let at = bytes.len() - after - 9;
     let without_predictor = [&bytes[..at], &bytes[at + 9..]].concat();
@@ -232,7 +233,7 @@ fn snapshots_carry_the_predictor(protocol: ShearProtocol) {
     let sum = xxhash_rust::xxh3::xxh3_64(&long[HEADER..]);
     long[28..36].copy_from_slice(&sum.to_le_bytes());
     let e = Snapshot::from_bytes(&long, &path).unwrap_err().to_string();
-    assert!(e.contains("decodes from"), "{e}");
+    assert!(e.contains("not an extension"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
