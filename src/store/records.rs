@@ -51,9 +51,12 @@ pub struct CompressionState {
 pub struct ShearRecord {
     /// State number.
     pub step: usize,
-    /// Strain γ = (1 − a²)/(2a) of the cell.
+    /// Strain γ of the state: (1 − a²)/(2a) of the cell under pure shear,
+    /// k Δγ under simple shear (the accumulated tilt over L_y, not the
+    /// cell's tilt over L_y, which is γ modulo the Lees–Edwards flips).
     pub gamma: f64,
-    /// Aspect ratio a = L_y/L_x.
+    /// Aspect ratio a = L_y/L_x (1 throughout simple shear, which keeps
+    /// both lengths).
     pub aspect: f64,
     /// Pressure p.
     pub pressure: f64,
