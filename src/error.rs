@@ -16,6 +16,15 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// The stress servo could not bring an axis to its target stress
+    /// ([`crate::stress_control`]).
+    #[error("{stage}: stress control: {message}")]
+    StressControl {
+        /// Which state (e.g. `shear state 12`).
+        stage: String,
+        /// What was reached, and why it stopped.
+        message: String,
+    },
     /// The compression failed to reach its target overlap.
     #[error("compression step {step}: {message}")]
     Compression {

@@ -49,6 +49,7 @@ mod protocol;
 #[cfg(feature = "figures")]
 pub mod report;
 pub mod store;
+pub mod stress_control;
 pub mod sweep;
 pub mod tables;
 
