@@ -122,9 +122,10 @@ pub enum OnUnjam {
 /// ([`ShearParams::protocol`]).
 ///
 /// In a file: `protocol = "pure-shear"` (the default, left out of the
-/// JSON) or `"simple-shear"`. The enum is open (`#[non_exhaustive]`, and
-/// only `PartialEq`) so that a later variant may carry parameters, e.g. a
-/// biaxial test with a stress-controlled lateral axis.
+/// JSON), `"simple-shear"`, or `protocol = { biaxial = { tolerance =
+/// 1e-3 } }` (with `lateral_stress` to set σ_xx). The enum is open
+/// (`#[non_exhaustive]`, and only `PartialEq`): variants may carry
+/// parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
@@ -143,9 +144,38 @@ pub enum ShearProtocol {
     /// (the current tilt over L_y is γ modulo the flips). The strain rate
     /// compresses most along (1, −1), at −45° from x.
     SimpleShear,
+    /// A biaxial test at constant lateral stress (YADE's
+    /// `PeriTriaxController`, quasi-static): state k has
+    /// L_y = L_y⁰ (1 − k Δγ) (strain-controlled, y the compressed axis),
+    /// and L_x is adjusted, every trial relaxed, until
+    /// |σ_xx − σ*| ≤ `tolerance` σ* ([`crate::stress_control`]). The
+    /// strain of state k is the axial strain γ = k Δγ.
+    Biaxial {
+        /// σ* (compression positive). `None` (default): the pressure of
+        /// state 0, a confining pressure.
+        /// (Always written: snapshots store the protocol in bincode,
+        /// which cannot skip a field.)
+        #[serde(default)]
+        lateral_stress: Option<f64>,
+        /// The relative tolerance on σ_xx. Default 1e-3.
+        #[serde(default = "default_servo_tolerance")]
+        tolerance: f64,
+    },
+}
+
+/// The default relative tolerance of the biaxial servo.
+fn default_servo_tolerance() -> f64 {
+    1e-3
 }
 
 impl ShearProtocol {
+    /// The biaxial test at the pressure of state 0 with the default
+    /// tolerance.
+    pub const BIAXIAL: ShearProtocol = ShearProtocol::Biaxial {
+        lateral_stress: None,
+        tolerance: 1e-3,
+    };
+
     /// Whether this is the default, [`ShearProtocol::PureShear`] (which the
     /// JSON of a configuration leaves out).
     pub fn is_pure_shear(&self) -> bool {
@@ -161,6 +191,7 @@ impl ShearProtocol {
         match self {
             ShearProtocol::PureShear => "pure-shear",
             ShearProtocol::SimpleShear => "simple-shear",
+            ShearProtocol::Biaxial { .. } => "biaxial",
         }
     }
 
@@ -170,7 +201,7 @@ impl ShearProtocol {
     /// ([`crate::StateAnalysis::axis_rotation_deg`]).
     pub fn compression_axis_deg(&self) -> f64 {
         match self {
-            ShearProtocol::PureShear => 90.0,
+            ShearProtocol::PureShear | ShearProtocol::Biaxial { .. } => 90.0,
             ShearProtocol::SimpleShear => -45.0,
         }
     }
@@ -181,7 +212,7 @@ impl ShearProtocol {
     /// y (pure shear).
     pub fn rotating_frame(&self) -> bool {
         match self {
-            ShearProtocol::PureShear => false,
+            ShearProtocol::PureShear | ShearProtocol::Biaxial { .. } => false,
             ShearProtocol::SimpleShear => true,
         }
     }
@@ -302,7 +333,9 @@ impl ShearParams {
     /// states of either protocol, whose square cell has γ = 0).
     pub(crate) fn strain_of(&self, shear_state: Option<usize>, cell: &dem_box::Cell) -> f64 {
         match (self.protocol, shear_state) {
-            (ShearProtocol::SimpleShear, Some(k)) => k as f64 * self.dgamma,
+            (ShearProtocol::SimpleShear | ShearProtocol::Biaxial { .. }, Some(k)) => {
+                k as f64 * self.dgamma
+            }
             _ => cell.pure_shear_strain(),
         }
     }
@@ -491,6 +524,38 @@ impl RunConfig {
             ShearProtocol::SimpleShear => {
                 if !(s.gamma_max >= 0.0 && s.gamma_max.is_finite()) {
                     return bad("gamma_max", s.gamma_max, "must be finite and ≥ 0");
+                }
+            }
+            // L_y = L_y⁰ (1 − γ): at most half the cell's height.
+            ShearProtocol::Biaxial {
+                lateral_stress,
+                tolerance,
+            } => {
+                if !(s.gamma_max >= 0.0 && s.gamma_max <= 0.5) {
+                    return bad("gamma_max", s.gamma_max, "must be in [0, 0.5] for biaxial");
+                }
+                if !(tolerance > 0.0 && tolerance < 0.1) {
+                    return bad(
+                        "shear.protocol.biaxial.tolerance",
+                        tolerance,
+                        "must be in (0, 0.1)",
+                    );
+                }
+                if let Some(p) = lateral_stress
+                    && !(p > 0.0 && p.is_finite())
+                {
+                    return bad(
+                        "shear.protocol.biaxial.lateral_stress",
+                        p,
+                        "must be positive and finite",
+                    );
+                }
+                if let Some(p) = &s.predictor {
+                    return bad(
+                        "shear.predictor",
+                        p.scale,
+                        "a predictor needs the step's affine map, which the biaxial servo changes",
+                    );
                 }
             }
         }

@@ -122,8 +122,10 @@ impl Default for Predictor {
 /// The affine map of shear step `step` of `config` from the cell of state
 /// `step − 1`: for pure shear at constant area to the aspect ratio of
 /// γ = step · Δγ, for simple shear the tilt by Δγ L_y (with the
-/// Lees–Edwards flip, if any, that [`Cell::simple_shear`] reports). The
-/// protocol deforms with it, and the predictor maps state k−1 with it.
+/// Lees–Edwards flip, if any, that [`Cell::simple_shear`] reports), for
+/// the biaxial test the axial step L_y ∝ 1 − step · Δγ only (its servo then
+/// adjusts L_x). The protocol deforms with it, and the predictor maps
+/// state k−1 with it (not under biaxial loading, which rejects predictors).
 pub fn step_map(config: &RunConfig, step: usize, cell: &mut Cell) -> Result<AffineMap, CellError> {
     match config.shear.protocol {
         ShearProtocol::PureShear => {
@@ -131,6 +133,12 @@ pub fn step_map(config: &RunConfig, step: usize, cell: &mut Cell) -> Result<Affi
             cell.pure_shear_to_aspect(aspect_from_strain(gamma))
         }
         ShearProtocol::SimpleShear => cell.simple_shear(config.shear.dgamma),
+        // The axial step only: the servo then adjusts L_x.
+        ShearProtocol::Biaxial { .. } => {
+            let d = config.shear.dgamma;
+            let lambda = (1.0 - step as f64 * d) / (1.0 - (step as f64 - 1.0) * d);
+            cell.stretch_axes(1.0, lambda)
+        }
     }
 }
 

@@ -16,7 +16,13 @@ use crate::jamming::is_jammed_state;
 use crate::predictor::{NonAffineField, Predictor, step_map};
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
-use crate::{Error, OnUnjam, RelaxerChoice, Result, RunConfig, SpringLoading, random_packing};
+use crate::stress_control::{AxisTarget, hold_x_stress};
+use crate::{
+    Error, OnUnjam, RelaxerChoice, Result, RunConfig, ShearProtocol, SpringLoading, random_packing,
+};
+
+/// The most trials of the biaxial servo per state.
+const SERVO_TRIALS: usize = 50;
 
 /// Whether to go on after a stored state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -196,9 +202,34 @@ pub(crate) fn run_locked(
         if let (Some(predictor), Some(prev)) = (config.shear.predictor, &before) {
             predict(config, &predictor, prev, &snap, step, &mut sys)?;
         }
-        let report = relax(&mut sys, &config.relaxer, || {
-            format!("shear state {step} (γ = {gamma})")
-        })?;
+        let stage = || format!("shear state {step} (γ = {gamma})");
+        let report = match (config.shear.protocol, p0) {
+            (
+                ShearProtocol::Biaxial {
+                    lateral_stress,
+                    tolerance,
+                },
+                Some(p0),
+            ) => {
+                let target = AxisTarget {
+                    stress: lateral_stress.unwrap_or(p0),
+                    tolerance,
+                    max_trials: SERVO_TRIALS,
+                };
+                let servo = hold_x_stress(
+                    &mut sys,
+                    &target,
+                    |s| relax(s, &config.relaxer, stage),
+                    stage,
+                )?;
+                // The state's report counts every relaxation of the servo.
+                RelaxReport {
+                    iterations: servo.relax_iterations,
+                    ..servo.last
+                }
+            }
+            _ => relax(&mut sys, &config.relaxer, stage)?,
+        };
         let mut log = snap.shear_log.clone();
         let record = shear_record(config, &sys, step, Some(&report), p0);
         log.push(record);

@@ -209,7 +209,8 @@ impl Observer for StopAfter {
 
 #[test]
 fn interrupt_and_resume_equals_an_uninterrupted_run() {
-    for protocol in PROTOCOLS {
+    // And the biaxial test, whose servo's trials must resume the same way.
+    for protocol in PROTOCOLS.into_iter().chain([ShearProtocol::BIAXIAL]) {
         interrupt_and_resume(protocol);
     }
 }

@@ -28,6 +28,9 @@ pub enum ProtocolKind {
     PureShear,
     /// Simple shear at constant area (the cell tilts; Lees–Edwards flips).
     SimpleShear,
+    /// Biaxial compression along y at constant lateral stress σ_xx (the
+    /// pressure of state 0, to 10⁻³).
+    Biaxial,
 }
 
 impl From<ProtocolKind> for ShearProtocol {
@@ -35,6 +38,7 @@ impl From<ProtocolKind> for ShearProtocol {
         match kind {
             ProtocolKind::PureShear => ShearProtocol::PureShear,
             ProtocolKind::SimpleShear => ShearProtocol::SimpleShear,
+            ProtocolKind::Biaxial => ShearProtocol::BIAXIAL,
         }
     }
 }
