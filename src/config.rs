@@ -36,7 +36,8 @@ impl RelaxerChoice {
 }
 
 /// Isotropic compression: rescale positions (radii fixed) and relax, with an
-/// adaptive step, until the mean overlap reaches its target.
+/// adaptive step, until the mean overlap (or, with
+/// [`CompressionParams::target_pressure`], the pressure) reaches its target.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CompressionParams {
@@ -46,7 +47,8 @@ pub struct CompressionParams {
     /// at constant area unjams it (static liquefaction) within γ ≈ 0.005,
     /// long before the paper's saturation at γ ≈ 0.01.
     pub target_overlap: f64,
-    /// Accepted relative deviation from the target. Default 0.02.
+    /// Accepted relative deviation from the target (of the overlap, or of
+    /// the pressure). Default 0.02.
     pub overlap_tolerance: f64,
     /// First relative step dφ/φ. Default 0.01.
     pub initial_step: f64,
@@ -67,6 +69,39 @@ pub struct CompressionParams {
     /// springs at μ_c f_n while compressing, and the first evaluation with
     /// the shear μ caps them again if μ < μ_c.
     pub mu: Option<f64>,
+    /// Compress to this pressure p (compression positive, in k_n units;
+    /// the stress-controlled isotropic compression of YADE's and
+    /// MercuryDPM's protocols) instead of the target overlap, which is then
+    /// not used. `None` (default, left out of the JSON): the target overlap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_pressure: Option<f64>,
+}
+
+impl CompressionParams {
+    /// The compression's target: the pressure if given, else the mean
+    /// overlap.
+    pub fn target(&self) -> f64 {
+        self.target_pressure.unwrap_or(self.target_overlap)
+    }
+
+    /// What the target is on, for messages: `p` or `⟨δ⟩`.
+    pub fn target_name(&self) -> &'static str {
+        if self.target_pressure.is_some() {
+            "p"
+        } else {
+            "⟨δ⟩"
+        }
+    }
+
+    /// The quantity the target is on, of a state with mean overlap ⟨δ⟩ and
+    /// pressure p.
+    pub fn measure(&self, mean_overlap: f64, pressure: f64) -> f64 {
+        if self.target_pressure.is_some() {
+            pressure
+        } else {
+            mean_overlap
+        }
+    }
 }
 
 impl Default for CompressionParams {
@@ -79,6 +114,7 @@ impl Default for CompressionParams {
             min_step: 1e-7,
             max_steps: 200,
             mu: None,
+            target_pressure: None,
         }
     }
 }
@@ -482,6 +518,15 @@ impl RunConfig {
         let c = &self.compression;
         if !(c.target_overlap > 0.0 && c.target_overlap < 0.1) {
             return bad("target_overlap", c.target_overlap, "must be in (0, 0.1)");
+        }
+        if let Some(p) = c.target_pressure
+            && !(p > 0.0 && p.is_finite())
+        {
+            return bad(
+                "compression.target_pressure",
+                p,
+                "must be positive and finite",
+            );
         }
         if !(c.overlap_tolerance > 0.0 && c.overlap_tolerance < 0.5) {
             return bad(

@@ -346,34 +346,37 @@ fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
     if snap.compression.steps < c.max_steps {
         return Ok(());
     }
+    let name = c.target_name();
     Err(Error::Compression {
         step: snap.compression.steps,
         message: format!(
-            "did not reach ⟨δ⟩ = {} within max_steps = {} steps (⟨δ⟩ = {:.4e} at φ = {:.6}); \
+            "did not reach {name} = {} within max_steps = {} steps ({name} = {:.4e} at φ = {:.6}); \
              a packing compressed to so small an overlap is barely jammed (each step needs \
-             tens of thousands of iterations and ⟨δ⟩ jumps by orders of magnitude): use a \
-             larger target_overlap, or raise compression.max_steps",
-            c.target_overlap,
+             tens of thousands of iterations and {name} jumps by orders of magnitude): use a \
+             larger target, or raise compression.max_steps",
+            c.target(),
             c.max_steps,
-            snap_overlap(snap),
+            snap_measure(config, snap),
             snap.particles.disk_area() / snap.cell.area(),
         ),
     })
 }
 
 /// The relative step dφ/φ to try from `sys`: the adaptive step, and once
-/// jammed at most the linear extrapolation of ⟨δ⟩(φ) to the target.
+/// jammed at most the linear extrapolation of ⟨δ⟩(φ) (or p(φ)) to the
+/// target.
 fn relative_step(config: &RunConfig, state: &CompressionState, sys: &System) -> f64 {
     let c = &config.compression;
     let phi0 = sys.packing_fraction();
     let mut rel = state.next_step;
     // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
     if let Some((phi_j, delta_j)) = state.last_jammed {
-        let delta_now = sys.summary().mean_overlap;
+        let s = sys.summary();
+        let delta_now = c.measure(s.mean_overlap, s.stress.pressure);
         if delta_now > 0.0 && phi0 > phi_j && delta_now > delta_j {
             let slope = (delta_now - delta_j) / (phi0 - phi_j);
-            rel = rel.min((c.target_overlap - delta_now) / slope / phi0);
-        } else if delta_now > 0.0 && delta_now < c.target_overlap {
+            rel = rel.min((c.target() - delta_now) / slope / phi0);
+        } else if delta_now > 0.0 && delta_now < c.target() {
             rel = rel.min(c.max_step);
         }
     }
@@ -385,7 +388,7 @@ fn relative_step(config: &RunConfig, state: &CompressionState, sys: &System) -> 
 /// Returns the step's log record.
 fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<CompressionRecord> {
     let c = &config.compression;
-    let target = c.target_overlap;
+    let target = c.target();
     let mut state = snap.compression.clone();
     let mut sys = snap.system()?;
     let phi0 = sys.packing_fraction();
@@ -398,7 +401,8 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
         format!("compression step {step}")
     })?;
     let s = sys.summary();
-    let overshoot = s.mean_overlap > target * (1.0 + c.overlap_tolerance);
+    let measure = c.measure(s.mean_overlap, s.stress.pressure);
+    let overshoot = measure > target * (1.0 + c.overlap_tolerance);
     let record = CompressionRecord {
         step,
         packing_fraction: sys.packing_fraction(),
@@ -416,8 +420,9 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
             return Err(Error::Compression {
                 step,
                 message: format!(
-                    "cannot approach ⟨δ⟩ = {target}: reached {:.4e} at the smallest step dφ/φ = min_step = {:e}",
-                    s.mean_overlap, c.min_step
+                    "cannot approach {} = {target}: reached {measure:.4e} at the smallest step dφ/φ = min_step = {:e}",
+                    c.target_name(),
+                    c.min_step
                 ),
             });
         }
@@ -427,9 +432,9 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     } else {
         let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
         if jammed {
-            state.last_jammed = Some((phi0, snap_overlap(snap)));
+            state.last_jammed = Some((phi0, snap_measure(config, snap)));
         }
-        state.done = s.mean_overlap >= target * (1.0 - c.overlap_tolerance);
+        state.done = measure >= target * (1.0 - c.overlap_tolerance);
         state.next_step = if jammed {
             rel.max(c.min_step)
         } else {
@@ -462,11 +467,15 @@ fn shear_state_zero(config: &RunConfig, mut snap: Snapshot) -> Result<Snapshot> 
     ))
 }
 
-fn snap_overlap(snap: &Snapshot) -> f64 {
+/// The compression's measure (⟨δ⟩ or p) of the last accepted state of
+/// `snap`'s log (0 before any).
+fn snap_measure(config: &RunConfig, snap: &Snapshot) -> f64 {
     snap.compression
         .log
         .iter()
         .rev()
         .find(|r| r.accepted)
-        .map_or(0.0, |r| r.mean_overlap)
+        .map_or(0.0, |r| {
+            config.compression.measure(r.mean_overlap, r.pressure)
+        })
 }

@@ -140,3 +140,47 @@ fn biaxial_configurations_are_checked() {
     let back: RunConfig = serde_json::from_str(&json).unwrap();
     assert_eq!(back, config(Some(0.01)));
 }
+
+#[test]
+fn compression_to_a_target_pressure_then_biaxial_at_that_pressure() {
+    let mut config = config(None);
+    config.compression.target_pressure = Some(1e-3);
+    config.shear.gamma_max = 0.003;
+    let json = serde_json::to_string(&config).unwrap();
+    assert!(json.contains("\"target_pressure\":0.001"), "{json}");
+    assert!(
+        !serde_json::to_string(&RunConfig::default())
+            .unwrap()
+            .contains("target_pressure")
+    );
+    let dir = tmp("pressure");
+    let n = run(&config, &dir, &mut Silent).unwrap();
+    let store = RunDir::new(&dir);
+    let s0 = store.load_state(0).unwrap();
+    assert_eq!(s0.config, config);
+    let p0 = s0.system().unwrap().stress().pressure;
+    let tol = config.compression.overlap_tolerance;
+    assert!((p0 - 1e-3).abs() <= tol * 1e-3, "p₀ = {p0}");
+    // The overlap is whatever that pressure needs, not the target overlap.
+    let overlap = s0.system().unwrap().summary().mean_overlap;
+    assert!((overlap - config.compression.target_overlap).abs() > tol * overlap);
+    for k in 1..n {
+        let sxx = store
+            .load_state(k)
+            .unwrap()
+            .system()
+            .unwrap()
+            .stress()
+            .tensor[0][0];
+        assert!((sxx - p0).abs() <= 1e-3 * p0, "state {k}: σ_xx = {sxx}");
+    }
+    let mut bad = config;
+    bad.compression.target_pressure = Some(-1.0);
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("target_pressure")
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

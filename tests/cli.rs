@@ -370,9 +370,9 @@ fn the_protocol_flag_reaches_the_configuration_and_the_output_directory() {
     assert_eq!(c, expect);
     let text = std::fs::read_to_string(pure.join("config.json")).unwrap();
     assert!(!text.contains("protocol"), "{text}");
-    let e = failed(run(&["--protocol", "biaxial"]));
+    let e = failed(run(&["--protocol", "triaxial"]));
     assert!(
-        e.contains("pure-shear") && e.contains("simple-shear"),
+        e.contains("pure-shear") && e.contains("simple-shear") && e.contains("biaxial"),
         "{e}"
     );
     let help = ok(exe().args(["analyse", "--help"]).output().unwrap());

@@ -190,6 +190,10 @@ pub struct RunArgs {
     /// Target mean overlap ⟨δ⟩/r̄ of the compression.
     #[arg(long, default_value_t = RunConfig::default().compression.target_overlap)]
     pub target_overlap: f64,
+    /// Compress to this pressure p (k_n units) instead of the target
+    /// overlap.
+    #[arg(long, value_name = "P")]
+    pub target_pressure: Option<f64>,
     /// Friction coefficient during compression (0: compress frictionless,
     /// switch friction on before shearing) [default: μ].
     #[arg(long, value_name = "MU")]
@@ -296,6 +300,9 @@ impl RunArgs {
         }
         if given(m, "target_overlap") {
             c.compression.target_overlap = self.target_overlap;
+        }
+        if let Some(p) = self.target_pressure {
+            c.compression.target_pressure = Some(p);
         }
         if let Some(mu) = self.mu_compression {
             c.compression.mu = Some(mu);

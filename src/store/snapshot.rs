@@ -514,6 +514,9 @@ enum Extension {
     /// A shear protocol other than pure shear
     /// ([`ShearParams::protocol`](crate::ShearParams::protocol)).
     ShearProtocol(ShearProtocol),
+    /// The compression's target pressure
+    /// ([`crate::CompressionParams::target_pressure`]).
+    TargetPressure(f64),
 }
 
 impl Extension {
@@ -533,6 +536,9 @@ impl Extension {
         let protocol = snap.config.shear.protocol;
         if !protocol.is_pure_shear() {
             out.push(Extension::ShearProtocol(protocol));
+        }
+        if let Some(p) = snap.config.compression.target_pressure {
+            out.push(Extension::TargetPressure(p));
         }
         out
     }
@@ -558,6 +564,7 @@ impl Extension {
                 return Err("an extension names pure shear, which is never stored".into());
             }
             Extension::ShearProtocol(protocol) => snap.config.shear.protocol = protocol,
+            Extension::TargetPressure(p) => snap.config.compression.target_pressure = Some(p),
         }
         Ok(())
     }
@@ -631,13 +638,63 @@ mod stored_config {
         }
     }
 
+    /// The compression's parameters without the target pressure (an
+    /// extension).
+    #[derive(Serialize, Deserialize)]
+    struct StoredCompression {
+        target_overlap: f64,
+        overlap_tolerance: f64,
+        initial_step: f64,
+        max_step: f64,
+        min_step: f64,
+        max_steps: usize,
+        mu: Option<f64>,
+    }
+
+    impl StoredCompression {
+        fn of(c: &CompressionParams) -> StoredCompression {
+            let CompressionParams {
+                target_overlap,
+                overlap_tolerance,
+                initial_step,
+                max_step,
+                min_step,
+                max_steps,
+                mu,
+                target_pressure: _,
+            } = *c;
+            StoredCompression {
+                target_overlap,
+                overlap_tolerance,
+                initial_step,
+                max_step,
+                min_step,
+                max_steps,
+                mu,
+            }
+        }
+
+        fn without_pressure(self) -> CompressionParams {
+            CompressionParams {
+                target_overlap: self.target_overlap,
+                overlap_tolerance: self.overlap_tolerance,
+                initial_step: self.initial_step,
+                max_step: self.max_step,
+                min_step: self.min_step,
+                max_steps: self.max_steps,
+                mu: self.mu,
+                target_pressure: None,
+            }
+        }
+    }
+
     #[derive(Serialize, Deserialize)]
     struct StoredConfig {
         packing: PackingParams,
         contact: StoredContact,
         skin: f64,
         relaxer: RelaxerChoice,
-        compression: CompressionParams,
+        compression: StoredCompression,
         shear: StoredShear,
     }
 
@@ -663,7 +720,7 @@ mod stored_config {
             contact: StoredContact::of(&contact),
             skin,
             relaxer,
-            compression,
+            compression: StoredCompression::of(&compression),
             shear: StoredShear {
                 gamma_max,
                 dgamma,
@@ -694,7 +751,7 @@ mod stored_config {
             contact: contact.linear(),
             skin,
             relaxer,
-            compression,
+            compression: compression.without_pressure(),
             shear: ShearParams {
                 protocol: crate::ShearProtocol::PureShear,
                 gamma_max,
