@@ -158,11 +158,12 @@ pub enum OnUnjam {
 /// ([`ShearParams::protocol`]).
 ///
 /// In a file: `protocol = "pure-shear"` (the default, left out of the
-/// JSON), `"simple-shear"`, or `protocol = { biaxial = { tolerance =
-/// 1e-3 } }` (with `lateral_stress` to set σ_xx). The enum is open
+/// JSON), `"simple-shear"`, `"biaxial"` (its defaults), or
+/// `protocol = { biaxial = { tolerance = 1e-3 } }` (with `lateral_stress`
+/// to set σ_xx). The enum is open
 /// (`#[non_exhaustive]`, and only `PartialEq`): variants may carry
 /// parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 #[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
 pub enum ShearProtocol {
@@ -197,6 +198,65 @@ pub enum ShearProtocol {
         #[serde(default = "default_servo_tolerance")]
         tolerance: f64,
     },
+}
+
+/// [`ShearProtocol`] as it is stored: the variants as serde derives them
+/// (in a snapshot, bincode, which has no untagged forms).
+#[derive(Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum StoredProtocol {
+    PureShear,
+    SimpleShear,
+    Biaxial {
+        #[serde(default)]
+        lateral_stress: Option<f64>,
+        #[serde(default = "default_servo_tolerance")]
+        tolerance: f64,
+    },
+}
+
+impl From<StoredProtocol> for ShearProtocol {
+    fn from(p: StoredProtocol) -> ShearProtocol {
+        match p {
+            StoredProtocol::PureShear => ShearProtocol::PureShear,
+            StoredProtocol::SimpleShear => ShearProtocol::SimpleShear,
+            StoredProtocol::Biaxial {
+                lateral_stress,
+                tolerance,
+            } => ShearProtocol::Biaxial {
+                lateral_stress,
+                tolerance,
+            },
+        }
+    }
+}
+
+/// In text (files, sweeps) a protocol is also its bare name: `"biaxial"`
+/// is the biaxial test with its defaults ([`ShearProtocol::BIAXIAL`]).
+impl<'de> Deserialize<'de> for ShearProtocol {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        if !d.is_human_readable() {
+            return StoredProtocol::deserialize(d).map(ShearProtocol::from);
+        }
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Text {
+            Name(String),
+            Table(StoredProtocol),
+        }
+        match Text::deserialize(d)? {
+            Text::Table(p) => Ok(p.into()),
+            Text::Name(name) => match name.as_str() {
+                "pure-shear" => Ok(ShearProtocol::PureShear),
+                "simple-shear" => Ok(ShearProtocol::SimpleShear),
+                "biaxial" => Ok(ShearProtocol::BIAXIAL),
+                other => Err(serde::de::Error::unknown_variant(
+                    other,
+                    &["pure-shear", "simple-shear", "biaxial"],
+                )),
+            },
+        }
+    }
 }
 
 /// The default relative tolerance of the biaxial servo.

@@ -15,7 +15,11 @@ use softshear::store::{RunDir, Snapshot};
 use softshear::{Error, Observer, RunConfig, ShearProtocol, Silent, run};
 
 /// Every shear protocol.
-const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
+const PROTOCOLS: [ShearProtocol; 3] = [
+    ShearProtocol::PureShear,
+    ShearProtocol::SimpleShear,
+    ShearProtocol::BIAXIAL,
+];
 
 fn small(protocol: ShearProtocol) -> RunConfig {
     let mut c = RunConfig::default();
@@ -53,7 +57,7 @@ impl Observer for Events {
 /// once.
 fn reference(protocol: ShearProtocol) -> &'static BTreeMap<PathBuf, Vec<u8>> {
     type Files = std::sync::OnceLock<BTreeMap<PathBuf, Vec<u8>>>;
-    static REF: [Files; 2] = [Files::new(), Files::new()];
+    static REF: [Files; 3] = [Files::new(), Files::new(), Files::new()];
     let at = PROTOCOLS.iter().position(|&p| p == protocol).unwrap();
     REF[at].get_or_init(|| {
         let dir = fresh(&format!("reference-{}", protocol.name()));

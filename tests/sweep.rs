@@ -14,7 +14,11 @@ use softshear::sweep::{
 use softshear::{Error, RunConfig, ShearProtocol, Silent};
 
 /// Every shear protocol.
-const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
+const PROTOCOLS: [ShearProtocol; 3] = [
+    ShearProtocol::PureShear,
+    ShearProtocol::SimpleShear,
+    ShearProtocol::BIAXIAL,
+];
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-sweep-{}-{name}", std::process::id()));
@@ -415,17 +419,17 @@ fn a_task_that_unjams_is_done_with_the_states_before_it() {
     ));
 }
 
-/// `shear.protocol` is a field like any other: an axis over both protocols
+/// `shear.protocol` is a field like any other: an axis over the protocols
 /// expands into runs of each (the default spelled out in the base), runs
 /// and merges, with the protocol in the merged tables; an unknown protocol
 /// is named with its place in the spec.
 #[test]
 fn the_protocol_is_a_field_a_sweep_can_name() {
     let spec = "seeds = [1]\n\n[base]\npacking.n = 200\nshear.gamma_max = 0.002\n\n\
-                [[axes]]\nfield = \"shear.protocol\"\nvalues = [\"pure-shear\", \"simple-shear\"]\n";
-    let e = spec_error(&spec.replace("\"simple-shear\"", "\"biaxial\""));
+                [[axes]]\nfield = \"shear.protocol\"\nvalues = [\"pure-shear\", \"simple-shear\", \"biaxial\"]\n";
+    let e = spec_error(&spec.replace("\"simple-shear\"", "\"triaxial\""));
     assert!(
-        e.contains("axes[0].values[1]") && e.contains("biaxial"),
+        e.contains("axes[0].values[1]") && e.contains("triaxial"),
         "{e}"
     );
     let d = tmp("protocol-axis");
@@ -455,13 +459,16 @@ fn the_protocol_is_a_field_a_sweep_can_name() {
         &|_, _| {},
     )
     .unwrap();
-    assert_eq!(report.ran, [0, 1]);
+    assert_eq!(report.ran, [0, 1, 2]);
     let merged = merge_sweep(&out).unwrap();
-    assert_eq!(merged.summary.done, 2);
+    assert_eq!(merged.summary.done, 3);
     let (header, rows) = parse_csv(&std::fs::read_to_string(out.join("merged/runs.csv")).unwrap());
     let col = header.iter().position(|h| h == "shear.protocol").unwrap();
     let named: Vec<&str> = rows.iter().map(|r| r[col].as_str()).collect();
-    assert_eq!(named, ["pure-shear", "simple-shear"]);
+    assert_eq!(named[..2], ["pure-shear", "simple-shear"]);
+    // The biaxial test's value is its table (the merged column holds the
+    // configuration's JSON value).
+    assert!(named[2].contains("biaxial"), "{}", named[2]);
     for (t, task) in plan.tasks.iter().enumerate() {
         let last = RunDir::new(out.join(&task.dir)).load_state(2).unwrap();
         assert_eq!(last.config.shear.protocol, PROTOCOLS[t]);
