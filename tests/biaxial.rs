@@ -30,6 +30,19 @@ fn config(lateral_stress: Option<f64>) -> RunConfig {
     c
 }
 
+/// σ_xx of every shear state 1..n of `store` within 1e-3 of `target`,
+/// recomputed from the stored state.
+fn assert_lateral_stress(store: &RunDir, n: usize, target: f64) {
+    for k in 1..n {
+        let sys = store.load_state(k).unwrap().system().unwrap();
+        let sxx = sys.stress().tensor[0][0];
+        assert!(
+            (sxx - target).abs() <= 1e-3 * target,
+            "state {k}: σ_xx = {sxx}"
+        );
+    }
+}
+
 #[test]
 fn every_state_holds_its_lateral_stress_within_the_tolerance() {
     let config = config(None);
@@ -98,19 +111,7 @@ fn a_given_lateral_stress_is_reached_from_the_first_step() {
     let dir = tmp("given");
     let n = run(&config, &dir, &mut Silent).unwrap();
     let store = RunDir::new(&dir);
-    for k in 1..n {
-        let sxx = store
-            .load_state(k)
-            .unwrap()
-            .system()
-            .unwrap()
-            .stress()
-            .tensor[0][0];
-        assert!(
-            (sxx - 0.5 * p0).abs() <= 1e-3 * 0.5 * p0,
-            "state {k}: σ_xx = {sxx}"
-        );
-    }
+    assert_lateral_stress(&store, n, 0.5 * p0);
     let record = store.load_state(n - 1).unwrap().shear_log[1];
     assert!(record.iterations > 0);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -164,16 +165,7 @@ fn compression_to_a_target_pressure_then_biaxial_at_that_pressure() {
     // The overlap is whatever that pressure needs, not the target overlap.
     let overlap = s0.system().unwrap().summary().mean_overlap;
     assert!((overlap - config.compression.target_overlap).abs() > tol * overlap);
-    for k in 1..n {
-        let sxx = store
-            .load_state(k)
-            .unwrap()
-            .system()
-            .unwrap()
-            .stress()
-            .tensor[0][0];
-        assert!((sxx - p0).abs() <= 1e-3 * p0, "state {k}: σ_xx = {sxx}");
-    }
+    assert_lateral_stress(&store, n, p0);
     let mut bad = config;
     bad.compression.target_pressure = Some(-1.0);
     assert!(

@@ -15,9 +15,9 @@
 
 mod common;
 
-use common::{Snapshot, data, read_dump};
+use common::{data, differences, read_dump};
 use dem_core::lammps::read_data_file;
-use dem_core::{ContactLaw, ContactParams, Dashpots, System, Vector};
+use dem_core::{ContactLaw, ContactParams, Dashpots, System};
 
 /// The law of the LAMMPS runs: E = 1.365, ν = 0.3 (k_n = 1 to rounding,
 /// k_t = 21/17), μ = 0.5, no damping.
@@ -34,22 +34,6 @@ fn packing() -> (System, Vec<u64>) {
     d.particles.stop();
     let ids = d.ids.clone();
     (System::new(d.cell, d.particles, law(), 0.3).unwrap(), ids)
-}
-
-/// max_i |F_i − F_i^LAMMPS| / max_i |F_i^LAMMPS| and the same for the
-/// torques (over max |T|).
-fn differences(sys: &System, ids: &[u64], lammps: &Snapshot) -> (f64, f64) {
-    let p = sys.particles();
-    let (mut df, mut fmax, mut dt, mut tmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for (k, &id) in ids.iter().enumerate() {
-        let f = Vector::new(lammps.get(id, "fx"), lammps.get(id, "fy"));
-        let t = lammps.get(id, "tqz");
-        df = df.max((p.forces()[k] - f).length());
-        fmax = fmax.max(f.length());
-        dt = dt.max((p.torques()[k] - t).abs());
-        tmax = tmax.max(t.abs());
-    }
-    (df / fmax, if tmax > 0.0 { dt / tmax } else { dt })
 }
 
 #[test]

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{data, read_dump};
+use common::{data, differences, read_dump};
 use dem_box::Cell;
 use dem_core::lammps::read_data_file;
 use dem_core::{ContactParams, Dashpots, Particles, RollingResistance, System, Vector};
@@ -145,31 +145,10 @@ fn rolling_torques_of_a_spun_packing_equal_lammps_to_rounding() {
         })
         .count();
     assert_eq!(capped, 1470, "contacts at the rolling cap (LAMMPS: 1470)");
-    let p = sys.particles();
-    let (mut df, mut fmax, mut dt, mut tmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for (k, &id) in ids.iter().enumerate() {
-        let f = Vector::new(end.get(id, "fx"), end.get(id, "fy"));
-        let t = end.get(id, "tqz");
-        df = df.max((p.forces()[k] - f).length());
-        fmax = fmax.max(f.length());
-        dt = dt.max((p.torques()[k] - t).abs());
-        tmax = tmax.max(t.abs());
-    }
+    let (df, dt) = differences(&sys, &ids, end);
     // Rounding: the overlaps come from coordinates of up to 86 (ε·86 ≈
     // 1e-14 absolute) against forces of up to 0.2.
-    eprintln!(
-        "differences: forces {:e}, torques {:e}",
-        df / fmax,
-        dt / tmax
-    );
-    assert!(
-        df < 5e-13 * fmax,
-        "forces differ by {:e} of the largest",
-        df / fmax
-    );
-    assert!(
-        dt < 5e-13 * tmax,
-        "torques differ by {:e} of the largest",
-        dt / tmax
-    );
+    eprintln!("differences: forces {df:e}, torques {dt:e} of the largest");
+    assert!(df < 5e-13, "forces differ by {df:e} of the largest");
+    assert!(dt < 5e-13, "torques differ by {dt:e} of the largest");
 }

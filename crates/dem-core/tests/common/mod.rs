@@ -146,3 +146,19 @@ pub fn read_dump(name: &str) -> HashMap<u64, Snapshot> {
     }
     out
 }
+
+/// max_i |F_i − F_i^LAMMPS| / max_i |F_i^LAMMPS| and the same for the
+/// torques (over max |T|).
+pub fn differences(sys: &System, ids: &[u64], lammps: &Snapshot) -> (f64, f64) {
+    let p = sys.particles();
+    let (mut df, mut fmax, mut dt, mut tmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (k, &id) in ids.iter().enumerate() {
+        let f = Vector::new(lammps.get(id, "fx"), lammps.get(id, "fy"));
+        let t = lammps.get(id, "tqz");
+        df = df.max((p.forces()[k] - f).length());
+        fmax = fmax.max(f.length());
+        dt = dt.max((p.torques()[k] - t).abs());
+        tmax = tmax.max(t.abs());
+    }
+    (df / fmax, if tmax > 0.0 { dt / tmax } else { dt })
+}
