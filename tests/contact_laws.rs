@@ -100,6 +100,27 @@ fn a_sweep_can_compare_the_laws() {
     let mut default = RunConfig::default();
     default.packing.seed = 1;
     assert_eq!(runs[0].config.identity(), default.identity());
+    // Rolling resistance as an axis: its tables.
+    let rolling: SweepSpec = toml::from_str(
+        "[[axes]]\nfield = \"contact.rolling\"\n\
+         values = [{ kr_ratio = 0.25, mu_r = 0.05 }, { kr_ratio = 0.5, mu_r = 0.1 }]\n",
+    )
+    .unwrap();
+    let runs = rolling.expand("rolling.toml".as_ref()).unwrap();
+    let got: Vec<_> = runs.iter().map(|r| r.config.contact.rolling).collect();
+    assert_eq!(
+        got,
+        [
+            Some(softshear::dem_core::RollingResistance {
+                kr_ratio: 0.25,
+                mu_r: 0.05
+            }),
+            Some(softshear::dem_core::RollingResistance {
+                kr_ratio: 0.5,
+                mu_r: 0.1
+            }),
+        ]
+    );
     let bad: SweepSpec =
         toml::from_str("[[axes]]\nfield = \"contact.law\"\nvalues = [\"hooke\"]\n").unwrap();
     let e = bad.expand("bad.toml".as_ref()).unwrap_err().to_string();
