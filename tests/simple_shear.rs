@@ -506,10 +506,13 @@ fn configuration_files_name_the_protocol_only_when_not_pure_shear() {
     };
     let c = read("simple.toml", "[shear]\nprotocol = \"simple-shear\"\n").unwrap();
     assert_eq!(c, sheared);
-    let e = read("bad.toml", "[shear]\nprotocol = \"biaxial\"\n")
+    let e = read("bad.toml", "[shear]\nprotocol = \"triaxial\"\n")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("biaxial") && e.contains("simple-shear"), "{e}");
+    assert!(e.contains("triaxial") && e.contains("simple-shear"), "{e}");
+    // The biaxial test by its bare name has its defaults.
+    let c = read("biaxial.toml", "[shear]\nprotocol = \"biaxial\"\n").unwrap();
+    assert_eq!(c.shear.protocol, softshear::ShearProtocol::BIAXIAL);
     let e = read("far.toml", "[shear]\ngamma_max = 1.5\ndgamma = 0.1\n")
         .unwrap_err()
         .to_string();
