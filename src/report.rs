@@ -17,6 +17,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::ShearProtocol;
 use crate::analysis::RunAnalysis;
 use crate::figures;
 pub use crate::figures::FigureFiles;
@@ -512,18 +513,24 @@ pub fn report_markdown(a: &RunAnalysis, figures: &[FigureFiles], run_dir: &Path)
          Tables are in `analysis/` (one CSV per figure and `summary.json`), figures in `figures/` (SVG, and PNG for quick viewing). \
          The states singled out by the figures are γ = {} (start), {} (middle of the τ/p rise, nearest to the fitted γ₀), {} (saturation, nearest to max(3γ₀, 0.01)) and {} (largest). \
          The paper's named states are γ = 0, 0.005, 0.01 and 0.015; softshear takes them from its own τ/p fit instead.",
-        if simple {
-            "simple shear (Lees–Edwards cell, γ = k Δγ the accumulated tilt over L_y)"
-        } else {
-            "pure shear"
+        match a.protocol {
+            ShearProtocol::SimpleShear => {
+                "simple shear (Lees–Edwards cell, γ = k Δγ the accumulated tilt over L_y)"
+            }
+            ShearProtocol::Biaxial { .. } => {
+                "biaxial compression at constant lateral stress (γ = k Δγ the axial strain 1 − L_y/L_y⁰)"
+            }
+            _ => "pure shear",
         },
         sm.disks,
         sm.states,
         format_value(sm.selected_gamma[3]),
         if simple {
             ", in each state's principal stress frame; the paper's values are for pure shear."
-        } else {
+        } else if a.protocol.is_pure_shear() {
             "."
+        } else {
+            "; the paper's values are for pure shear."
         },
         format_value(sm.selected_gamma[0]),
         format_value(sm.selected_gamma[1]),
