@@ -6,7 +6,11 @@
 //! files and identities they had before it existed. The runs are of every
 //! shear protocol (the predictor takes each protocol's affine map).
 
+mod common;
+
 use std::path::{Path, PathBuf};
+
+use common::{files, run_on};
 
 use softshear::predictor::Predictor;
 use softshear::store::{RunDir, ShearRecord, Snapshot};
@@ -30,32 +34,6 @@ fn predicted(protocol: ShearProtocol) -> RunConfig {
     c.shear.dgamma = 1e-3;
     c.shear.predictor = Some(Predictor::default());
     c
-}
-
-fn run_on(threads: usize, config: &RunConfig, dir: &Path, obs: &mut dyn Observer) -> usize {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| run(config, dir, obs)).unwrap()
-}
-
-/// Every file of the run directory and its states, by name.
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    for sub in ["", "states"] {
-        let mut names: Vec<_> = std::fs::read_dir(dir.join(sub))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.is_file() && p.file_name().unwrap() != "run.lock")
-            .collect();
-        names.sort();
-        for p in names {
-            let name = p.strip_prefix(dir).unwrap().display().to_string();
-            out.push((name, std::fs::read(&p).unwrap()));
-        }
-    }
-    out
 }
 
 fn assert_same_files(a: &Path, b: &Path) {

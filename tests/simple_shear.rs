@@ -7,16 +7,16 @@
 mod common;
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use common::brute_force_residual;
+use common::{brute_force_residual, files, run_on};
 use softshear::dem_box::{AffineMap, Cell};
 use softshear::dem_core::observables::ContactRecord;
 use softshear::dem_core::{ContactParams, Dashpots, Particles, System, Vector};
 use softshear::dem_relax::{Fire, StopReason};
 use softshear::predictor::step_map;
 use softshear::store::{RunDir, ShearRecord};
-use softshear::{Control, Observer, OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, Silent, run};
+use softshear::{Control, Observer, OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, Silent};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-simple-{}-{name}", std::process::id()));
@@ -128,32 +128,6 @@ impl Observer for StopAfter {
             Control::Continue
         }
     }
-}
-
-fn run_on(threads: usize, config: &RunConfig, dir: &Path, obs: &mut dyn Observer) -> usize {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| run(config, dir, obs)).unwrap()
-}
-
-/// Every file of the run directory and its states, by name.
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    for sub in ["", "states"] {
-        let mut names: Vec<_> = std::fs::read_dir(dir.join(sub))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.is_file() && p.file_name().unwrap() != "run.lock")
-            .collect();
-        names.sort();
-        for p in names {
-            let name = p.strip_prefix(dir).unwrap().display().to_string();
-            out.push((name, std::fs::read(&p).unwrap()));
-        }
-    }
-    out
 }
 
 /// The touching contacts of `sys` by disk pair (i, j) with i < j, disks

@@ -1,5 +1,6 @@
-//! Helpers shared by the integration tests: the files of a run directory,
-//! and an independent force-balance check of a state.
+//! Helpers shared by the integration tests: running a protocol on a pool,
+//! the files of a run directory, and an independent force-balance check of
+//! a state.
 
 // Each test file uses some of the helpers.
 #![allow(dead_code)]
@@ -8,6 +9,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use softshear::dem_core::{ContactGeometry, System, contact_force};
+use softshear::{Observer, RunConfig, run};
 
 /// Every file under `dir`, by path relative to it, except those whose
 /// relative path `skip` says to leave out.
@@ -72,4 +74,31 @@ pub fn brute_force_residual(sys: &System) -> (f64, f64) {
         .fold(0.0, f64::max)
         / mean;
     (rf, rt)
+}
+
+/// Runs (or resumes) `config` into `dir` on a pool of `threads` threads.
+pub fn run_on(threads: usize, config: &RunConfig, dir: &Path, obs: &mut dyn Observer) -> usize {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| run(config, dir, obs)).unwrap()
+}
+
+/// Every file of the run directory and its states, by name.
+pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for sub in ["", "states"] {
+        let mut names: Vec<_> = std::fs::read_dir(dir.join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file() && p.file_name().unwrap() != "run.lock")
+            .collect();
+        names.sort();
+        for p in names {
+            let name = p.strip_prefix(dir).unwrap().display().to_string();
+            out.push((name, std::fs::read(&p).unwrap()));
+        }
+    }
+    out
 }
