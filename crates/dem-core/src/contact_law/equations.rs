@@ -219,7 +219,7 @@ pub(crate) fn tangential_force<T: Num>(
 /// f_r/(−k_r s) where the cap holds (the tangential spring's rule); returns
 /// the rolling torque M = R* f_r on i (−M on j).
 #[inline(always)]
-pub(crate) fn rolling_torque<T: Num, const HERTZ: bool>(
+pub(crate) fn rolling_torque<T: Num>(
     p: &ContactParams,
     g: &Geometry<T>,
     k: &Stiffness<T>,
@@ -227,11 +227,8 @@ pub(crate) fn rolling_torque<T: Num, const HERTZ: bool>(
     xi_r: &mut T,
 ) -> T {
     let mu_r = p.rolling.map_or(0.0, |r| r.mu_r);
-    let neg_kr = if HERTZ {
-        T::splat(-p.kr()) * k.factor
-    } else {
-        T::splat(-p.kr())
-    };
+    // −k_r s; s = 1 exactly for the linear law (x · 1 = x in IEEE).
+    let neg_kr = T::splat(-p.kr()) * k.factor;
     let trial = neg_kr * *xi_r;
     let cap = T::splat(mu_r) * fn_.max(T::ZERO);
     let stick = trial.abs().at_most(cap);
@@ -327,7 +324,7 @@ pub(crate) fn touching_pair<T: Num, const DAMPED: bool, const FRICTION: bool, co
     let mut xi_r = T::ZERO;
     if p.rolling.is_some() {
         xi_r = rolling(rolling_increment(g, motion.dthi, motion.dthj));
-        let m = rolling_torque::<T, HERTZ>(p, g, &k, fn_, &mut xi_r);
+        let m = rolling_torque(p, g, &k, fn_, &mut xi_r);
         // The negated torques: −T_i = ρ_i f_t − M, −T_j = ρ_j f_t + M.
         (torque_i, torque_j) = (torque_i - m, torque_j + m);
     }

@@ -251,11 +251,7 @@ pub fn contact_force(
     meff: Real,
     xi: &mut Real,
 ) -> ContactForce {
-    let geometry = g.to_equations();
-    let k = match p.law {
-        ContactLaw::Linear => equations::stiffness::<Real, false>(p, &geometry),
-        ContactLaw::HertzMindlin => equations::stiffness::<Real, true>(p, &geometry),
-    };
+    let k = stiffness_of(p, &g.to_equations());
     let fn_ = equations::normal_force(p, &k, g.overlap, vn, meff);
     if p.is_frictionless() {
         *xi = 0.0;
@@ -297,15 +293,15 @@ pub fn rolling_torque(p: &ContactParams, g: &ContactGeometry, fn_: Real, xi_r: &
         return 0.0;
     }
     let geometry = g.to_equations();
+    let k = stiffness_of(p, &geometry);
+    equations::rolling_torque(p, &geometry, &k, fn_, xi_r)
+}
+
+/// The law's stiffnesses for one contact (the law chosen at run time).
+fn stiffness_of(p: &ContactParams, g: &equations::Geometry<Real>) -> equations::Stiffness<Real> {
     match p.law {
-        ContactLaw::Linear => {
-            let k = equations::stiffness::<Real, false>(p, &geometry);
-            equations::rolling_torque::<Real, false>(p, &geometry, &k, fn_, xi_r)
-        }
-        ContactLaw::HertzMindlin => {
-            let k = equations::stiffness::<Real, true>(p, &geometry);
-            equations::rolling_torque::<Real, true>(p, &geometry, &k, fn_, xi_r)
-        }
+        ContactLaw::Linear => equations::stiffness::<Real, false>(p, g),
+        ContactLaw::HertzMindlin => equations::stiffness::<Real, true>(p, g),
     }
 }
 
