@@ -75,6 +75,27 @@ pub struct CompressionParams {
     /// not used. `None` (default, left out of the JSON): the target overlap.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_pressure: Option<f64>,
+    /// Whether the contact law's rolling resistance
+    /// ([`dem_core::ContactParams::rolling`]) acts while compressing.
+    /// `true` (default, left out of the JSON): the same law as the shear.
+    /// `false` compresses without it and switches it on before the first
+    /// shear step, with every rolling spring at ξ_r = 0. Rolling resistance
+    /// holds loose, barely jammed structures (Z ≈ 2.6 at φ ≈ 0.77 for
+    /// μ_r = 0.05) whose collapse under a compression step can creep for
+    /// millions of FIRE iterations just above the tolerance; without it
+    /// the compression reaches the dense packing the shear starts from.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub rolling: bool,
+}
+
+/// Serde's default of [`CompressionParams::rolling`].
+fn yes() -> bool {
+    true
+}
+
+/// Whether a flag is at its default `true` (left out of the JSON).
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl CompressionParams {
@@ -115,6 +136,7 @@ impl Default for CompressionParams {
             max_steps: 200,
             mu: None,
             target_pressure: None,
+            rolling: true,
         }
     }
 }
@@ -489,10 +511,12 @@ impl Default for RunConfig {
 
 impl RunConfig {
     /// The contact law while compressing: the law with μ replaced by
-    /// [`CompressionParams::mu`] when that is set.
+    /// [`CompressionParams::mu`] when that is set, and without rolling
+    /// resistance if [`CompressionParams::rolling`] is `false`.
     pub fn compression_contact(&self) -> ContactParams {
         ContactParams {
             mu: self.compression.mu.unwrap_or(self.contact.mu),
+            rolling: self.contact.rolling.filter(|_| self.compression.rolling),
             ..self.contact
         }
     }

@@ -391,6 +391,7 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     let target = c.target();
     let mut state = snap.compression.clone();
     let mut sys = snap.system()?;
+    let sys_rolls = sys.params().rolling.is_some();
     let phi0 = sys.packing_fraction();
     let rel = relative_step(config, &state, &sys);
     // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
@@ -398,7 +399,15 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     state.steps += 1;
     let step = state.steps;
     let report = relax(&mut sys, &config.relaxer, || {
-        format!("compression step {step}")
+        if sys_rolls {
+            format!(
+                "compression step {step} (with rolling resistance, which can hold loose packings \
+                 that creep near jamming; compression.rolling = false, or \
+                 --compress-without-rolling, compresses without it)"
+            )
+        } else {
+            format!("compression step {step}")
+        }
     })?;
     let s = sys.summary();
     let measure = c.measure(s.mean_overlap, s.stress.pressure);

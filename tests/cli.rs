@@ -280,6 +280,42 @@ fn the_protocol_knobs_and_the_preset_reach_the_configuration() {
 }
 
 #[test]
+fn the_contact_law_flags_reach_the_configuration() {
+    let d = tmp("laws");
+    let out = d.join("run");
+    ok(exe()
+        .args(["run", "-n", "150", "--gamma-max", "0"])
+        .args(["--law", "hertz-mindlin", "--rolling", "0.25,0.05"])
+        .args(["--compress-without-rolling", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap());
+    let c = RunConfig::from_file(out.join("config.json")).unwrap();
+    let mut expect = RunConfig::default();
+    expect.packing.n = 150;
+    expect.shear.gamma_max = 0.0;
+    expect.contact.law = softshear::dem_core::ContactLaw::HertzMindlin;
+    expect.contact.rolling = Some(softshear::dem_core::RollingResistance {
+        kr_ratio: 0.25,
+        mu_r: 0.05,
+    });
+    expect.compression.rolling = false;
+    assert_eq!(c, expect);
+    for bad in [["--rolling", "0.25"], ["--law", "hooke"]] {
+        let e = failed(
+            exe()
+                .arg("run")
+                .args(bad)
+                .arg("-o")
+                .arg(d.join("bad"))
+                .output()
+                .unwrap(),
+        );
+        assert!(e.contains(bad[0]), "{e}");
+    }
+}
+
+#[test]
 fn the_predictor_flags_reach_the_configuration() {
     let d = tmp("predictor");
     let out = d.join("run");

@@ -1,7 +1,8 @@
 //! The contact law as a configuration choice: a Hertz–Mindlin protocol run
 //! reaches force balance in every stored state (checked from the contact
 //! list with the law's own formula), the linear law's configurations keep
-//! their JSON and identity, and sweeps can name `contact.law`.
+//! their JSON and identity, sweeps can name `contact.law`, and a
+//! compression can leave the rolling resistance out.
 
 use std::path::PathBuf;
 
@@ -205,5 +206,81 @@ fn a_run_with_rolling_resistance_balances_its_rolling_torques_and_reads_back_who
     for (d, t) in torque.iter().enumerate() {
         assert!(t.abs() / radii[d] <= tol, "disk {d}: torque {t}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_compression_without_rolling_resistance_switches_it_on_for_the_shear() {
+    let rolling = Some(softshear::dem_core::RollingResistance {
+        kr_ratio: 0.25,
+        mu_r: 0.05,
+    });
+    let mut plain = RunConfig::default();
+    plain.packing.n = 300;
+    plain.packing.seed = 5;
+    plain.shear.gamma_max = 0.002;
+    plain.shear.dgamma = 1e-3;
+    let mut config = plain;
+    config.contact.rolling = rolling;
+    config.compression.rolling = false;
+    // Left out of the JSON at its default, named when off.
+    let json = |c: &RunConfig| serde_json::to_value(c).unwrap()["compression"].to_string();
+    assert!(!json(&plain).contains("rolling"), "{}", json(&plain));
+    assert!(
+        json(&config).contains("\"rolling\":false"),
+        "{}",
+        json(&config)
+    );
+    let back: RunConfig = serde_json::from_str(&serde_json::to_string(&config).unwrap()).unwrap();
+    assert_eq!(back, config);
+    assert_eq!(config.compression_contact().rolling, None);
+
+    let (dir, plain_dir) = (tmp("compress-without-rolling"), tmp("compress-plain"));
+    let n = run(&config, &dir, &mut Silent).unwrap();
+    run(&plain, &plain_dir, &mut Silent).unwrap();
+    let (store, plain_store) = (RunDir::new(&dir), RunDir::new(&plain_dir));
+    // State 0 is the packing the law without rolling resistance compresses
+    // to, bit for bit, with every rolling spring at zero and the shear's law.
+    let s0 = store.load_state(0).unwrap();
+    let p0 = plain_store.load_state(0).unwrap();
+    assert_eq!(s0.config, config);
+    assert_eq!(s0.particles.positions(), p0.particles.positions());
+    assert_eq!(s0.particles.angles(), p0.particles.angles());
+    assert!(s0.history.iter().all(|h| h.xi_roll == 0.0));
+    assert_eq!(s0.system().unwrap().params().rolling, rolling);
+    // The shear loads the rolling springs.
+    let last = store.load_state(n - 1).unwrap().system().unwrap();
+    let contacts = last.contacts();
+    let loaded = contacts.iter().filter(|c| c.xi_roll != 0.0).count();
+    assert!(
+        loaded > contacts.len() / 2,
+        "{loaded} of {}",
+        contacts.len()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&plain_dir).unwrap();
+}
+
+#[test]
+fn a_failed_compression_with_rolling_resistance_names_the_way_around_it() {
+    let mut config = RunConfig::default();
+    config.packing.n = 300;
+    config.contact.rolling = Some(softshear::dem_core::RollingResistance {
+        kr_ratio: 0.25,
+        mu_r: 0.05,
+    });
+    // Too few iterations for any jammed compression step.
+    let softshear::RelaxerChoice::Fire(fire) = &mut config.relaxer else {
+        unreachable!("FIRE is the default relaxer")
+    };
+    fire.max_iterations = 20;
+    let hint = "--compress-without-rolling";
+    let dir = tmp("rolling-hint");
+    let e = run(&config, &dir, &mut Silent).unwrap_err().to_string();
+    assert!(e.contains("compression step") && e.contains(hint), "{e}");
+    config.contact.rolling = None;
+    let _ = std::fs::remove_dir_all(&dir);
+    let e = run(&config, &dir, &mut Silent).unwrap_err().to_string();
+    assert!(e.contains("compression step") && !e.contains(hint), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -198,6 +198,11 @@ pub struct RunArgs {
     /// switch friction on before shearing) [default: μ].
     #[arg(long, value_name = "MU")]
     pub mu_compression: Option<f64>,
+    /// Compress without the rolling resistance and switch it on before
+    /// shearing (rolling resistance can hold loose packings that creep
+    /// near jamming).
+    #[arg(long)]
+    pub compress_without_rolling: bool,
     /// What loads the tangential springs at a strain step.
     #[arg(long, value_enum, default_value_t = RunConfig::default().shear.spring_loading)]
     pub spring_loading: SpringLoading,
@@ -306,6 +311,9 @@ impl RunArgs {
         }
         if let Some(mu) = self.mu_compression {
             c.compression.mu = Some(mu);
+        }
+        if self.compress_without_rolling {
+            c.compression.rolling = false;
         }
         if given(m, "spring_loading") {
             c.shear.spring_loading = self.spring_loading;

@@ -46,6 +46,9 @@
 //! extension too: a run of another protocol than pure shear appends it
 //! (variant index 3, then the [`crate::ShearProtocol`]: its variant index,
 //! 1 for simple shear), and pure-shear runs write the bytes of before.
+//! So are the compression's target pressure (variant 4, the f64) and its
+//! rolling switch (variant 5, no value: a compression without the rolling
+//! resistance).
 //!
 //! ## Checks on reading
 //!
@@ -517,6 +520,9 @@ enum Extension {
     /// The compression's target pressure
     /// ([`crate::CompressionParams::target_pressure`]).
     TargetPressure(f64),
+    /// A compression without the rolling resistance
+    /// ([`crate::CompressionParams::rolling`] = `false`).
+    CompressionWithoutRolling,
 }
 
 impl Extension {
@@ -539,6 +545,9 @@ impl Extension {
         }
         if let Some(p) = snap.config.compression.target_pressure {
             out.push(Extension::TargetPressure(p));
+        }
+        if !snap.config.compression.rolling {
+            out.push(Extension::CompressionWithoutRolling);
         }
         out
     }
@@ -565,6 +574,7 @@ impl Extension {
             }
             Extension::ShearProtocol(protocol) => snap.config.shear.protocol = protocol,
             Extension::TargetPressure(p) => snap.config.compression.target_pressure = Some(p),
+            Extension::CompressionWithoutRolling => snap.config.compression.rolling = false,
         }
         Ok(())
     }
@@ -638,8 +648,8 @@ mod stored_config {
         }
     }
 
-    /// The compression's parameters without the target pressure (an
-    /// extension).
+    /// The compression's parameters without the target pressure and the
+    /// rolling switch (extensions).
     #[derive(Serialize, Deserialize)]
     struct StoredCompression {
         target_overlap: f64,
@@ -662,6 +672,7 @@ mod stored_config {
                 max_steps,
                 mu,
                 target_pressure: _,
+                rolling: _,
             } = *c;
             StoredCompression {
                 target_overlap,
@@ -674,7 +685,7 @@ mod stored_config {
             }
         }
 
-        fn without_pressure(self) -> CompressionParams {
+        fn without_extensions(self) -> CompressionParams {
             CompressionParams {
                 target_overlap: self.target_overlap,
                 overlap_tolerance: self.overlap_tolerance,
@@ -684,6 +695,7 @@ mod stored_config {
                 max_steps: self.max_steps,
                 mu: self.mu,
                 target_pressure: None,
+                rolling: true,
             }
         }
     }
@@ -751,7 +763,7 @@ mod stored_config {
             contact: contact.linear(),
             skin,
             relaxer,
-            compression: compression.without_pressure(),
+            compression: compression.without_extensions(),
             shear: ShearParams {
                 protocol: crate::ShearProtocol::PureShear,
                 gamma_max,
