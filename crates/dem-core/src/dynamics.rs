@@ -142,10 +142,10 @@ impl System {
         let (dt, drag, dashpots) = (params.dt, params.drag, params.dashpots);
         // The kicks and drift before each evaluation run inside its packing
         // pass.
-        let opening = move |q: &mut ParticlesMut<'_>| chunk_pass::<1, true>(dt, drag, q);
-        let between = move |q: &mut ParticlesMut<'_>| chunk_pass::<2, true>(dt, drag, q);
+        let opening = move |_: usize, q: &mut ParticlesMut<'_>| chunk_pass::<1, true>(dt, drag, q);
+        let between = move |_: usize, q: &mut ParticlesMut<'_>| chunk_pass::<2, true>(dt, drag, q);
         for step in 0..steps {
-            let update: &DiskUpdate = if step == 0 { &opening } else { &between };
+            let update: &DiskUpdate<'_> = if step == 0 { &opening } else { &between };
             self.update_and_compute_forces(Some(update), dashpots)?;
         }
         if steps > 0 {

@@ -133,7 +133,7 @@ pub use contact_law::{
 };
 pub use dynamics::DynamicsParams;
 pub use error::CoreError;
-pub use forces::ForceTotals;
+pub use forces::{DiskUpdate, ForceTotals};
 pub use history::ContactHistory;
 pub use math::{Image, Real, Vector};
 pub use neighbors::NeighborList;

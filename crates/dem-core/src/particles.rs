@@ -432,6 +432,25 @@ impl<'a> ParticlesMut<'a> {
         self.pos.is_empty()
     }
 
+    /// The drift r ← r + Δt v, θ ← θ + Δt ω of every disk of the view.
+    ///
+    /// ```
+    /// use dem_core::{Particles, Vector};
+    /// let mut p = Particles::new(vec![Vector::ZERO], vec![1.0]).unwrap();
+    /// let mut q = p.view_mut();
+    /// (q.vel[0], q.omega[0]) = (Vector::new(1.0, -2.0), 3.0);
+    /// q.drift(0.5);
+    /// assert_eq!((q.pos[0], q.theta[0]), (Vector::new(0.5, -1.0), 1.5));
+    /// ```
+    pub fn drift(&mut self, dt: Real) {
+        for (x, v) in self.pos.iter_mut().zip(&*self.vel) {
+            *x += dt * *v;
+        }
+        for (th, w) in self.theta.iter_mut().zip(&*self.omega) {
+            *th += dt * *w;
+        }
+    }
+
     /// Splits the view into consecutive views of `size` disks (the last may
     /// be shorter), for chunked parallel passes.
     ///

@@ -194,22 +194,36 @@ impl System {
                 reason: "must be finite",
             });
         }
-        let drift = move |q: &mut ParticlesMut<'_>| {
-            for (x, v) in q.pos.iter_mut().zip(&*q.vel) {
-                *x += dt * *v;
-            }
-            for (th, w) in q.theta.iter_mut().zip(&*q.omega) {
-                *th += dt * *w;
-            }
-        };
+        let drift = move |_: usize, q: &mut ParticlesMut<'_>| q.drift(dt);
         self.update_and_compute_forces(Some(&drift), dashpots)
     }
 
-    /// Applies `update` to every disk (in chunks, inside the packing pass
-    /// of the evaluation) and evaluates the forces.
-    pub(crate) fn update_and_compute_forces(
+    /// Applies `update` to every disk, run by run inside the packing pass
+    /// of the evaluation ([`DiskUpdate`]: called with each run's first
+    /// index, once for every disk), then evaluates the forces as
+    /// [`System::compute_forces`] does. An integrator's kicks and drift
+    /// placed here read the disks from memory once per step instead of
+    /// twice, with the arithmetic of separate passes; `None` is
+    /// [`System::compute_forces`].
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Dashpots, Particles, ParticlesMut, System, Vector};
+    /// let p = Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(7.0, 5.0)], vec![1.0; 2]).unwrap();
+    /// let mut sys = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// // Moves disk i by −0.1 i along x, from its global index.
+    /// let shift = |first: usize, q: &mut ParticlesMut<'_>| {
+    ///     for (k, x) in q.pos.iter_mut().enumerate() {
+    ///         x.x -= 0.1 * (first + k) as f64;
+    ///     }
+    /// };
+    /// sys.update_and_compute_forces(Some(&shift), Dashpots::Off).unwrap();
+    /// assert_eq!(sys.particles().positions()[1], Vector::new(6.9, 5.0));
+    /// assert!((sys.particles().forces()[0].x + 0.1).abs() < 1e-12); // k_n δ, δ = 0.1
+    /// ```
+    pub fn update_and_compute_forces(
         &mut self,
-        update: Option<&DiskUpdate>,
+        update: Option<&DiskUpdate<'_>>,
         dashpots: Dashpots,
     ) -> Result<ForceTotals, CoreError> {
         let params = match dashpots {

@@ -2,7 +2,8 @@
 //! what separate passes give: `drift_and_compute_forces` against a drift
 //! loop plus `compute_forces`, and `run_dynamics` against velocity Verlet
 //! written out step by step here, bit for bit, through neighbour rebuilds,
-//! on one and two threads (4 000 disks: above the serial threshold).
+//! on one and two threads (4 000 disks: above the serial threshold); and an
+//! update sees every disk once, with its own index.
 
 mod common;
 
@@ -110,5 +111,32 @@ fn fused_velocity_verlet_equals_separate_passes() {
             (bits(&a), bits(&b))
         });
         assert!(fused == separate, "{threads} threads");
+    }
+}
+
+#[test]
+fn an_update_sees_every_disk_once_with_its_own_index() {
+    for threads in [1, 2] {
+        let (vel, theta) = on_threads(threads, || {
+            let mut sys = moving_system();
+            sys.compute_forces(Dashpots::Off).unwrap();
+            // Writes its index into every disk's velocity and adds 1 to its
+            // angle: a disk updated twice, or with another index, shows.
+            let mark = |first: usize, q: &mut dem_core::ParticlesMut<'_>| {
+                for k in 0..q.len() {
+                    q.vel[k] = Vector::new((first + k) as f64, 0.0);
+                    q.theta[k] += 1.0;
+                }
+            };
+            let before: Vec<f64> = sys.particles().angles().to_vec();
+            sys.update_and_compute_forces(Some(&mark), Dashpots::Off)
+                .unwrap();
+            let p = sys.particles();
+            let turned: Vec<f64> = p.angles().iter().zip(&before).map(|(a, b)| a - b).collect();
+            (p.velocities().to_vec(), turned)
+        });
+        for (i, (v, t)) in vel.iter().zip(&theta).enumerate() {
+            assert_eq!((v.x, *t), (i as f64, 1.0), "{threads} threads, disk {i}");
+        }
     }
 }

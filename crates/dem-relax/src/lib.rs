@@ -37,7 +37,7 @@ pub use argmin_solver::{FireIterState, FireSolver};
 pub use criterion::{Residuals, effective_floor};
 pub use damped::{DampedDynamics, DampedParams};
 pub use error::RelaxError;
-pub use fire::{Fire, FireParams, FireState, FireSums, Mixing};
+pub use fire::{Fire, FireParams, FireState, FireSums, KickBound, Mixing};
 pub use inertia::{FireInertia, MASS_REFRESH_INTERVAL};
 pub use report::{RelaxReport, StopReason};
 

@@ -51,7 +51,7 @@ use kernel::{BlockSink, CrossResult, CrossSink, eval_pairs};
 use pack::{PackedDisk, prepare};
 
 pub use kernel::ForceTotals;
-pub(crate) use pack::DiskUpdate;
+pub use pack::DiskUpdate;
 
 /// Cross pairs per parallel task.
 const CROSS_CHUNK: usize = 1024;
@@ -162,7 +162,7 @@ impl Evaluator {
         cell: &Cell,
         particles: &mut Particles,
         params: &ContactParams,
-        update: Option<&DiskUpdate>,
+        update: Option<&DiskUpdate<'_>>,
     ) -> Result<ForceTotals, CoreError> {
         prepare(list, &mut self.disks, cell, particles, update)?;
         if self.cross_build != Some(list.builds()) {

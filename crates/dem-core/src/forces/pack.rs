@@ -85,14 +85,21 @@ impl PackedDisk {
 /// chunking changes no result).
 const PACK_CHUNK: usize = 512;
 
-/// An integrator's element-wise update of a chunk of disks (its kicks and
-/// drift), run inside the packing pass right before the chunk is packed:
-/// the disks are then read from memory once per step instead of twice.
-pub(crate) type DiskUpdate = dyn Fn(&mut ParticlesMut<'_>) + Sync;
+/// An integrator's element-wise update of a run of disks (its kicks and
+/// drift), run inside the packing pass right before the run is packed
+/// ([`crate::System::update_and_compute_forces`]): the disks are then read
+/// from memory once per step instead of twice. It is called with the index
+/// of the run's first disk and a view of the run, once for every disk; it
+/// must update each disk from that disk's own data (and data indexed by
+/// it), so that how the disks are cut into runs, and which thread takes
+/// which, changes no result.
+pub type DiskUpdate<'a> = dyn Fn(usize, &mut ParticlesMut<'_>) + Sync + 'a;
 
-/// One chunk of the packing pass: its disks, their packed copies, their
-/// reference angles and their fractional positions at the last build.
+/// One chunk of the packing pass: its first disk's index, its disks, their
+/// packed copies, their reference angles and their fractional positions at
+/// the last build.
 type PackChunk<'a> = (
+    usize,
     ((ParticlesMut<'a>, &'a mut [PackedDisk]), &'a mut [Real]),
     &'a [Vector],
 );
@@ -108,15 +115,15 @@ fn pack(
     disks: &mut Vec<PackedDisk>,
     h: DMat2,
     particles: &mut Particles,
-    update: Option<&DiskUpdate>,
+    update: Option<&DiskUpdate<'_>>,
     limit: Option<Real>,
 ) -> (bool, Real) {
     let n = particles.len();
     let (angles, ref_frac) = list.packing_references();
     disks.resize(n, PackedDisk::default());
-    let chunk = |(((mut q, b), tr), s0): PackChunk| {
+    let chunk = |(first, ((mut q, b), tr), s0): PackChunk| {
         if let Some(f) = update {
-            f(&mut q);
+            f(first, &mut q);
         }
         let src = q
             .pos
@@ -154,6 +161,8 @@ fn pack(
         .zip(disks.chunks_mut(PACK_CHUNK))
         .zip(angles.chunks_mut(PACK_CHUNK))
         .zip(ref_chunks)
+        .enumerate()
+        .map(|(c, (q, s0))| (c * PACK_CHUNK, q, s0))
         .collect();
     let (moved, rmax) = run_tasks(runs_serially(n), chunks, |_| 1, chunk)
         .into_iter()
@@ -170,15 +179,20 @@ pub(crate) fn prepare(
     disks: &mut Vec<PackedDisk>,
     cell: &Cell,
     particles: &mut Particles,
-    update: Option<&DiskUpdate>,
+    update: Option<&DiskUpdate<'_>>,
 ) -> Result<(), CoreError> {
     let n = particles.len();
     let h = cell.matrix();
     if !list.is_initialised(n) {
         // First use: the rebuild sets the references from the updated disks.
         if let Some(f) = update {
-            for mut q in particles.view_mut().into_chunks(PACK_CHUNK) {
-                f(&mut q);
+            for (c, mut q) in particles
+                .view_mut()
+                .into_chunks(PACK_CHUNK)
+                .into_iter()
+                .enumerate()
+            {
+                f(c * PACK_CHUNK, &mut q);
             }
         }
         list.rebuild(cell, particles)?;

@@ -17,6 +17,12 @@
 //! 4. new forces, without dashpots (FIRE is its own dissipation); the
 //!    tangential springs evolve from the displacements of every step.
 //!
+//! Steps 3 and 4 are one pass over the disks whenever a bound known before
+//! the kick ([`KickBound`]) shows that the step limit cannot bind, which is
+//! almost always: the kick and the drift then run inside the force
+//! evaluation's packing pass ([`System::update_and_compute_forces`]), with
+//! the same arithmetic, so the path is the same bits either way.
+//!
 //! Δt_max is derived from the stiffest local mode of the inertia in use:
 //! Δt_max = c/ω_loc with ω_loc = 1 for the stiffness-scaled inertia (every
 //! disk's local frequency, by construction), and Δt_max = c √(m_min/k_max)
@@ -27,13 +33,19 @@
 //! the relaxer and its parameters are part of the protocol and are recorded
 //! with every run.
 
-use dem_core::{Dashpots, ForceTotals, Real, System, Vector};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use dem_core::{Dashpots, ForceTotals, ParticlesMut, Real, System, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::{FireInertia, MASS_REFRESH_INTERVAL, RelaxError, RelaxReport, Residuals, StopReason};
 
+mod kick_bound;
 mod passes;
+
+pub use kick_bound::KickBound;
+use kick_bound::probe;
 
 /// How FIRE mixes the velocity towards the force direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -237,6 +249,8 @@ pub struct FireState {
     pub masses_contacts: usize,
     /// The iteration after which the masses were taken (0: at the start).
     pub masses_iteration: usize,
+    /// What bounds the next kick's contact-point speeds ([`KickBound`]).
+    pub kick_bound: KickBound,
 }
 
 /// The sums over the disks that a FIRE iteration starts from, taken at the
@@ -367,6 +381,7 @@ impl Fire {
         let (residuals, sums) =
             passes::measure(sys, &totals, &mass, &inertia, self.mass_weighted());
         let dt_max = self.params.dt_max(sys);
+        let kick_bound = KickBound::at_rest(&mass, &inertia, sys.particles().max_radius());
         Ok(FireState {
             dt: self.params.dt_start_ratio * dt_max,
             dt_max,
@@ -384,6 +399,7 @@ impl Fire {
             inertia,
             masses_contacts: totals.contacts,
             masses_iteration: 0,
+            kick_bound,
         })
     }
 
@@ -418,10 +434,23 @@ impl Fire {
             self.restart(sys, state)?;
             MixCoefficients::NONE
         };
-        let vmax = self.kick_and_mix(sys, state, mix);
-        let dt = self.limited_step(state.dt, vmax);
-        // The drift runs inside the packing pass of the evaluation.
-        let totals = sys.drift_and_compute_forces(dt, Dashpots::Off)?;
+        let bound =
+            state
+                .kick_bound
+                .speed_after(state.dt, mix, &state.residuals, self.mass_weighted());
+        // Half the limit: a margin far beyond the bound's rounding.
+        let fuse = bound * state.dt <= 0.5 * self.params.max_step && !probe::separate_forced();
+        let totals = if fuse {
+            probe::fused();
+            self.kick_drift_and_evaluate(sys, state, mix)?
+        } else {
+            let vmax = self.kick_and_mix(sys, state, mix);
+            probe::separate(bound, vmax);
+            state.kick_bound.speed = vmax;
+            let dt = self.limited_step(state.dt, vmax);
+            // The drift runs inside the packing pass of the evaluation.
+            sys.drift_and_compute_forces(dt, Dashpots::Off)?
+        };
         state.iteration += 1;
         self.refresh_masses(sys, state, &totals);
         (state.residuals, state.sums) = passes::measure(
@@ -476,6 +505,7 @@ impl Fire {
             q.vel[i] = Vector::ZERO;
             q.omega[i] = 0.0;
         }
+        state.kick_bound.speed = 0.0;
         Ok(())
     }
 
@@ -544,6 +574,43 @@ impl Fire {
         }
     }
 
+    /// The kick, the drift by the full Δt (the step limit cannot bind:
+    /// [`KickBound`]) and the new forces, the kick and the drift run by run
+    /// inside the evaluation's packing pass: the arithmetic of
+    /// [`Fire::kick_and_mix`] followed by the drift, in one pass over the
+    /// disks instead of two.
+    fn kick_drift_and_evaluate(
+        &self,
+        sys: &mut System,
+        state: &mut FireState,
+        mix: MixCoefficients,
+    ) -> Result<ForceTotals, RelaxError> {
+        let (mass, inertia, dt) = (&state.mass, &state.inertia, state.dt);
+        let mass_weighted = self.mass_weighted();
+        // Speeds are ≥ 0, whose bits order as the numbers do: the maximum
+        // over the runs is the same in any order.
+        let vmax = AtomicU64::new(0);
+        let update = |first: usize, q: &mut ParticlesMut<'_>| {
+            let run = first..first + q.len();
+            let kick = passes::Kick {
+                force: q.force,
+                torque: q.torque,
+                radius: q.radius,
+                mass: &mass[run.clone()],
+                inertia: &inertia[run],
+                dt,
+                mix,
+                mass_weighted,
+            };
+            let speed = kick.chunk(0, q.vel, q.omega);
+            q.drift(dt);
+            vmax.fetch_max(speed.to_bits(), Ordering::Relaxed);
+        };
+        let totals = sys.update_and_compute_forces(Some(&update), Dashpots::Off)?;
+        state.kick_bound.speed = Real::from_bits(vmax.into_inner());
+        Ok(totals)
+    }
+
     /// Whether the mixing uses the mass metric.
     fn mass_weighted(&self) -> bool {
         self.params.mixing == Mixing::MassWeighted
@@ -571,6 +638,7 @@ impl Fire {
             && state.iteration >= state.masses_iteration + MASS_REFRESH_INTERVAL
         {
             (state.mass, state.inertia) = p.inertia.masses(sys);
+            state.kick_bound.retake_masses(&state.mass, &state.inertia);
             (state.masses_contacts, state.masses_iteration) = (totals.contacts, state.iteration);
         }
     }
