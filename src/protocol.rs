@@ -18,7 +18,8 @@ use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
 use crate::stress_control::{AxisTarget, hold_x_stress};
 use crate::{
-    Error, OnUnjam, RelaxerChoice, Result, RunConfig, ShearProtocol, SpringLoading, random_packing,
+    CompressionParams, Error, OnUnjam, RelaxerChoice, Result, RunConfig, ShearProtocol,
+    SpringLoading, random_packing,
 };
 
 /// The most trials of the biaxial servo per state.
@@ -35,8 +36,10 @@ pub enum Control {
 
 /// Receives progress of a run (all methods have no-op defaults).
 pub trait Observer: Send {
-    /// Compression starts (or resumes) at packing fraction `phi`.
-    fn compression_start(&mut self, _phi: f64, _target_overlap: f64) {}
+    /// Compression starts (or resumes) at packing fraction `phi`, towards
+    /// the target of `compression` (its mean overlap, or its pressure:
+    /// [`CompressionParams::target`]).
+    fn compression_start(&mut self, _phi: f64, _compression: &CompressionParams) {}
     /// A compression step finished (its checkpoint is stored).
     fn compression_step(&mut self, _record: &CompressionRecord) -> Control {
         Control::Continue
@@ -289,7 +292,7 @@ fn compress(
     let mut snap = compression_start(config, store, obs)?;
     obs.compression_start(
         snap.particles.disk_area() / snap.cell.area(),
-        config.compression.target_overlap,
+        &config.compression,
     );
     while !snap.compression.done {
         check_step_budget(config, &snap)?;

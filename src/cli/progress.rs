@@ -9,14 +9,14 @@ use dem_relax::StopReason;
 
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, ShearRecord};
-use crate::{Control, Observer};
+use crate::{CompressionParams, Control, Observer};
 
 /// Progress bars of the compression and the shear.
 #[derive(Default)]
 pub struct Bars {
     compression: Option<ProgressBar>,
     shear: Option<ProgressBar>,
-    target: f64,
+    target: CompressionParams,
     phi0: f64,
 }
 
@@ -32,17 +32,31 @@ impl Bars {
     }
 }
 
+/// The compression's progress in thousandths after the step `r`, from
+/// packing fraction `phi0`: φ towards random close packing (≈ 0.8) for 70 %,
+/// then the log of the target's measure (⟨δ⟩, or p with a target
+/// pressure) from 10⁻³ of the target to the target for 30 %.
+fn compression_progress(c: &CompressionParams, phi0: f64, r: &CompressionRecord) -> u64 {
+    let phi = ((r.packing_fraction - phi0) / (0.8 - phi0)).clamp(0.0, 1.0);
+    let measure = c.measure(r.mean_overlap, r.pressure);
+    let closeness = if measure > 0.0 {
+        ((measure / c.target()).log10() / 3.0 + 1.0).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (1000.0 * (0.7 * phi + 0.3 * closeness)) as u64
+}
+
 impl Observer for Bars {
-    fn compression_start(&mut self, phi: f64, target: f64) {
-        self.target = target;
+    fn compression_start(&mut self, phi: f64, compression: &CompressionParams) {
+        self.target = *compression;
         self.phi0 = phi;
         let bar = ProgressBar::new(1000);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "compress [{elapsed_precise}] {bar:30} ⟨δ⟩ progress {percent}% {msg}",
-            )
-            .expect("template"),
+        let template = format!(
+            "compress [{{elapsed_precise}}] {{bar:30}} {} progress {{percent}}% {{msg}}",
+            compression.target_name()
         );
+        bar.set_style(ProgressStyle::with_template(&template).expect("template"));
         bar.set_message(format!("φ = {phi:.4}"));
         bar.enable_steady_tick(Duration::from_millis(500));
         self.compression = Some(bar);
@@ -62,15 +76,7 @@ impl Observer for Bars {
             }
         );
         if let Some(bar) = &self.compression {
-            // Progress: φ towards random close packing (≈ 0.8) first, then
-            // log ⟨δ⟩ from 1e-3·target to the target.
-            let phi = ((r.packing_fraction - self.phi0) / (0.8 - self.phi0)).clamp(0.0, 1.0);
-            let delta = if r.mean_overlap > 0.0 {
-                ((r.mean_overlap / self.target).log10() / 3.0 + 1.0).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            bar.set_position((1000.0 * (0.7 * phi + 0.3 * delta)) as u64);
+            bar.set_position(compression_progress(&self.target, self.phi0, r));
             if bar.is_hidden() {
                 say!("compression step {}: {line}", r.step);
             } else {
@@ -130,5 +136,44 @@ impl Observer for Bars {
             Some(bar) if !bar.is_hidden() => bar.suspend(|| eprintln!("{line}")),
             _ => eprintln!("{line}"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(phi: f64, mean_overlap: f64, pressure: f64) -> CompressionRecord {
+        CompressionRecord {
+            step: 1,
+            packing_fraction: phi,
+            relative_step: 0.01,
+            pressure,
+            z: 4.0,
+            z_without_rattlers: 4.0,
+            mean_overlap,
+            iterations: 100,
+            accepted: true,
+        }
+    }
+
+    #[test]
+    fn compression_progress_follows_the_target_in_use() {
+        let overlap = CompressionParams::default(); // ⟨δ⟩ → 1e-2
+        let pressure = CompressionParams {
+            target_pressure: Some(1e-3),
+            ..overlap
+        };
+        // Within one thousandth (the truncation of rounded products).
+        let near = |got: u64, want: u64| assert!(got.abs_diff(want) <= 1, "{got} ≠ {want}");
+        // Unjammed halfway to φ = 0.8 from 0.4: 35 %.
+        near(
+            compression_progress(&overlap, 0.4, &record(0.6, 0.0, 0.0)),
+            350,
+        );
+        // At φ ≥ 0.8, ⟨δ⟩ at 10^-1.5 of its target but p at its target.
+        let r = record(0.82, 1e-2 * 10f64.powf(-1.5), 1e-3);
+        near(compression_progress(&overlap, 0.4, &r), 850);
+        near(compression_progress(&pressure, 0.4, &r), 1000);
     }
 }

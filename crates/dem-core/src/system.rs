@@ -17,6 +17,7 @@ use crate::forces::{DiskUpdate, Evaluator, ForceTotals};
 use crate::history::ContactHistory;
 use crate::math::Real;
 use crate::neighbors::NeighborList;
+use crate::pair_list::NeighborPair;
 use crate::particles::{Particles, ParticlesMut};
 
 /// Whether the contact dashpots act in a force evaluation.
@@ -359,37 +360,36 @@ impl System {
         if self.params.law.is_linear() {
             return self.params.tangent_stiffnesses(1.0);
         }
-        let pos = self.particles.positions();
-        let rad = self.particles.radii();
-        let (count, sum) =
-            self.neighbors
-                .pairs()
-                .filter(|p| p.touching)
-                .fold((0usize, 0.0), |(n, s), p| {
-                    let (i, j) = (p.i as usize, p.j as usize);
-                    let d = (pos[i] - pos[j] - p.offset).length();
-                    let delta = (rad[i] + rad[j] - d).max(0.0);
-                    let reduced = rad[i] * rad[j] / (rad[i] + rad[j]);
-                    (n + 1, s + self.params.stiffness_factor(delta, reduced))
-                });
+        let (count, sum) = self
+            .touching_pairs()
+            .fold((0usize, 0.0), |(n, s), (_, delta, reduced)| {
+                (n + 1, s + self.params.stiffness_factor(delta, reduced))
+            });
         let mean = if count == 0 { 1.0 } else { sum / count as Real };
         self.params.tangent_stiffnesses(mean)
+    }
+
+    /// The pairs touching at the last evaluation, each with its overlap δ
+    /// (at the current positions, 0 if they have parted since) and its
+    /// reduced radius R* = R_i R_j/(R_i + R_j).
+    fn touching_pairs(&self) -> impl Iterator<Item = (NeighborPair, Real, Real)> + '_ {
+        let pos = self.particles.positions();
+        let rad = self.particles.radii();
+        self.neighbors.pairs().filter(|p| p.touching).map(move |p| {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let d = (pos[i] - pos[j] - p.offset).length();
+            let delta = (rad[i] + rad[j] - d).max(0.0);
+            let reduced = rad[i] * rad[j] / (rad[i] + rad[j]);
+            (p, delta, reduced)
+        })
     }
 
     /// Elastic energy of the touching contacts,
     /// Σ_c [`ContactParams::elastic_energy`] (Σ_c ½ k_n δ² + ½ k_t ξ² for
     /// the linear law) plus the rolling springs' ½ k_r s ξ_r².
     pub fn elastic_energy(&self) -> Real {
-        let pos = self.particles.positions();
-        let rad = self.particles.radii();
-        self.neighbors
-            .pairs()
-            .filter(|p| p.touching)
-            .map(|p| {
-                let (i, j) = (p.i as usize, p.j as usize);
-                let d = (pos[i] - pos[j] - p.offset).length();
-                let delta = (rad[i] + rad[j] - d).max(0.0);
-                let reduced = rad[i] * rad[j] / (rad[i] + rad[j]);
+        self.touching_pairs()
+            .map(|(p, delta, reduced)| {
                 let rolling = if p.xi_roll != 0.0 {
                     let s = self.params.stiffness_factor(delta, reduced);
                     0.5 * self.params.kr() * s * p.xi_roll * p.xi_roll
