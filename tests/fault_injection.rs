@@ -57,6 +57,12 @@ fn simple(dir: &Path, threads: usize) -> Command {
     c
 }
 
+fn biaxial(dir: &Path, threads: usize) -> Command {
+    let mut c = command(dir, threads);
+    c.args(["--protocol", "biaxial"]);
+    c
+}
+
 /// Every file under `dir` but the lock, by relative path.
 fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     common::dir_contents(dir, |rel| rel == Path::new("run.lock"))
@@ -291,6 +297,18 @@ fn sigkill_around_states_of_a_simple_shear_run_then_resume_gives_its_output() {
     assert_eq!(
         snap.config.shear.protocol,
         softshear::ShearProtocol::SimpleShear
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sigkill_around_states_of_a_biaxial_run_then_resume_gives_its_output() {
+    // A shear state in the middle and the last one.
+    let dir = kill_around_states("kill-biaxial", &biaxial, &|i, n| i == 2 || i == n - 1);
+    let snap = softshear::store::RunDir::new(&dir).load_state(4).unwrap();
+    assert_eq!(
+        snap.config.shear.protocol,
+        softshear::ShearProtocol::BIAXIAL
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -8,7 +8,11 @@ use softshear::store::RunDir;
 use softshear::{OnUnjam, RunConfig, ShearProtocol, Silent, SpringLoading, analyse_run, run};
 
 /// Every shear protocol.
-const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
+const PROTOCOLS: [ShearProtocol; 3] = [
+    ShearProtocol::PureShear,
+    ShearProtocol::SimpleShear,
+    ShearProtocol::BIAXIAL,
+];
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("softshear-knobs-{}-{name}", std::process::id()));
