@@ -638,6 +638,13 @@ impl RunConfig {
         {
             return bad("compression.mu", mu, "must be finite and ≥ 0");
         }
+        if !c.rolling && self.contact.rolling.is_none() {
+            return Err(Error::Config {
+                field: "compression.rolling",
+                value: "false".into(),
+                reason: "compressing without rolling resistance needs contact.rolling".into(),
+            });
+        }
         let s = &self.shear;
         if !(s.dgamma > 0.0 && s.dgamma.is_finite()) {
             return bad("dgamma", s.dgamma, "must be positive");

@@ -132,7 +132,8 @@ pub enum Error {
     /// A relaxation failed.
     #[error("relaxation of {stage}: {source}")]
     Relax {
-        /// Which state (e.g. `compression step 12`).
+        /// Which state (e.g. `compression step 12`), with a hint where one
+        /// is known.
         stage: String,
         /// The error.
         source: dem_relax::RelaxError,

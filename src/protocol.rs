@@ -402,15 +402,21 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     state.steps += 1;
     let step = state.steps;
     let report = relax(&mut sys, &config.relaxer, || {
-        if sys_rolls {
-            format!(
-                "compression step {step} (with rolling resistance, which can hold loose packings \
-                 that creep near jamming; compression.rolling = false, or \
-                 --compress-without-rolling, compresses without it)"
-            )
-        } else {
-            format!("compression step {step}")
-        }
+        format!("compression step {step}")
+    })
+    .map_err(|e| match e {
+        Error::Relax {
+            stage,
+            source: source @ dem_relax::RelaxError::NotConverged { .. },
+        } if sys_rolls => Error::Relax {
+            stage: format!(
+                "{stage} (with rolling resistance, which can hold loose packings that creep \
+                     near jamming; compression.rolling = false, or --compress-without-rolling, \
+                     compresses without it)"
+            ),
+            source,
+        },
+        e => e,
     })?;
     let s = sys.summary();
     let measure = c.measure(s.mean_overlap, s.stress.pressure);

@@ -234,6 +234,11 @@ fn a_compression_without_rolling_resistance_switches_it_on_for_the_shear() {
     let back: RunConfig = serde_json::from_str(&serde_json::to_string(&config).unwrap()).unwrap();
     assert_eq!(back, config);
     assert_eq!(config.compression_contact().rolling, None);
+    // Without rolling resistance there is nothing to leave out.
+    let mut pointless = plain;
+    pointless.compression.rolling = false;
+    let e = pointless.validate().unwrap_err().to_string();
+    assert!(e.contains("compression.rolling"), "{e}");
 
     let (dir, plain_dir) = (tmp("compress-without-rolling"), tmp("compress-plain"));
     let n = run(&config, &dir, &mut Silent).unwrap();

@@ -3,9 +3,10 @@
 //! it, and compare every output byte for byte with an uninterrupted run.
 //! Resumes alternate between 1 and 2 threads. A run with the shear
 //! predictor, which reads the two states before each step back, is killed
-//! around every state it writes, and a simple-shear run around two of its
-//! states (its files differ from pure shear's only by the protocol after
-//! each snapshot; `tests/integrity.rs` repairs both protocols' files).
+//! around every state it writes, and a simple-shear and a biaxial run
+//! around two of their states each (their files differ from pure shear's
+//! only by the protocol after each snapshot; `tests/integrity.rs` repairs
+//! every protocol's files).
 
 mod common;
 
@@ -57,6 +58,7 @@ fn simple(dir: &Path, threads: usize) -> Command {
     c
 }
 
+/// [`command`] of a biaxial run.
 fn biaxial(dir: &Path, threads: usize) -> Command {
     let mut c = command(dir, threads);
     c.args(["--protocol", "biaxial"]);

@@ -582,7 +582,8 @@ impl Extension {
 
 /// The configuration as the snapshot stores it: [`RunConfig`] without
 /// [`ShearParams::predictor`](crate::ShearParams::predictor), the
-/// extensions' fields (contact law, rolling resistance, shear protocol), field for
+/// extensions' fields (contact law, rolling resistance, shear protocol,
+/// the compression's target pressure and rolling switch), field for
 /// field in the order of [`RunConfig`] (so the bytes are those of the
 /// configurations before the predictor). The destructurings name every
 /// field, so a new field of [`RunConfig`] or [`ShearParams`] does not

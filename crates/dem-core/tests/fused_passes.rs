@@ -116,10 +116,13 @@ fn fused_velocity_verlet_equals_separate_passes() {
 
 #[test]
 fn an_update_sees_every_disk_once_with_its_own_index() {
-    for threads in [1, 2] {
+    // A fresh system (its list built after the update) and one with a list.
+    for (threads, fresh) in [(1, true), (1, false), (2, true), (2, false)] {
         let (vel, theta) = on_threads(threads, || {
             let mut sys = moving_system();
-            sys.compute_forces(Dashpots::Off).unwrap();
+            if !fresh {
+                sys.compute_forces(Dashpots::Off).unwrap();
+            }
             // Writes its index into every disk's velocity and adds 1 to its
             // angle: a disk updated twice, or with another index, shows.
             let mark = |first: usize, q: &mut dem_core::ParticlesMut<'_>| {
@@ -136,7 +139,11 @@ fn an_update_sees_every_disk_once_with_its_own_index() {
             (p.velocities().to_vec(), turned)
         });
         for (i, (v, t)) in vel.iter().zip(&theta).enumerate() {
-            assert_eq!((v.x, *t), (i as f64, 1.0), "{threads} threads, disk {i}");
+            assert_eq!(
+                (v.x, *t),
+                (i as f64, 1.0),
+                "{threads} threads, fresh {fresh}, disk {i}"
+            );
         }
     }
 }

@@ -38,6 +38,18 @@ pub struct KickBound {
     pub radius_max: Real,
 }
 
+/// A bound that bounds nothing (infinite): every kick runs in its own pass.
+impl Default for KickBound {
+    fn default() -> KickBound {
+        KickBound {
+            speed: Real::INFINITY,
+            mass_min: 0.0,
+            inertia_min: 0.0,
+            radius_max: Real::INFINITY,
+        }
+    }
+}
+
 impl KickBound {
     /// The bound for disks at rest with FIRE's masses `mass` and moments of
     /// inertia `inertia` and the largest radius `radius_max`.
@@ -104,8 +116,8 @@ pub(super) mod probe {
         pub static SEPARATE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
         /// Fused kicks made on this thread.
         pub static FUSED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-        /// (bound, speed) of every separate kick made on this thread.
-        pub static SEEN: std::cell::RefCell<Vec<(Real, Real)>> =
+        /// (bound, speed, Δt) of every separate kick made on this thread.
+        pub static SEEN: std::cell::RefCell<Vec<(Real, Real, Real)>> =
             const { std::cell::RefCell::new(Vec::new()) };
     }
 
@@ -125,11 +137,11 @@ pub(super) mod probe {
         FUSED.set(FUSED.get() + 1);
     }
 
-    /// A separate kick with this bound gave this largest speed.
+    /// A separate kick of `_dt` with this bound gave this largest speed.
     #[inline(always)]
-    pub fn separate(_bound: Real, _speed: Real) {
+    pub fn separate(_bound: Real, _speed: Real, _dt: Real) {
         #[cfg(test)]
-        SEEN.with_borrow_mut(|s| s.push((_bound, _speed)));
+        SEEN.with_borrow_mut(|s| s.push((_bound, _speed, _dt)));
     }
 }
 
@@ -163,7 +175,7 @@ mod tests {
         params: FireParams,
         iterations: usize,
         separate: bool,
-    ) -> (Vec<u64>, usize, Vec<(f64, f64)>) {
+    ) -> (Vec<u64>, usize, Vec<(f64, f64, f64)>) {
         SEPARATE.set(separate);
         FUSED.set(0);
         SEEN.with_borrow_mut(Vec::clear);
@@ -187,27 +199,47 @@ mod tests {
         (bits, FUSED.get(), SEEN.with_borrow(Vec::clone))
     }
 
+    /// Fused against forced-separate kicks: the same bits, with both paths
+    /// taken in the fused run (the first kicks hit the step limit).
+    fn same_bits(n: usize, params: FireParams, iterations: usize, threads: usize) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let base = random_system(n, 3);
+            let (fused, n_fused, seen) = run(&mut base.clone(), params, iterations, false);
+            let (separate, none, all) = run(&mut base.clone(), params, iterations, true);
+            let what = format!(
+                "{:?} {:?}, {threads} threads",
+                params.mixing, params.inertia
+            );
+            assert!(
+                n_fused > iterations / 2 && !seen.is_empty(),
+                "{what}: {n_fused} fused, {} apart",
+                seen.len()
+            );
+            assert_eq!((none, all.len()), (0, iterations), "{what}");
+            assert!(fused == separate, "{what}");
+        });
+    }
+
     #[test]
     fn the_fused_kick_gives_the_separate_kicks_bits() {
+        // 4 000 disks: above the threshold where the passes split.
         for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                let base = random_system(4000, 3);
-                let params = FireParams::default();
-                let (fused, n_fused, seen) = run(&mut base.clone(), params, 1500, false);
-                let (separate, none, all) = run(&mut base.clone(), params, 1500, true);
-                // Both paths were taken: the first kicks hit the step limit.
-                assert!(
-                    n_fused > 1000 && !seen.is_empty(),
-                    "{n_fused} fused, {}",
-                    seen.len()
-                );
-                assert_eq!((none, all.len()), (0, 1500));
-                assert!(fused == separate, "{threads} threads");
-            });
+            same_bits(4000, FireParams::default(), 1500, threads);
+        }
+        let modes = [Mixing::Plain, Mixing::MassWeighted, Mixing::Separate]
+            .into_iter()
+            .flat_map(|m| [FireInertia::STIFFNESS, FireInertia::PHYSICAL].map(|i| (m, i)));
+        for (mixing, inertia) in modes.skip(1) {
+            let params = FireParams {
+                mixing,
+                inertia,
+                ..FireParams::default()
+            };
+            same_bits(600, params, 800, 1);
         }
     }
 
@@ -221,17 +253,16 @@ mod tests {
                     ..FireParams::default()
                 };
                 let (_, _, seen) = run(&mut random_system(400, 7), params, 1200, true);
-                for (k, &(bound, speed)) in seen.iter().enumerate() {
+                for (k, &(bound, speed, _)) in seen.iter().enumerate() {
                     assert!(
                         speed <= bound,
                         "{mixing:?} {inertia:?} kick {k}: {speed} > {bound}"
                     );
                 }
                 // Tight enough to be useful: most kicks could have been fused.
-                let dt_max = inertia.dt_max_factor();
                 let fusable = seen
                     .iter()
-                    .filter(|(b, _)| b * dt_max <= 0.5 * params.max_step)
+                    .filter(|(b, _, dt)| b * dt <= 0.5 * params.max_step)
                     .count();
                 assert!(
                     fusable > seen.len() / 2,

@@ -249,7 +249,9 @@ pub struct FireState {
     pub masses_contacts: usize,
     /// The iteration after which the masses were taken (0: at the start).
     pub masses_iteration: usize,
-    /// What bounds the next kick's contact-point speeds ([`KickBound`]).
+    /// What bounds the next kick's contact-point speeds ([`KickBound`]);
+    /// a state stored without it bounds nothing, so its kicks run apart.
+    #[serde(default)]
     pub kick_bound: KickBound,
 }
 
@@ -411,7 +413,8 @@ impl Fire {
     }
 
     /// One FIRE 2.0 iteration. `state` must come from [`Fire::init`] or the
-    /// previous iteration on the same, otherwise unmodified system: it
+    /// previous iteration on the same, otherwise unmodified system (its
+    /// [`KickBound`] holds the last kick's speeds and the radii): it
     /// carries the sums FIRE measured there with the residuals (a system of
     /// another size is [`RelaxError::StateMismatch`]).
     ///
@@ -445,7 +448,7 @@ impl Fire {
             self.kick_drift_and_evaluate(sys, state, mix)?
         } else {
             let vmax = self.kick_and_mix(sys, state, mix);
-            probe::separate(bound, vmax);
+            probe::separate(bound, vmax, state.dt);
             state.kick_bound.speed = vmax;
             let dt = self.limited_step(state.dt, vmax);
             // The drift runs inside the packing pass of the evaluation.
@@ -559,9 +562,10 @@ impl Fire {
         };
         let n = q.vel.len();
         if dem_core::reduce::splits(n) {
-            // One piece per thread (a multiple of four disks): rayon hands the
-            // calling thread the first, as dem-core's segmented passes do, so
-            // each thread kicks the disks it packs and evaluates.
+            // (The separate kick, when the step limit may bind.) One piece
+            // per thread (a multiple of four disks): rayon hands the calling
+            // thread the first, as dem-core's segmented passes do, so each
+            // thread kicks the disks it packs and evaluates.
             let piece = n.div_ceil(4 * rayon::current_num_threads()) * 4;
             q.vel
                 .par_chunks_mut(piece)

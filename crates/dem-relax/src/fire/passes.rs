@@ -1,6 +1,7 @@
-//! FIRE's two passes over the disks besides the force evaluation: the kick
-//! with mixing, and the measurement of the residuals and of the next
-//! iteration's sums.
+//! FIRE's work on the disks besides the force evaluation: the kick with
+//! mixing (run inside the evaluation's packing pass, or in a pass of its
+//! own when the drift's step limit may bind: [`super::KickBound`]), and the
+//! measurement of the residuals and of the next iteration's sums.
 //!
 //! Their cost is in the divisions and square roots (three divisions and a
 //! root per disk in the kick, one division in the measurement), so these
