@@ -16,7 +16,8 @@ use crate::{CompressionParams, Control, Observer};
 pub struct Bars {
     compression: Option<ProgressBar>,
     shear: Option<ProgressBar>,
-    target: CompressionParams,
+    /// The compression's parameters: its target and what it is on.
+    params: CompressionParams,
     phi0: f64,
 }
 
@@ -49,7 +50,7 @@ fn compression_progress(c: &CompressionParams, phi0: f64, r: &CompressionRecord)
 
 impl Observer for Bars {
     fn compression_start(&mut self, phi: f64, compression: &CompressionParams) {
-        self.target = *compression;
+        self.params = *compression;
         self.phi0 = phi;
         let bar = ProgressBar::new(1000);
         let template = format!(
@@ -76,7 +77,7 @@ impl Observer for Bars {
             }
         );
         if let Some(bar) = &self.compression {
-            bar.set_position(compression_progress(&self.target, self.phi0, r));
+            bar.set_position(compression_progress(&self.params, self.phi0, r));
             if bar.is_hidden() {
                 say!("compression step {}: {line}", r.step);
             } else {

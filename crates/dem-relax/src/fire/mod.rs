@@ -443,17 +443,17 @@ impl Fire {
                 .speed_after(state.dt, mix, &state.residuals, self.mass_weighted());
         // Half the limit: a margin far beyond the bound's rounding.
         let fuse = bound * state.dt <= 0.5 * self.params.max_step && !probe::separate_forced();
-        let totals = if fuse {
+        let (totals, vmax) = if fuse {
             probe::fused();
             self.kick_drift_and_evaluate(sys, state, mix)?
         } else {
             let vmax = self.kick_and_mix(sys, state, mix);
             probe::separate(bound, vmax, state.dt);
-            state.kick_bound.speed = vmax;
             let dt = self.limited_step(state.dt, vmax);
             // The drift runs inside the packing pass of the evaluation.
-            sys.drift_and_compute_forces(dt, Dashpots::Off)?
+            (sys.drift_and_compute_forces(dt, Dashpots::Off)?, vmax)
         };
+        state.kick_bound.speed = vmax;
         state.iteration += 1;
         self.refresh_masses(sys, state, &totals);
         (state.residuals, state.sums) = passes::measure(
@@ -579,16 +579,17 @@ impl Fire {
     }
 
     /// The kick, the drift by the full Δt (the step limit cannot bind:
-    /// [`KickBound`]) and the new forces, the kick and the drift run by run
-    /// inside the evaluation's packing pass: the arithmetic of
+    /// [`KickBound`]) and the new forces, the kick and the drift run chunk
+    /// by chunk inside the evaluation's packing pass: the arithmetic of
     /// [`Fire::kick_and_mix`] followed by the drift, in one pass over the
-    /// disks instead of two.
+    /// disks instead of two. Returns the totals and the kick's largest
+    /// contact-point speed.
     fn kick_drift_and_evaluate(
         &self,
         sys: &mut System,
-        state: &mut FireState,
+        state: &FireState,
         mix: MixCoefficients,
-    ) -> Result<ForceTotals, RelaxError> {
+    ) -> Result<(ForceTotals, Real), RelaxError> {
         let (mass, inertia, dt) = (&state.mass, &state.inertia, state.dt);
         let mass_weighted = self.mass_weighted();
         // Speeds are ≥ 0, whose bits order as the numbers do: the maximum
@@ -611,8 +612,7 @@ impl Fire {
             vmax.fetch_max(speed.to_bits(), Ordering::Relaxed);
         };
         let totals = sys.update_and_compute_forces(Some(&update), Dashpots::Off)?;
-        state.kick_bound.speed = Real::from_bits(vmax.into_inner());
-        Ok(totals)
+        Ok((totals, Real::from_bits(vmax.into_inner())))
     }
 
     /// Whether the mixing uses the mass metric.
