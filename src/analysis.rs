@@ -21,7 +21,10 @@ use forcestat::anisotropy::{
 };
 use forcestat::bessel::{BesselCurves, BesselForm};
 use forcestat::fit_bin::{AngularBinFit, AngularFitOptions, fit_angular_bins_slices};
-use forcestat::fit_joint::{JointFit, JointFitOptions, fit_joint_slices};
+use forcestat::fit_joint::{
+    JointEstimator, JointFit, JointFitOptions, JointSample, StepScatter, fit_joint_sample,
+    fit_joint_series,
+};
 use forcestat::fourier_fit::{BinParameter, HarmonicFit, fit_bin_parameter};
 use forcestat::histogram::{
     AngleHistogram, AngularBinning, Binning, Histogram, JointHistogram, angle_histogram, histogram,
@@ -50,6 +53,45 @@ pub struct AnalysisOptions {
     pub f_max: f64,
     /// Force bins of the conditional P(f_n|α). Default 25.
     pub conditional_bins: usize,
+    /// The estimator of the joint fit, hence of a_b(γ)
+    /// (docs/ab-estimators.md); the free MLE is kept beside any other in
+    /// [`StateAnalysis::joint_mle`]. Default
+    /// [`JointEstimator::BinnedLeastSquares`], whose a_b(γ) is smooth with
+    /// errors that a seed ensemble confirms.
+    #[serde(default = "default_ab_estimator")]
+    pub ab_estimator: JointEstimator,
+    /// `B`: the cluster-robust errors of the joint fits count the contacts
+    /// of each of `B × B` spatial blocks of the cell as one cluster
+    /// (0: every contact its own). Default 8 (64 blocks; at 10 000 disks
+    /// about 12 diameters across, longer than the force chains' correlation).
+    #[serde(default = "default_error_blocks")]
+    pub error_blocks: usize,
+}
+
+fn default_error_blocks() -> usize {
+    8
+}
+
+fn default_ab_estimator() -> JointEstimator {
+    JointEstimator::BinnedLeastSquares
+}
+
+impl AnalysisOptions {
+    /// The angular bins on [0, π), centred on α′ = 0.
+    pub fn angular_binning(&self) -> AngularBinning {
+        AngularBinning {
+            bins: self.angular_bins,
+            offset: fold(-PI / (2.0 * self.angular_bins as f64)),
+        }
+    }
+
+    /// The options of the joint fits (the α-marginal χ² on the angular bins).
+    pub fn joint_fit_options(&self) -> JointFitOptions {
+        JointFitOptions {
+            alpha_binning: self.angular_binning(),
+            ..Default::default()
+        }
+    }
 }
 
 impl Default for AnalysisOptions {
@@ -59,6 +101,8 @@ impl Default for AnalysisOptions {
             force_bins: 40,
             f_max: 5.0,
             conditional_bins: 25,
+            ab_estimator: default_ab_estimator(),
+            error_blocks: default_error_blocks(),
         }
     }
 }
@@ -110,8 +154,14 @@ pub struct StateAnalysis {
     pub bin_fits: Vec<AngularBinFit>,
     /// Fourier fit b(α′) = b₀[1 + a_b cos 2(α′ − θ_b)] of the per-bin b.
     pub b_fourier: Option<HarmonicFit>,
-    /// Joint fit of P(f_n, α′).
+    /// Joint fit of P(f_n, α′) by [`AnalysisOptions::ab_estimator`] (its
+    /// [`JointFit::estimator`] says which: a state after the first unjammed
+    /// one keeps its free MLE).
     pub joint: Option<JointFit>,
+    /// The free MLE of the same contacts when `joint` is another estimator's
+    /// fit; `None` when `joint` is the MLE.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_mle: Option<JointFit>,
     /// P(f_n) from integrating the joint fit over α, at `p_fn`'s centres.
     pub integrated: Vec<f64>,
     /// The Bessel form (δ = 2) of the joint fit's parameters, at `p_fn`'s centres.
@@ -140,6 +190,10 @@ pub struct CrossStateFits {
     pub ab: Option<TanhFit>,
     /// a_b(γ) = m tanh(nγ) from the Fourier fits of the per-bin b.
     pub ab_bins: Option<TanhFit>,
+    /// a_b(γ) = m tanh(nγ) from the free MLE when the joint fits are
+    /// another estimator's ([`StateAnalysis::joint_mle`]).
+    #[serde(default)]
+    pub ab_mle: Option<TanhFit>,
 }
 
 /// Why each fit of a [`CrossStateFits`] that is `None` failed.
@@ -189,11 +243,21 @@ impl CrossStateFits {
                 .filter_map(|s| s.b_fourier.map(|b| (s.gamma, b.harmonic.amplitude)))
                 .collect(),
         );
+        let mle: Vec<(f64, f64)> = used
+            .iter()
+            .filter_map(|s| s.joint_mle.as_ref().map(|j| (s.gamma, j.params.a_b)))
+            .collect();
+        let ab_mle = if mle.is_empty() {
+            None
+        } else {
+            fit("a_b (free MLE)", mle)
+        };
         let fits = CrossStateFits {
             gamma_max,
             stress_ratio,
             ab,
             ab_bins,
+            ab_mle,
         };
         (fits, failures)
     }
@@ -216,6 +280,23 @@ pub struct RunAnalysis {
     pub ab_fit: Option<TanhFit>,
     /// a_b(γ) = m tanh(nγ) from the Fourier fits of the per-bin b.
     pub ab_bins_fit: Option<TanhFit>,
+    /// a_b(γ) = m tanh(nγ) from the free MLE when the estimator is another
+    /// ([`StateAnalysis::joint_mle`]).
+    #[serde(default)]
+    pub ab_mle_fit: Option<TanhFit>,
+    /// The joint fits' estimator ([`AnalysisOptions::ab_estimator`]).
+    #[serde(default)]
+    pub estimator: JointEstimator,
+    /// The step scatter ratio of a_b over the jammed states with
+    /// γ ≥ [`STEP_SCATTER_GAMMA`]: `r = rms(a_b(k+1) − a_b(k))/(√2 rms σ(a_b))`,
+    /// 1 for independent estimates with honest errors, below 1 for honest
+    /// errors of states that share most contacts, far above 1 for an
+    /// estimator that jumps by more than its errors admit.
+    #[serde(default)]
+    pub a_b_step_scatter: Option<StepScatter>,
+    /// The same for the free MLE when the estimator is another.
+    #[serde(default)]
+    pub a_b_step_scatter_mle: Option<StepScatter>,
     /// The options used.
     pub options: AnalysisOptions,
     /// Number of disks.
@@ -256,6 +337,36 @@ pub struct StateContacts {
     /// orientations are measured from (pure shear for contact data from
     /// elsewhere: the y axis).
     pub protocol: ShearProtocol,
+    /// Where every contact lies, as fractional coordinates `s ∈ [0, 1)²` of
+    /// its branch vector's midpoint in the cell (they label the spatial
+    /// blocks of the cluster-robust errors, [`AnalysisOptions::error_blocks`]);
+    /// `None` when the positions are unknown.
+    pub fractional_positions: Option<Vec<[f64; 2]>>,
+}
+
+/// The input of the joint fits of one state: `f_n/⟨f_n⟩`, the orientations
+/// α′ from [`StateContacts::orientation_origin`], and every contact's
+/// spatial block.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointInput {
+    /// Normalised normal forces.
+    pub f: Vec<f64>,
+    /// Orientations α′ in [0, π).
+    pub alpha: Vec<f64>,
+    /// Block `bx + B·by` of a `B × B` grid in the cell's fractional
+    /// coordinates; `None` when positions are unknown or `B = 0`.
+    pub clusters: Option<Vec<u32>>,
+}
+
+impl JointInput {
+    /// As a [`JointSample`] for forcestat's joint fits.
+    pub fn sample(&self) -> JointSample<'_> {
+        JointSample {
+            f: &self.f,
+            alpha: &self.alpha,
+            clusters: self.clusters.as_deref(),
+        }
+    }
 }
 
 impl StateContacts {
@@ -270,11 +381,42 @@ impl StateContacts {
         }
     }
 
+    /// The joint fits' input, with `blocks × blocks` spatial clusters.
+    pub fn joint_input(&self, blocks: usize) -> Result<JointInput> {
+        let origin = self.orientation_origin();
+        let clusters = self
+            .fractional_positions
+            .as_ref()
+            .filter(|_| blocks > 0)
+            .map(|pos| {
+                let b = blocks as f64;
+                let cell = |s: f64| ((s * b) as usize).min(blocks - 1) as u32;
+                pos.iter()
+                    .map(|s| cell(s[0]) + blocks as u32 * cell(s[1]))
+                    .collect()
+            });
+        Ok(JointInput {
+            f: self.set.normalised_f_n()?,
+            alpha: self.set.alpha().iter().map(|a| fold(a - origin)).collect(),
+            clusters,
+        })
+    }
+
     /// The contacts of a stored state, from its rebuilt system.
     pub fn of_snapshot(snap: &Snapshot) -> Result<StateContacts> {
         let sys = snap.system()?;
         let contacts = sys.contacts();
         let summary = sys.summary();
+        let positions = sys.particles().positions();
+        let cell = sys.cell();
+        let fractional_positions = contacts
+            .iter()
+            .map(|c| {
+                let mid = positions[c.i as usize] - 0.5 * c.branch;
+                let s = cell.to_fractional(mid);
+                [s.x - s.x.floor(), s.y - s.y.floor()]
+            })
+            .collect();
         Ok(StateContacts {
             step: snap.stage.step(),
             gamma: snap.gamma,
@@ -287,6 +429,7 @@ impl StateContacts {
             mean_overlap: summary.mean_overlap,
             sliding_fraction: summary.sliding_fraction,
             protocol: snap.config.shear.protocol,
+            fractional_positions: Some(fractional_positions),
         })
     }
 }
@@ -311,23 +454,39 @@ pub fn contact_set(records: &[dem_core::observables::ContactRecord]) -> Result<C
     Ok(ContactSet::from_slices(&f_n, &f_t, &alpha)?.with_branch_vectors(&branch)?)
 }
 
-/// Analyses one snapshot.
+/// Analyses one snapshot (a series estimator, [`JointEstimator::SharedShape`],
+/// fits it as a series of one: the free MLE).
 pub fn analyse_state(snap: &Snapshot, opt: &AnalysisOptions) -> Result<StateAnalysis> {
-    let mut state = analyse_contacts(&StateContacts::of_snapshot(snap)?, opt)?;
+    Ok(analyse_snapshot(snap, opt)?.0)
+}
+
+/// [`analyse_state`] and the state's joint-fit input.
+fn analyse_snapshot(snap: &Snapshot, opt: &AnalysisOptions) -> Result<(StateAnalysis, JointInput)> {
+    let (mut state, input) =
+        analyse_contacts_keeping_input(&StateContacts::of_snapshot(snap)?, opt)?;
     state.criterion = snap.relax.map(|r| r.reason);
-    Ok(state)
+    Ok((state, input))
 }
 
 /// Analyses the contacts of one state (simulated, or anyone's: see
-/// `softshear analyse`).
+/// `softshear analyse`); a series estimator fits a series of one.
 pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<StateAnalysis> {
+    Ok(analyse_contacts_keeping_input(input, opt)?.0)
+}
+
+/// [`analyse_contacts`] and the input of its joint fits, which
+/// [`analyse_series`] needs for a series estimator.
+pub fn analyse_contacts_keeping_input(
+    input: &StateContacts,
+    opt: &AnalysisOptions,
+) -> Result<(StateAnalysis, JointInput)> {
     let set = &input.set;
-    let alpha = set.alpha();
     let stress = input.stress.tensor;
     let fourier = fourier_anisotropies(set)?;
     let tensor = tensor_anisotropies(set, stress)?;
     let check = stress_ratio_check(&tensor, stress)?;
-    let fnorm = set.normalised_f_n()?;
+    let joint_input = input.joint_input(opt.error_blocks)?;
+    let fnorm = &joint_input.f;
     let ftnorm = set
         .normalised_abs_f_t()
         .unwrap_or_else(|_| vec![0.0; set.len()]);
@@ -336,21 +495,17 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
         max: opt.f_max,
         bins,
     };
-    let p_fn = histogram(&fnorm, &lin(opt.force_bins))?;
+    let p_fn = histogram(fnorm, &lin(opt.force_bins))?;
     let p_ft = histogram(&ftnorm, &lin(opt.force_bins))?;
     // Orientations from the compression direction, bins centred on it.
-    let origin = input.orientation_origin();
-    let rel: Vec<f64> = alpha.iter().map(|a| fold(a - origin)).collect();
-    let angular = AngularBinning {
-        bins: opt.angular_bins,
-        offset: fold(-PI / (2.0 * opt.angular_bins as f64)),
-    };
-    let p_alpha = angle_histogram(&rel, &angular)?;
-    let conditional = joint_histogram(&fnorm, &rel, &lin(opt.conditional_bins), &angular)?;
+    let rel = &joint_input.alpha;
+    let angular = opt.angular_binning();
+    let p_alpha = angle_histogram(rel, &angular)?;
+    let conditional = joint_histogram(fnorm, rel, &lin(opt.conditional_bins), &angular)?;
     let mut failures = Vec::new();
     let bin_fits = fit_angular_bins_slices(
-        &fnorm,
-        &rel,
+        fnorm,
+        rel,
         &AngularFitOptions {
             binning: angular,
             ..Default::default()
@@ -368,19 +523,21 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
             None
         }
     };
-    let joint = match fit_joint_slices(
-        &fnorm,
-        &rel,
-        &JointFitOptions {
-            alpha_binning: angular,
-            ..Default::default()
-        },
-    ) {
-        Ok(j) => Some(j),
-        Err(e) => {
-            failures.push(format!("joint fit: {e}"));
-            None
-        }
+    let mut joint_fit = |estimator: JointEstimator, initial: Option<&JointFit>| {
+        let options = JointFitOptions {
+            initial: initial.map(|f| f.params),
+            ..opt.joint_fit_options()
+        };
+        fit_joint_sample(&joint_input.sample(), estimator, &options)
+            .map_err(|e| failures.push(format!("joint fit ({estimator}): {e}")))
+            .ok()
+    };
+    // A series estimator replaces the per-state MLE in analyse_series; the
+    // binned one starts from it.
+    let mle = joint_fit(JointEstimator::Mle, None);
+    let (joint, joint_mle) = match opt.ab_estimator {
+        JointEstimator::Mle | JointEstimator::SharedShape => (mle, None),
+        e => (joint_fit(e, mle.as_ref()), mle),
     };
     let (integrated, bessel) = match &joint {
         Some(j) => {
@@ -402,7 +559,7 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
     while rot > 90.0 {
         rot -= 180.0;
     }
-    Ok(StateAnalysis {
+    let state = StateAnalysis {
         step: input.step,
         gamma: input.gamma,
         contacts: set.len(),
@@ -429,12 +586,14 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
         bin_fits,
         b_fourier,
         joint,
+        joint_mle,
         integrated,
         bessel,
         failures,
         jammed: true,
         criterion: None,
-    })
+    };
+    Ok((state, joint_input))
 }
 
 /// Analyses every stored state of a run directory and fits across states.
@@ -445,12 +604,12 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
     // number of disks: both kept from its load.
     let last = steps.len() - 1;
     type Kept = (Vec<ShearRecord>, usize, ShearProtocol);
-    type Loaded = (Result<StateAnalysis>, Option<Kept>);
+    type Loaded = (Result<(StateAnalysis, JointInput)>, Option<Kept>);
     let mut loaded: Vec<Loaded> = steps
         .par_iter()
         .map(|&k| match store.load_state(k) {
             Ok(snap) => (
-                analyse_state(&snap, opt),
+                analyse_snapshot(&snap, opt),
                 (k == last).then(|| {
                     let protocol = snap.config.shear.protocol;
                     (snap.shear_log.clone(), snap.particles.len(), protocol)
@@ -473,10 +632,14 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
     // An unjammed state may have too few contacts for any statistics; it
     // ends the analysed series (no state after it could enter a fit).
     let mut states = Vec::with_capacity(results.len());
+    let mut inputs = Vec::with_capacity(results.len());
     let mut not_analysed = Vec::new();
     for (k, result) in results.into_iter().enumerate() {
         match result {
-            Ok(s) if not_analysed.is_empty() => states.push(s),
+            Ok((s, input)) if not_analysed.is_empty() => {
+                states.push(s);
+                inputs.push(input);
+            }
             Ok(_) => not_analysed.push(format!(
                 "state {k} (γ = {:.4e}): comes after an unjammed state that cannot be analysed",
                 log[k].gamma
@@ -494,7 +657,7 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
             message: format!("no state can be analysed: {}", not_analysed.join("; ")),
         });
     }
-    let mut a = analyse_series(states, disks, opt);
+    let mut a = analyse_series(states, &inputs, disks, opt);
     a.protocol = protocol;
     if !not_analysed.is_empty() {
         let first = a.states.len();
@@ -506,10 +669,14 @@ pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAn
 
 /// The fits across analysed states (in strain order; the first is the
 /// reference of the jamming criterion): classifies every state jammed or
-/// not and fits the jammed ones ([`CrossStateFits`]). `disks` is 0 when
-/// unknown.
+/// not, fits a series estimator ([`JointEstimator::SharedShape`]) over the
+/// jammed states before the first unjammed one from their joint-fit
+/// `inputs` (in the states' order; without them every state keeps its
+/// per-state fit), and fits the jammed states across strain
+/// ([`CrossStateFits`]). `disks` is 0 when unknown.
 pub fn analyse_series(
     mut states: Vec<StateAnalysis>,
+    inputs: &[JointInput],
     disks: usize,
     opt: &AnalysisOptions,
 ) -> RunAnalysis {
@@ -518,8 +685,31 @@ pub fn analyse_series(
         s.jammed = is_jammed_state(s.pressure, p0, s.z_without_rattlers, s.criterion);
     }
     let unjammed_at = states.iter().find(|s| !s.jammed).map(|s| s.gamma);
-    let (all, fit_failures) = CrossStateFits::with_failures(&states, f64::INFINITY);
+    let mut series_failures = Vec::new();
+    if opt.ab_estimator == JointEstimator::SharedShape
+        && inputs.len() == states.len()
+        && let Err(e) = fit_shared_shape(&mut states, inputs, opt)
+    {
+        series_failures.push(format!("joint fit ({}): {e}", opt.ab_estimator));
+    }
+    let (all, mut fit_failures) = CrossStateFits::with_failures(&states, f64::INFINITY);
+    fit_failures.extend(series_failures);
+    let scatter = |fit: &dyn Fn(&StateAnalysis) -> Option<&JointFit>| {
+        let (v, e): (Vec<f64>, Vec<f64>) = states
+            .iter()
+            .take_while(|s| s.jammed)
+            .filter(|s| s.gamma >= STEP_SCATTER_GAMMA - 1e-12)
+            .filter_map(|s| fit(s).map(|j| (j.params.a_b, j.errors.a_b)))
+            .unzip();
+        StepScatter::of(&v, &e)
+    };
+    let a_b_step_scatter = scatter(&|s| s.joint.as_ref());
+    let a_b_step_scatter_mle = scatter(&|s| s.joint_mle.as_ref());
     RunAnalysis {
+        a_b_step_scatter,
+        a_b_step_scatter_mle,
+        ab_mle_fit: all.ab_mle,
+        estimator: opt.ab_estimator,
         states,
         unjammed_at,
         fit_failures,
@@ -531,6 +721,31 @@ pub fn analyse_series(
         protocol: ShearProtocol::PureShear,
         not_analysed: Vec::new(),
     }
+}
+
+/// The smallest γ of the states whose a_b enters the step scatter ratio
+/// ([`RunAnalysis::a_b_step_scatter`]): the saturated regime.
+pub const STEP_SCATTER_GAMMA: f64 = 0.01;
+
+/// Replaces the per-state MLE of the jammed states before the first
+/// unjammed one by their shared-shape fit, keeping the MLE in
+/// [`StateAnalysis::joint_mle`].
+fn fit_shared_shape(
+    states: &mut [StateAnalysis],
+    inputs: &[JointInput],
+    opt: &AnalysisOptions,
+) -> Result<()> {
+    let jammed = states.iter().take_while(|s| s.jammed).count();
+    let samples: Vec<JointSample<'_>> = inputs[..jammed].iter().map(JointInput::sample).collect();
+    let fits = fit_joint_series(
+        &samples,
+        JointEstimator::SharedShape,
+        &opt.joint_fit_options(),
+    )?;
+    for (s, fit) in states.iter_mut().zip(fits) {
+        s.joint_mle = s.joint.replace(fit);
+    }
+    Ok(())
 }
 
 impl RunAnalysis {

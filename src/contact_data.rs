@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use dem_core::observables::Stress;
 
 use crate::analysis::{
-    AnalysisOptions, RunAnalysis, StateContacts, analyse_contacts, analyse_series,
+    AnalysisOptions, RunAnalysis, StateContacts, analyse_contacts_keeping_input, analyse_series,
 };
 use crate::{Error, Result, ShearProtocol};
 
@@ -120,6 +120,7 @@ pub fn read_state(path: &Path, step: usize, opt: &ContactDataOptions) -> Result<
         mean_overlap: mean(overlap),
         sliding_fraction: mean(sliding),
         protocol: opt.protocol,
+        fractional_positions: None,
     })
 }
 
@@ -168,16 +169,18 @@ pub fn analyse_contact_data(
             "two files have the same strain: give each a `gamma` column or `gamma<value>` in its name",
         ));
     }
-    let analysed = states
+    let (analysed, inputs): (Vec<_>, Vec<_>) = states
         .iter()
         .enumerate()
         .map(|(k, s)| {
-            let mut a = analyse_contacts(s, analysis)?;
+            let (mut a, input) = analyse_contacts_keeping_input(s, analysis)?;
             a.step = k;
-            Ok(a)
+            Ok((a, input))
         })
-        .collect::<Result<Vec<_>>>()?;
-    let mut run = analyse_series(analysed, opt.particles.unwrap_or(0), analysis);
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
+    let mut run = analyse_series(analysed, &inputs, opt.particles.unwrap_or(0), analysis);
     run.protocol = opt.protocol;
     Ok(run)
 }

@@ -321,9 +321,9 @@ fn stress_ratio_values(sm: &Summary) -> Vec<ReportValue> {
 fn ab_values(sm: &Summary) -> Vec<ReportValue> {
     let nan = f64::NAN;
     let ab = sm.ab_fit.as_ref();
-    vec![
+    let mut values = vec![
         summary_value(
-            "a_b = m tanh(nγ), joint fits: m",
+            &format!("a_b = m tanh(nγ), joint fits ({}): m", sm.ab_estimator),
             "ab_fit.m",
             ab.map_or(nan, |f| f.m),
             "0.51",
@@ -342,7 +342,26 @@ fn ab_values(sm: &Summary) -> Vec<ReportValue> {
             ab.map_or(nan, |f| f.residual_rms),
             "—",
         ),
-    ]
+        summary_value(
+            "  a_b step scatter ratio r (γ ≥ 0.01; ≲ 1 for honest errors)",
+            "a_b_step_scatter_ratio",
+            sm.a_b_step_scatter_ratio,
+            "—",
+        ),
+    ];
+    if let Some(f) = &sm.ab_mle_fit {
+        values.extend([
+            summary_value("a_b = m tanh(nγ), free MLE: m", "ab_mle_fit.m", f.m, "0.51"),
+            summary_value("  n", "ab_mle_fit.rate", f.rate, "124.5"),
+            summary_value(
+                "  a_b step scatter ratio r of the free MLE",
+                "a_b_step_scatter_ratio_mle",
+                sm.a_b_step_scatter_ratio_mle,
+                "—",
+            ),
+        ]);
+    }
+    values
 }
 
 /// The a_b fit of the per-bin b, and the values at saturation.
@@ -620,9 +639,11 @@ fn write_comparison(md: &mut String, a: &RunAnalysis, sm: &Summary) {
     if let Some(f) = &sm.ab_fit {
         let _ = writeln!(
             md,
-            "- a_b from the joint fits saturates at m = {} with n = {} (paper 0.51 and 124.5); the Fourier fits of the per-bin b give the cross-check in Fig. 5.",
+            "- a_b from the joint fits ({}) saturates at m = {} with n = {} (paper 0.51 and 124.5); its state-to-state scatter is r = {} times what its errors allow (docs/ab-estimators.md); the Fourier fits of the per-bin b give the cross-check in Fig. 5.",
+            sm.ab_estimator,
             format_value(f.m),
-            format_value(f.rate)
+            format_value(f.rate),
+            format_value(sm.a_b_step_scatter_ratio)
         );
     }
     let _ = writeln!(

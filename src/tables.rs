@@ -28,8 +28,24 @@ pub struct Summary {
     pub selected_gamma: [f64; 4],
     /// τ/p = m tanh(γ/γ₀).
     pub stress_ratio_fit: Option<forcestat::tanh_fit::TanhFit>,
-    /// a_b = m tanh(nγ), joint fits.
+    /// a_b = m tanh(nγ), joint fits (by [`Summary::ab_estimator`]).
     pub ab_fit: Option<forcestat::tanh_fit::TanhFit>,
+    /// The joint fits' estimator.
+    #[serde(default)]
+    pub ab_estimator: forcestat::fit_joint::JointEstimator,
+    /// The step scatter ratio r of the joint fits' a_b over the jammed
+    /// states with γ ≥ 0.01 ([`crate::RunAnalysis::a_b_step_scatter`]):
+    /// r = rms(a_b(k+1) − a_b(k))/(√2 rms σ(a_b)), at most about 1 for
+    /// honest errors, far above 1 for an estimator that jumps. NaN (null)
+    /// with fewer than two such states.
+    #[serde(default = "nan")]
+    pub a_b_step_scatter_ratio: f64,
+    /// a_b = m tanh(nγ) of the free MLE, when the estimator is another.
+    #[serde(default)]
+    pub ab_mle_fit: Option<forcestat::tanh_fit::TanhFit>,
+    /// r of the free MLE's a_b, when the estimator is another (NaN otherwise).
+    #[serde(default = "nan")]
+    pub a_b_step_scatter_ratio_mle: f64,
     /// a_b = m tanh(nγ), Fourier fits of the per-bin b.
     pub ab_bins_fit: Option<forcestat::tanh_fit::TanhFit>,
     /// Largest |principal-axis rotation| over jammed states with γ ≥ 0.005,
@@ -56,6 +72,10 @@ pub struct Summary {
     pub fit_failures: Vec<String>,
     /// How many states met which convergence criterion.
     pub criteria: CriterionCounts,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// How many states met which convergence criterion
@@ -294,6 +314,10 @@ pub fn summary(a: &RunAnalysis) -> Summary {
         ],
         stress_ratio_fit: a.stress_ratio_fit,
         ab_fit: a.ab_fit,
+        ab_estimator: a.estimator,
+        a_b_step_scatter_ratio: a.a_b_step_scatter.map_or(f64::NAN, |s| s.ratio),
+        ab_mle_fit: a.ab_mle_fit,
+        a_b_step_scatter_ratio_mle: a.a_b_step_scatter_mle.map_or(f64::NAN, |s| s.ratio),
         ab_bins_fit: a.ab_bins_fit,
         max_axis_rotation_deg: st[..jammed]
             .iter()

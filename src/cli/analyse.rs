@@ -30,12 +30,18 @@ pub struct AnalyseArgs {
     /// Output directory for tables, figures and report [default: INPUT.analysis].
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    /// The joint fit's estimator (docs/ab-estimators.md): `binned-lsq`,
+    /// `mle`, `fixed-delta=<δ>` or `shared-shape` (ν and δ shared by the
+    /// states of a directory of files).
+    #[arg(long, default_value_t = crate::AnalysisOptions::default().ab_estimator)]
+    pub ab_estimator: forcestat::fit_joint::JointEstimator,
 }
 
 /// Runs `softshear analyse`.
 pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
     let options = crate::AnalysisOptions {
         angular_bins: args.bins,
+        ab_estimator: args.ab_estimator,
         ..Default::default()
     };
     let data = ContactDataOptions {

@@ -251,6 +251,13 @@ pub struct RunArgs {
     /// directory (with the configuration stored there).
     #[arg(long)]
     pub analyse_only: bool,
+    /// The joint fit's estimator, hence a_b(γ)'s (docs/ab-estimators.md):
+    /// `binned-lsq` (least squares on the binned P(f_n, α)), `mle` (unbinned
+    /// maximum likelihood, every parameter free), `fixed-delta=<δ>` or
+    /// `shared-shape` (ν and δ shared by every state of the run). The free
+    /// MLE is reported beside any other.
+    #[arg(long, default_value_t = crate::AnalysisOptions::default().ab_estimator)]
+    pub ab_estimator: forcestat::fit_joint::JointEstimator,
 }
 
 /// Whether the user gave argument `id` (not its default).
@@ -428,12 +435,20 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
             start.elapsed().as_secs_f64()
         );
     }
-    analyse(&pool, &out)
+    let options = crate::AnalysisOptions {
+        ab_estimator: args.ab_estimator,
+        ..Default::default()
+    };
+    analyse(&pool, &out, &options)
 }
 
-fn analyse(pool: &rayon::ThreadPool, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+fn analyse(
+    pool: &rayon::ThreadPool,
+    out: &Path,
+    options: &crate::AnalysisOptions,
+) -> Result<(), Box<dyn std::error::Error>> {
     let t = std::time::Instant::now();
-    let analysis = pool.install(|| crate::analyse_run(out, &crate::AnalysisOptions::default()))?;
+    let analysis = pool.install(|| crate::analyse_run(out, options))?;
     if let Some(gamma) = analysis.unjammed_at {
         say!(
             "the packing unjammed at γ = {gamma} (p < 1e-3 p₀ or Z without rattlers < 3): \

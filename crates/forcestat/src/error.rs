@@ -102,4 +102,12 @@ pub enum ForcestatError {
         /// Why.
         message: String,
     },
+    /// A name or value given as text could not be read.
+    #[error("cannot read the {what}: {message}")]
+    Parse {
+        /// What was read.
+        what: &'static str,
+        /// Why it was refused.
+        message: String,
+    },
 }

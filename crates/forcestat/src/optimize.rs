@@ -73,6 +73,64 @@ fn grad_norm<O: Objective>(obj: &O, x: &[f64]) -> f64 {
     g.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
+/// L-BFGS from `start`: best point, cost, iterations, termination text.
+fn run_lbfgs<O: Objective>(
+    obj: &O,
+    start: Vec<f64>,
+    max_iters: u64,
+    grad_tol: f64,
+) -> Option<(Vec<f64>, f64, u64, String)> {
+    let problem = Cached {
+        obj,
+        last: RefCell::new(None),
+    };
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7)
+        .with_tolerance_grad(grad_tol)
+        .ok()?
+        .with_tolerance_cost(1e-14)
+        .ok()?;
+    let res = Executor::new(problem, solver)
+        .configure(|s| s.param(start).max_iters(max_iters))
+        .run()
+        .ok()?;
+    let st = res.state();
+    let reason = st
+        .get_termination_reason()
+        .map(TerminationReason::text)
+        .unwrap_or("unknown")
+        .to_string();
+    Some((
+        st.get_best_param()?.clone(),
+        st.get_best_cost(),
+        st.get_iter(),
+        reason,
+    ))
+}
+
+/// Minimises `obj` from `x0` by L-BFGS alone (for warm-started or costly
+/// objectives where a Nelder–Mead fallback would cost more than it saves).
+pub(crate) fn minimise_lbfgs<O: Objective>(
+    obj: &O,
+    x0: Vec<f64>,
+    max_iters: u64,
+    grad_tol: f64,
+) -> Minimum {
+    let mut g = vec![0.0; x0.len()];
+    let c0 = obj.eval(&x0, &mut g);
+    let (x, cost, iterations, reason) = match run_lbfgs(obj, x0.clone(), max_iters, grad_tol) {
+        Some((x, c, it, r)) if c <= c0 || !c0.is_finite() => (x, c, it, r),
+        Some((_, _, it, r)) => (x0, c0, it, r),
+        None => (x0, c0, 0, "L-BFGS could not start".into()),
+    };
+    Minimum {
+        converged: grad_norm(obj, &x) <= 10.0 * grad_tol,
+        x,
+        cost,
+        iterations,
+        reason,
+    }
+}
+
 /// Minimises `obj` from `x0`: L-BFGS, then Nelder–Mead (and L-BFGS again)
 /// if L-BFGS stopped without meeting the gradient tolerance.
 pub(crate) fn minimise<O: Objective>(
@@ -81,33 +139,7 @@ pub(crate) fn minimise<O: Objective>(
     max_iters: u64,
     grad_tol: f64,
 ) -> Minimum {
-    let run_lbfgs = |start: Vec<f64>| -> Option<(Vec<f64>, f64, u64, String)> {
-        let problem = Cached {
-            obj,
-            last: RefCell::new(None),
-        };
-        let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7)
-            .with_tolerance_grad(grad_tol)
-            .ok()?
-            .with_tolerance_cost(1e-14)
-            .ok()?;
-        let res = Executor::new(problem, solver)
-            .configure(|s| s.param(start).max_iters(max_iters))
-            .run()
-            .ok()?;
-        let st = res.state();
-        let reason = st
-            .get_termination_reason()
-            .map(TerminationReason::text)
-            .unwrap_or("unknown")
-            .to_string();
-        Some((
-            st.get_best_param()?.clone(),
-            st.get_best_cost(),
-            st.get_iter(),
-            reason,
-        ))
-    };
+    let run_lbfgs = |start: Vec<f64>| run_lbfgs(obj, start, max_iters, grad_tol);
     let mut total_iters = 0;
     let mut best = (x0.clone(), {
         let mut g = vec![0.0; x0.len()];
