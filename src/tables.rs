@@ -254,6 +254,8 @@ impl Table {
                 "a_b_bins",
                 "a_b_bins_err",
                 "theta_b_bins_deg",
+                "a_b_mle",
+                "a_b_mle_err",
             ],
             Table::ImpliedAn => &[
                 "step",
@@ -567,9 +569,16 @@ fn params_vs_gamma_rows(a: &RunAnalysis, t: &mut String) {
                 b.harmonic.phase.to_degrees(),
             ]
         });
+        // The free MLE: beside another estimator's fit, or the fit itself.
+        let mle = s
+            .joint_mle
+            .as_ref()
+            .or(j.filter(|j| j.estimator == forcestat::fit_joint::JointEstimator::Mle));
+        let mle = mle.map_or([f64::NAN; 2], |m| [m.params.a_b, m.errors.a_b]);
         let mut v = vec![s.step as f64, s.gamma];
         v.extend_from_slice(&jp);
         v.extend_from_slice(&bf);
+        v.extend_from_slice(&mle);
         row(t, &v);
     }
 }
