@@ -56,9 +56,9 @@ pub mod sweep;
 pub mod tables;
 
 pub use analysis::{
-    AnalysisOptions, CrossStateFits, FitFailures, JointInput, RunAnalysis, SelectedStates,
-    StateAnalysis, StateContacts, analyse_contacts, analyse_contacts_keeping_input, analyse_run,
-    analyse_series, analyse_state, contact_set,
+    AnalysisOptions, CrossStateFits, FitFailures, JointInput, RunAnalysis, STEP_SCATTER_GAMMA,
+    SelectedStates, StateAnalysis, StateContacts, analyse_contacts, analyse_contacts_keeping_input,
+    analyse_run, analyse_series, analyse_state, contact_set,
 };
 pub use config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,

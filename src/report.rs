@@ -646,6 +646,15 @@ fn write_comparison(md: &mut String, a: &RunAnalysis, sm: &Summary) {
             format_value(sm.a_b_step_scatter_ratio)
         );
     }
+    if let Some(f) = &sm.ab_mle_fit {
+        let _ = writeln!(
+            md,
+            "- The free maximum-likelihood fit of the same contacts gives m = {} with n = {} and r = {}: its ν, b, w, δ and a_b trade off along a flat valley of the likelihood, so its a_b jumps between neighbouring states.",
+            format_value(f.m),
+            format_value(f.rate),
+            format_value(sm.a_b_step_scatter_ratio_mle)
+        );
+    }
     let _ = writeln!(
         md,
         "- δ of the joint fit at saturation: {} (paper: below but near 2); a_t/a_n at saturation: {} (paper: about an order of magnitude below a_n).",

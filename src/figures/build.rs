@@ -554,19 +554,13 @@ pub fn fig5_params_vs_gamma(a: &RunAnalysis) -> Figure {
             })
             .unzip();
         let mut vals: Vec<f64> = pts.iter().map(|q| q[1]).collect();
-        let mut series = vec![
-            Series::new(
-                if n == 4 {
-                    "a_b, joint fit"
-                } else {
-                    "joint fit"
-                },
-                Style::ErrorBars { filled: true },
-                C[0],
-                pts,
-            )
-            .with_sizes(err),
-        ];
+        let label = match st.iter().find_map(|s| s.joint.as_ref()) {
+            Some(j) if n == 4 => format!("a_b, joint fit ({})", j.estimator),
+            Some(j) => format!("joint fit ({})", j.estimator),
+            None => "joint fit".into(),
+        };
+        let mut series =
+            vec![Series::new(label, Style::ErrorBars { filled: true }, C[0], pts).with_sizes(err)];
         if n == 3 {
             series.push(Series::new(
                 "δ = 2",
@@ -615,6 +609,29 @@ pub fn fig5_params_vs_gamma(a: &RunAnalysis) -> Figure {
                     Style::Dashed,
                 ));
             }
+            // The free MLE beside another estimator: the jumps that estimator removes.
+            let (pm, em): (Vec<[f64; 2]>, Vec<f64>) = st
+                .iter()
+                .filter_map(|s| {
+                    let j = s.joint_mle.as_ref()?;
+                    j.params
+                        .a_b
+                        .is_finite()
+                        .then_some(([s.gamma, j.params.a_b], finite_or_zero(j.errors.a_b)))
+                })
+                .unzip();
+            if !pm.is_empty() {
+                vals.extend(pm.iter().map(|q| q[1]));
+                series.push(
+                    Series::new(
+                        "a_b, free MLE",
+                        Style::ErrorBars { filled: false },
+                        C[2],
+                        pm,
+                    )
+                    .with_sizes(em),
+                );
+            }
             let (pm, pn) = PAPER_AB;
             series.push(Series::new(
                 "paper: 0.51 tanh(124.5 γ)",
@@ -649,7 +666,7 @@ pub fn fig5_params_vs_gamma(a: &RunAnalysis) -> Figure {
     Figure {
         name: "fig5_params_vs_gamma".into(),
         title: "Fig. 5 — joint-fit parameters and a_b versus shear strain".into(),
-        caption: "Parameters of the joint fit of P(f_n, α′) (Eq. 6) per state, ±1σ; a_b from the joint fit (filled) and from the Fourier fit of the per-bin b (open), each with its m tanh(nγ) fit (dashed), and the paper's fit (dotted).".into(),
+        caption: "Parameters of the joint fit of P(f_n, α′) (Eq. 6) per state, ±1σ; a_b from the joint fit by the analysis's estimator (filled), from the Fourier fit of the per-bin b and from the free maximum-likelihood fit (open), with m tanh(nγ) fits (dashed), and the paper's fit (dotted).".into(),
         size: (1400, 860),
         panels,
     }
