@@ -37,6 +37,24 @@ fn stored_run() -> &'static Path {
     })
 }
 
+/// Bit identity of two analyses: their JSON (NaN, which is not equal to
+/// itself, is null in both) and every float's bits are the text's.
+fn assert_same(a: &RunAnalysis, b: &RunAnalysis) {
+    let (x, y) = (
+        serde_json::to_string(a).unwrap(),
+        serde_json::to_string(b).unwrap(),
+    );
+    if let Some(i) = x.bytes().zip(y.bytes()).position(|(p, q)| p != q) {
+        let from = i.saturating_sub(200);
+        panic!(
+            "differ at byte {i}: …{} vs …{}",
+            &x[from..(i + 50).min(x.len())],
+            &y[from..(i + 50).min(y.len())]
+        );
+    }
+    assert_eq!(x.len(), y.len());
+}
+
 fn analysis(estimator: JointEstimator, threads: usize) -> RunAnalysis {
     let opt = AnalysisOptions {
         ab_estimator: estimator,
@@ -108,7 +126,7 @@ fn the_default_estimator_scatters_within_its_errors() {
 #[test]
 fn the_shared_shape_estimator_shares_nu_and_delta_on_any_thread_count() {
     let a = analysis(JointEstimator::SharedShape, 2);
-    assert_eq!(a, analysis(JointEstimator::SharedShape, 1));
+    assert_same(&a, &analysis(JointEstimator::SharedShape, 1));
     let jammed: Vec<_> = a.states.iter().take_while(|s| s.jammed).collect();
     assert!(jammed.len() > 10);
     let first = jammed[0].joint.as_ref().unwrap().params;
@@ -123,8 +141,8 @@ fn the_shared_shape_estimator_shares_nu_and_delta_on_any_thread_count() {
 
 #[test]
 fn the_binned_estimator_gives_the_same_bits_on_one_thread_and_two() {
-    assert_eq!(
-        analysis(JointEstimator::BinnedLeastSquares, 1),
-        analysis(JointEstimator::BinnedLeastSquares, 2)
+    assert_same(
+        &analysis(JointEstimator::BinnedLeastSquares, 1),
+        &analysis(JointEstimator::BinnedLeastSquares, 2),
     );
 }

@@ -96,6 +96,13 @@ fn write_doc(seconds: f64) -> Result<(), String> {
          FIRE to max|F|, max|T|/R ≤ 10⁻⁸ ⟨f_n⟩: the protocol of arXiv:1409.7804 with the \
          parameters it states (`--paper`). Which unstated choices move the numbers is \
          in [sensitivity.md](sensitivity.md).\n\n\
+         The joint fit of Eq. (6), hence a_b(γ), is made by least squares on the binned \
+         P(f_n, α) (`binned-lsq`), with the free maximum-likelihood fit beside it (its m, n \
+         and its step scatter ratio r in the table, its a_b in Fig. 5). Of the estimators \
+         studied in [ab-estimators.md](ab-estimators.md), the binned fit is the one whose \
+         a_b(γ) is smooth with errors a seed ensemble confirms, and the one whose \
+         saturation matches the paper's a_b = 0.51 tanh(124.5 γ) in m; no estimator gives \
+         the paper's rate n.\n\n\
          ## How it was made\n\n\
          ```sh\ncargo xtask reproduction   # = cargo run --release --example pure_shear -- --paper --out out/paper,\n\
          \x20                          #   then this page from out/paper/report.md\n```\n\n\

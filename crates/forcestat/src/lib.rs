@@ -52,6 +52,9 @@
 //! | per-bin MLE of `f^ν exp(−|(f−b)/2w|^δ)/N` | [`fit_stretched_exp`](fit_bin::fit_stretched_exp), [`fit_angular_bins`](fit_bin::fit_angular_bins) |
 //! | Fourier fit `b(α)` (or `ν, w, δ`) | [`fit_bin_parameter`](fourier_fit::fit_bin_parameter) |
 //! | joint fit, `P(f_n)` by α-integration, implied `a`, `a_n` | [`fit_joint()`](fit_joint::fit_joint), [`JointParams`](joint::JointParams) |
+//! | joint fit by another estimator (fixed δ, binned least squares), with cluster-robust errors | [`fit_joint_sample`](fit_joint::fit_joint_sample), [`JointEstimator`](fit_joint::JointEstimator) |
+//! | joint fits of a series (ν, δ shared), the step scatter ratio of a_b(γ) | [`fit_joint_series`](fit_joint::fit_joint_series), [`StepScatter`](fit_joint::StepScatter) |
+//! | profile likelihood of `a_b` | [`profile_a_b`](fit_joint::profile_a_b) |
 //! | Bessel form and exact series (`δ = 2`) | [`BesselForm`](bessel::BesselForm) |
 //! | `y = m tanh(γ/γ₀)` across states | [`fit_tanh`](tanh_fit::fit_tanh) |
 //! | goodness of fit (KS, χ²/dof) | [`GoodnessOfFit`](goodness::GoodnessOfFit), in every fit result |
