@@ -120,9 +120,10 @@ fn internal(p: &StretchedExp) -> Vec<f64> {
     ]
 }
 
-/// `(|u|^δ, |u|^δ ln|u|, δ|u|^δ/u)` with the `u = 0` limits.
+/// `(|u|^δ, |u|^δ ln|u|, δ|u|^δ/u)` with the `u = 0` limits; shared with
+/// the joint fit's likelihood.
 #[inline]
-fn pow_terms(u: f64, delta: f64) -> (f64, f64, f64) {
+pub(crate) fn pow_terms(u: f64, delta: f64) -> (f64, f64, f64) {
     let a = u.abs();
     if a == 0.0 {
         return (0.0, 0.0, 0.0);

@@ -673,17 +673,8 @@ pub fn fit_joint(set: &ContactSet, options: &JointFitOptions) -> Result<JointFit
 
 #[cfg(test)]
 mod tests {
+    use super::objective::tests::TRUTH;
     use super::*;
-
-    /// Joint parameters near the paper's saturated state.
-    const TRUTH: JointParams = JointParams {
-        nu: 0.3,
-        b: 0.8,
-        w: 0.35,
-        delta: 1.8,
-        a_b: 0.4,
-        theta_b: 0.3,
-    };
 
     /// Forces with a tail heavier than any δ > 1 allows (Weibull of shape
     /// 0.6, mean 1) drive δ to its bound; forces of the model with δ = 1.8

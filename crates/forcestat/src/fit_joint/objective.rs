@@ -11,6 +11,7 @@
 //!
 //! `N₁` the normalisation at `w = 1` (scale invariance: `N = w^{ν+1} N₁`).
 
+use crate::fit_bin::pow_terms;
 use crate::joint::{ALPHA_NODES, JointParams};
 use crate::optimize::Objective;
 use crate::quadrature::gl32;
@@ -61,18 +62,6 @@ pub(crate) fn internal(p: &JointParams) -> Vec<f64> {
         p.a_b * (2.0 * p.theta_b).cos(),
         p.a_b * (2.0 * p.theta_b).sin(),
     ]
-}
-
-/// `(|u|^δ, |u|^δ ln|u|, ∂|u|^δ/∂u)`.
-#[inline]
-fn pow_terms(u: f64, delta: f64) -> (f64, f64, f64) {
-    let a = u.abs();
-    if a == 0.0 {
-        return (0.0, 0.0, 0.0);
-    }
-    let la = a.ln();
-    let p = (delta * la).exp();
-    (p, p * la, delta * p / u)
 }
 
 /// What one contact contributes: `|u|^δ` and the sample parts of the
@@ -303,10 +292,11 @@ impl<O: Objective> Objective for Restricted<'_, O> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    const TRUTH: JointParams = JointParams {
+    /// Joint parameters near the paper's saturated state.
+    pub(crate) const TRUTH: JointParams = JointParams {
         nu: 0.3,
         b: 0.8,
         w: 0.35,
