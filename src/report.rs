@@ -563,7 +563,7 @@ pub fn report_markdown(a: &RunAnalysis, figures: &[FigureFiles], run_dir: &Path)
         md,
         "Each value names where it is in the tables: a `summary.json` field, or `file.csv:column:reduction` over the finite values of a column (median = lower median). \
          The tanh fits are unweighted least squares (χ² is the residual sum of squares, so the rms residual is their goodness). \
-         Per-state fits are unbinned maximum likelihood; KS is the Kolmogorov–Smirnov distance and χ²/dof the Pearson χ² on equal-count bins."
+         The per-bin fits are unbinned maximum likelihood, the joint fit is made by the estimator its rows name (docs/ab-estimators.md); KS is the Kolmogorov–Smirnov distance and χ²/dof the Pearson χ² on equal-count bins."
     );
     let _ = writeln!(md);
     let _ = writeln!(md, "| quantity | softshear | paper | source |");
