@@ -21,12 +21,13 @@
 //! [`dem_core::System::from_parts`] needs to continue exactly.
 
 use std::fmt::Write as _;
+use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 
 use dem_core::observables::ContactRecord;
 use dem_core::{Dashpots, System};
 
-use crate::store::{RunDir, Snapshot, write_atomic};
+use crate::store::{RunDir, Snapshot, remove_temporaries_in, write_atomic};
 use crate::{Error, Result};
 
 /// A format [`export_run`] writes.
@@ -68,7 +69,7 @@ impl ExportState {
 
 /// Writes the states `states` (state numbers; `None`: every stored state)
 /// of the run in `run_dir` into `out_dir` in `format`; returns the files
-/// written. Files are written atomically.
+/// written ([`export_ranges`] with one range per number).
 ///
 /// ```no_run
 /// use softshear::export::{ExportFormat, export_run};
@@ -81,23 +82,34 @@ pub fn export_run(
     format: ExportFormat,
     out_dir: impl AsRef<Path>,
 ) -> Result<Vec<PathBuf>> {
+    let ranges: Option<Vec<RangeInclusive<usize>>> =
+        states.map(|list| list.iter().map(|&k| k..=k).collect());
+    export_ranges(run_dir, ranges.as_deref(), format, out_dir)
+}
+
+/// Writes the states in `ranges` (inclusive ranges of state numbers, in
+/// any order, overlapping or not: each state once, in order; `None`: every
+/// stored state) of the run in `run_dir` into `out_dir` in `format`;
+/// returns the files written, each once. The run is checked as for an
+/// analysis first ([`RunDir::checked_series`]: a missing directory, one
+/// that is no run or still compresses, a gap or a state of another run is
+/// an error naming the file), every range against the stored states
+/// before anything is allocated for it, and every exported state's
+/// checksum when it is read. Files are written atomically, after the
+/// temporaries of interrupted exports in `out_dir` are removed.
+pub fn export_ranges(
+    run_dir: impl AsRef<Path>,
+    ranges: Option<&[RangeInclusive<usize>]>,
+    format: ExportFormat,
+    out_dir: impl AsRef<Path>,
+) -> Result<Vec<PathBuf>> {
     let store = RunDir::new(run_dir.as_ref());
-    let stored = store.stored_states()?;
-    let wanted: Vec<usize> = match states {
-        None => stored.clone(),
-        Some(list) => {
-            if let Some(&k) = list.iter().find(|k| !stored.contains(k)) {
-                return Err(Error::Store {
-                    path: store.state_path(k),
-                    message: format!(
-                        "state {k} is not stored (the run has {} states)",
-                        stored.len()
-                    ),
-                });
-            }
-            list.to_vec()
-        }
+    let stored = store.checked_series()?;
+    let wanted = match ranges {
+        None => stored,
+        Some(ranges) => select(&store, stored.len(), ranges)?,
     };
+    remove_temporaries_in(out_dir.as_ref())?;
     let out = out_dir.as_ref();
     let mut files = Vec::new();
     let mut put = |name: String, text: String| -> Result<()> {
@@ -149,6 +161,21 @@ pub fn export_run(
         _ => {}
     }
     Ok(files)
+}
+
+/// The states of `ranges` among the `stored` states 0 … stored − 1, each
+/// once and ascending; a range reaching past them is an error naming its
+/// first state not stored (checked before any range is expanded).
+fn select(store: &RunDir, stored: usize, ranges: &[RangeInclusive<usize>]) -> Result<Vec<usize>> {
+    if let Some(r) = ranges.iter().find(|r| *r.end() >= stored) {
+        let k = (*r.start()).max(stored);
+        return Err(Error::Store {
+            path: store.state_path(k),
+            message: format!("state {k} is not stored (the run has {stored} states)"),
+        });
+    }
+    let set: std::collections::BTreeSet<usize> = ranges.iter().cloned().flatten().collect();
+    Ok(set.into_iter().collect())
 }
 
 /// `ITEM: TIMESTEP`, the atom count and the triclinic box of the cell

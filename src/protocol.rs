@@ -133,11 +133,17 @@ pub fn run(
     dir: impl AsRef<std::path::Path>,
     obs: &mut dyn Observer,
 ) -> Result<usize> {
-    config.validate()?;
-    config.packing.check_memory()?;
+    check_before_run(config)?;
     let store = RunDir::new(dir.as_ref());
     let _lock = store.lock()?;
     run_locked(config, &store, obs)
+}
+
+/// What [`run`] checks before it touches the directory: the configuration
+/// and the memory its packing needs.
+pub(crate) fn check_before_run(config: &RunConfig) -> Result<()> {
+    config.validate()?;
+    config.packing.check_memory()
 }
 
 /// Whether a run whose last stored state is `last` is complete: every

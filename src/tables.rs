@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Result;
 use crate::analysis::{RunAnalysis, SelectedStates};
-use crate::store::write_atomic;
+use crate::store::{remove_temporaries_in, write_atomic};
 
 /// Scalar results of a run, as written to `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -325,8 +325,10 @@ pub fn summary(a: &RunAnalysis) -> Summary {
     }
 }
 
-/// Writes every table into `dir` (usually `<run>/analysis`); returns the paths.
+/// Writes every table into `dir` (usually `<run>/analysis`), after removing
+/// the temporaries interrupted writes left there; returns the paths.
 pub fn write_tables(a: &RunAnalysis, dir: &Path) -> Result<Vec<PathBuf>> {
+    remove_temporaries_in(dir)?;
     let mut out = Vec::new();
     for table in Table::ALL {
         let text = table.text(a);

@@ -1,10 +1,11 @@
 //! `softshear export`: stored states out to OVITO, ParaView, Python and LAMMPS.
 
+use std::ops::RangeInclusive;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use crate::export::{ExportFormat, export_run};
+use crate::export::{ExportFormat, export_ranges};
 
 /// The options of `softshear export`.
 #[derive(Debug, Clone, Args)]
@@ -22,8 +23,10 @@ pub struct ExportArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Parses `all` (None) or a list of numbers and inclusive ranges.
-pub fn parse_states(text: &str) -> Result<Option<Vec<usize>>, String> {
+/// Parses `all` (None) or a list of numbers and inclusive ranges (kept as
+/// ranges: a range is checked against the stored states before it is
+/// expanded, [`export_ranges`]).
+pub fn parse_states(text: &str) -> Result<Option<Vec<RangeInclusive<usize>>>, String> {
     if text.trim() == "all" {
         return Ok(None);
     }
@@ -39,9 +42,12 @@ pub fn parse_states(text: &str) -> Result<Option<Vec<usize>>, String> {
                 if a > b {
                     return Err(bad());
                 }
-                out.extend(a..=b);
+                out.push(a..=b);
             }
-            None => out.push(part.parse().map_err(|_| bad())?),
+            None => {
+                let k = part.parse().map_err(|_| bad())?;
+                out.push(k..=k);
+            }
         }
     }
     Ok(Some(out))
@@ -58,7 +64,7 @@ pub fn execute(args: &ExportArgs) -> Result<(), Box<dyn std::error::Error>> {
         .out
         .clone()
         .unwrap_or_else(|| args.run_dir.join("export").join(format.get_name()));
-    let files = export_run(&args.run_dir, states.as_deref(), args.format, &out)?;
+    let files = export_ranges(&args.run_dir, states.as_deref(), args.format, &out)?;
     say!("{} files in {}", files.len(), out.display());
     Ok(())
 }
@@ -70,7 +76,9 @@ mod tests {
     #[test]
     fn state_lists_and_ranges() {
         assert_eq!(parse_states("all").unwrap(), None);
-        assert_eq!(parse_states("0, 3,5-7").unwrap(), Some(vec![0, 3, 5, 6, 7]));
+        let ranges = parse_states("0, 3,5-7").unwrap().unwrap();
+        let states: Vec<usize> = ranges.into_iter().flatten().collect();
+        assert_eq!(states, vec![0, 3, 5, 6, 7]);
         assert!(parse_states("7-5").unwrap_err().contains("7-5"));
         assert!(parse_states("x").is_err());
     }

@@ -248,7 +248,8 @@ pub struct RunArgs {
     )]
     pub out: Option<PathBuf>,
     /// Skip the simulation: analyse the states already in the output
-    /// directory (with the configuration stored there).
+    /// directory (with the configuration stored there), under the run's
+    /// lock: refused while another process runs or analyses it.
     #[arg(long)]
     pub analyse_only: bool,
 }
@@ -398,12 +399,19 @@ impl RunArgs {
 }
 
 /// Runs (or resumes) the protocol as `args` say, then analyses it and
-/// writes the tables, figures and report; prints progress.
+/// writes the tables, figures and report; prints progress. The run's lock
+/// is held from the start to the last file of the analysis: an analysis
+/// (`--analyse-only` too) refuses a directory another process runs or
+/// analyses, so that it never replaces a finished run's analysis by one of
+/// fewer states.
 pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error::Error>> {
     let mut config = args.config(m)?;
     let out = args.out_dir(&config);
+    let store = crate::store::RunDir::new(&out);
     if args.analyse_only {
-        config = RunConfig::from_file(crate::store::RunDir::new(&out).config_path())?;
+        config = RunConfig::from_file(store.config_path())?;
+    } else {
+        crate::protocol::check_before_run(&config)?;
     }
     // The run executes on a pool thread, so that parallel loops split or
     // run inline without waking threads from outside the pool.
@@ -417,10 +425,11 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
         config.packing.seed,
         out.display()
     );
+    let _lock = store.lock()?;
     let start = std::time::Instant::now();
     if !args.analyse_only {
         let mut bars = Bars::default();
-        let n = pool.install(|| crate::run(&config, &out, &mut bars))?;
+        let n = pool.install(|| crate::protocol::run_locked(&config, &store, &mut bars))?;
         bars.finish();
         say!(
             "{n} states in {} ({:.1} s)",

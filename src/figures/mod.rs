@@ -28,7 +28,7 @@ mod tests;
 use std::path::{Path, PathBuf};
 
 use crate::analysis::RunAnalysis;
-use crate::store::write_atomic;
+use crate::store::{remove_temporaries_in, write_atomic};
 use crate::{Error, Result};
 
 pub use build::{
@@ -261,8 +261,10 @@ pub fn build_all(run_dir: &Path, a: &RunAnalysis) -> Result<Vec<Figure>> {
     Ok(figures)
 }
 
-/// Renders `figures` into `dir` as `<name>.svg` and `<name>.png`.
+/// Renders `figures` into `dir` as `<name>.svg` and `<name>.png`, after
+/// removing the temporaries interrupted writes left there.
 pub fn write_figures(figures: &[Figure], dir: &Path) -> Result<Vec<FigureFiles>> {
+    remove_temporaries_in(dir)?;
     let mut out = Vec::with_capacity(figures.len());
     for fig in figures {
         let svg = dir.join(format!("{}.svg", fig.name));

@@ -6,8 +6,10 @@
 //!    else writes here while the lock is held);
 //! 2. checks every stored state's header — magic, version, length,
 //!    checksum ([`SnapshotHeader::read`]) — and that it belongs to this
-//!    configuration ([`RunConfig::identity`]), in order from state 0: the
-//!    trusted states are the longest run 0, 1, …, k of states that pass;
+//!    configuration ([`RunConfig::identity`]) and is the state its name
+//!    says ([`Snapshot::stage_in`]: two states swapped, or one copied over
+//!    another, are out of order), in order from state 0: the trusted
+//!    states are the longest run 0, 1, …, k of states that pass;
 //! 3. decodes and validates the last trusted state ([`Snapshot::load`]),
 //!    stepping back while that fails;
 //! 4. moves every other state file — the first untrusted one and all after
@@ -23,7 +25,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{RunDir, Snapshot, SnapshotHeader, is_temporary};
+use super::{RunDir, Snapshot, SnapshotHeader, Stage, remove_temporaries_in};
 use crate::{Error, Result, RunConfig};
 
 /// Something a run found in its directory and repaired.
@@ -109,21 +111,14 @@ impl RunDir {
         })
     }
 
-    /// Removes the temporary files of interrupted writes in the directory
-    /// and in `states/`.
+    /// Removes the temporary files of interrupted writes in the directory,
+    /// `states/`, `analysis/` and `figures/` (links themselves, never what
+    /// they point to).
     pub fn remove_temporaries(&self) -> Result<Vec<IntegrityEvent>> {
         let mut events = Vec::new();
-        for dir in [self.root().to_path_buf(), self.root().join("states")] {
-            let Ok(entries) = std::fs::read_dir(&dir) else {
-                continue;
-            };
-            for entry in entries {
-                let path = entry.map_err(|e| Error::io(&dir, e))?.path();
-                if path.is_file() && is_temporary(&path) {
-                    std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-                    events.push(IntegrityEvent::RemovedTemporary(path));
-                }
-            }
+        for sub in ["", "states", "analysis", "figures"] {
+            let removed = remove_temporaries_in(&self.root().join(sub))?;
+            events.extend(removed.into_iter().map(IntegrityEvent::RemovedTemporary));
         }
         Ok(events)
     }
@@ -140,13 +135,7 @@ impl RunDir {
             let why = if k != pos {
                 Some(format!("state {pos} is missing"))
             } else {
-                match SnapshotHeader::read_file(&self.state_path(k)) {
-                    Err(e) => Some(e.to_string()),
-                    Ok(h) if h.config_identity != identity => {
-                        Some("written by a run of another configuration".into())
-                    }
-                    Ok(_) => None,
-                }
+                self.distrust(k, identity)
             };
             if let Some(why) = why {
                 untrusted = Some((pos, why));
@@ -179,6 +168,32 @@ impl RunDir {
         Ok(Audit { events, last })
     }
 
+    /// Why the file of state `k` cannot be trusted by a run of the
+    /// configuration `identity` (`None`: it can, as far as its header and
+    /// stage tell): a failed header check, another configuration, or
+    /// another state than its name says (states swapped, or one copied over
+    /// another).
+    fn distrust(&self, k: usize, identity: u64) -> Option<String> {
+        let path = self.state_path(k);
+        let bytes = match std::fs::read(&path) {
+            Ok(bytes) => bytes,
+            Err(e) => return Some(Error::io(&path, e).to_string()),
+        };
+        let stage = SnapshotHeader::read(&bytes, &path)
+            .and_then(|h| Ok((h.config_identity, Snapshot::stage_in(&bytes, &path)?)));
+        match stage {
+            Err(e) => Some(e.to_string()),
+            Ok((id, _)) if id != identity => {
+                Some("written by a run of another configuration".into())
+            }
+            Ok((_, Stage::Shear { step })) if step == k => None,
+            Ok((_, stage)) => Some(format!(
+                "out of order: the file of state {k} holds {}",
+                stage_name(stage)
+            )),
+        }
+    }
+
     /// The compression checkpoint, if one is stored and can be trusted for
     /// `config`; an untrusted one is moved aside (the compression starts
     /// over) and reported in `events`.
@@ -198,5 +213,13 @@ impl RunDir {
         };
         events.push(self.quarantine(&path, &why)?);
         Ok(None)
+    }
+}
+
+/// A stage in words: `shear state 5`, `compression step 12`.
+fn stage_name(stage: Stage) -> String {
+    match stage {
+        Stage::Shear { step } => format!("shear state {step}"),
+        Stage::Compression { step } => format!("compression step {step}"),
     }
 }

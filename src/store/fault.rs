@@ -10,13 +10,7 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Where in [`super::write_atomic`] a fault may strike.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Moment {
-    /// The temporary file is complete, not yet renamed.
-    BeforeRename,
-    /// The file is in place.
-    AfterRename,
-}
+pub(super) use safe_write::Moment;
 
 /// The variable that arms the fault.
 const VAR: &str = "SOFTSHEAR_FAULT_KILL";

@@ -128,6 +128,43 @@ fn try_lock(file: &File) -> std::io::Result<bool> {
     }
 }
 
+/// Opens the lock file for reading and writing (creating it if `create`),
+/// refusing anything but a regular file of its own: a symbolic link
+/// (`O_NOFOLLOW`), or a hard link to a file elsewhere, would make the
+/// holder's name overwrite, and its exit truncate, a file outside the run.
+fn open_lock_file(path: &Path, create: bool) -> Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options
+        .read(true)
+        .write(true)
+        .create(create)
+        .truncate(false);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, libc::O_NOFOLLOW);
+    let refuse = |what: &str| Error::Store {
+        path: path.to_path_buf(),
+        message: format!(
+            "{what}: not used as a lock, so that no file outside the run is written (remove it)"
+        ),
+    };
+    let file = match options.open(path) {
+        Ok(file) => file,
+        Err(_) if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_symlink()) => {
+            return Err(refuse("is a symbolic link"));
+        }
+        Err(e) => return Err(Error::io(path, e)),
+    };
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(refuse("is not a regular file"));
+    }
+    #[cfg(unix)]
+    if std::os::unix::fs::MetadataExt::nlink(&meta) > 1 {
+        return Err(refuse("has other hard links"));
+    }
+    Ok(file)
+}
+
 fn read_holder(file: &mut File) -> Option<LockHolder> {
     let mut text = String::new();
     file.rewind().ok()?;
@@ -141,13 +178,10 @@ impl RunDir {
         self.root().join("run.lock")
     }
 
-    /// Who holds the directory, if anyone.
+    /// Who holds the directory, if anyone (a lock file that is not a
+    /// regular file of its own is not opened: [`RunDir::lock`] refuses it).
     pub fn lock_state(&self) -> LockState {
-        let Ok(mut file) = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(self.lock_path())
-        else {
+        let Ok(mut file) = open_lock_file(&self.lock_path(), false) else {
             return LockState::Free;
         };
         match try_lock(&file) {
@@ -164,17 +198,13 @@ impl RunDir {
     /// Takes the directory for this process (creating it) and writes this
     /// process's name into the lock file. Fails at once with
     /// [`Error::Locked`], naming the holder, while another process holds
-    /// it; takes over a lock whose holder was killed.
+    /// it; takes over a lock whose holder was killed. A `run.lock` that is
+    /// a symbolic link, a hard link or not a regular file is refused
+    /// ([`Error::Store`]), never written through.
     pub fn lock(&self) -> Result<RunLock> {
         std::fs::create_dir_all(self.root()).map_err(|e| Error::io(self.root(), e))?;
         let path = self.lock_path();
-        let mut file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(|e| Error::io(&path, e))?;
+        let mut file = open_lock_file(&path, true)?;
         let lock_error = |e: std::io::Error| Error::Io {
             path: path.clone(),
             source: std::io::Error::new(

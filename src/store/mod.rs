@@ -35,29 +35,24 @@ pub use lock::{LockHolder, LockState, RunLock, host_name};
 pub use records::{CompressionRecord, CompressionState, ShearRecord};
 pub use snapshot::{FORMAT_VERSION, SNAPSHOT_MAGIC, Snapshot, SnapshotHeader, Stage};
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
+/// Writes `bytes` to `path` atomically, never through a symbolic link it
+/// did not make ([`safe_write`]: the workspace's one writer), with the
+/// crash tests' fault points ([`fault`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    }
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
-    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
-    drop(f);
-    fault::at_write(path, fault::Moment::BeforeRename);
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
-    fault::at_write(path, fault::Moment::AfterRename);
-    Ok(())
+    safe_write::write_with(path, bytes, |moment| fault::at_write(path, moment))
+        .map_err(|e| Error::io(path, e))
 }
 
 /// Whether `path` is a temporary file of [`write_atomic`].
 pub fn is_temporary(path: &Path) -> bool {
-    path.extension().is_some_and(|e| e == "tmp")
+    safe_write::is_temporary(path)
+}
+
+/// Removes the temporaries of interrupted writes in `dir`
+/// ([`safe_write::remove_temporaries`]: links themselves, never what they
+/// point to); returns them. For a directory only this process writes into.
+pub fn remove_temporaries_in(dir: &Path) -> Result<Vec<PathBuf>> {
+    safe_write::remove_temporaries(dir).map_err(|e| Error::io(dir, e))
 }
 
 /// Writes `rows` as CSV atomically, with a header row of the record's
@@ -172,10 +167,7 @@ impl RunDir {
         use rayon::prelude::*;
         let steps = self.stored_states()?;
         if steps.is_empty() {
-            return Err(Error::Store {
-                path: self.root.clone(),
-                message: "no stored states to analyse (run the protocol first)".into(),
-            });
+            return Err(self.no_states());
         }
         let repair = "run the protocol on the directory again to recompute it";
         if let Some((k, _)) = steps.iter().enumerate().find(|&(k, &s)| k != s) {
@@ -200,6 +192,25 @@ impl RunDir {
             });
         }
         Ok(steps)
+    }
+
+    /// Why a directory without stored shear states has nothing to read:
+    /// it does not exist, is no run, or holds a compression in progress.
+    fn no_states(&self) -> Error {
+        let message = if !self.root.is_dir() {
+            "does not exist, or is not a directory"
+        } else if self.compression_path().exists() {
+            "holds no shear state yet: its run is still compressing, or was stopped while \
+             compressing (run it to the end first)"
+        } else if self.config_path().exists() {
+            "holds no stored state (run the protocol first)"
+        } else {
+            "is not a run directory (no config.json, no states/)"
+        };
+        Error::Store {
+            path: self.root.clone(),
+            message: message.into(),
+        }
     }
 
     /// Writes the CSV logs of the run from a stored snapshot: `shear.csv`

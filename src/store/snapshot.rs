@@ -463,6 +463,30 @@ impl Snapshot {
         super::write_atomic(path, &self.to_bytes())
     }
 
+    /// The stage that the snapshot in `bytes` holds, from the first fields
+    /// of its payload alone (the rest is not decoded): for checks across
+    /// many files, such as whether every state sits under its own number.
+    /// `path` names the source in errors.
+    pub fn stage_in(bytes: &[u8], path: &Path) -> Result<Stage> {
+        /// The payload's leading fields, in [`Snapshot`]'s order.
+        #[derive(Deserialize)]
+        struct Leading {
+            _format_version: u32,
+            #[serde(deserialize_with = "stored_config::deserialize")]
+            _config: RunConfig,
+            stage: Stage,
+        }
+        let payload = bytes.get(HEADER_LEN..).unwrap_or_default();
+        let (leading, _): (Leading, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(
+                |e| Error::Store {
+                    path: path.to_path_buf(),
+                    message: format!("payload does not decode: {e}"),
+                },
+            )?;
+        Ok(leading.stage)
+    }
+
     /// Reads and checks a snapshot file ([`Snapshot::from_bytes`]).
     pub fn load(path: &Path) -> Result<Snapshot> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;

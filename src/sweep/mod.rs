@@ -31,7 +31,7 @@ pub use launch::{Assignment, RANK_VARIABLES, assignment};
 pub use local::{LocalOptions, LocalReport, run_local, threads_per_job};
 pub use merge::{MergeReport, MergeSummary, PointSummary, PooledNumber, merge_sweep, value_text};
 pub use numbers::{FIT_RANGES, RangeNumbers, RunNumbers};
-pub use plan::{SWEEP_FORMAT, SweepPlan, TaskPlan, plan_sweep};
+pub use plan::{SWEEP_FORMAT, SweepPlan, TaskPlan, plan_sweep, task_dir};
 pub use slurm::{SbatchOptions, array_ranges, sbatch_script, submit, write_sbatch};
 pub use spec::{Combine, SweepAxis, SweepPoint, SweepSpec};
 pub use task::{TaskDir, TaskFailure, TaskOutcome, TaskResult, TaskStatus, run_task};

@@ -30,6 +30,12 @@ pub struct TaskPlan {
     pub dir: PathBuf,
 }
 
+/// The run directory of task `index`, relative to the sweep directory:
+/// `tasks/task_NNNN`, from the index alone.
+pub fn task_dir(index: usize) -> PathBuf {
+    PathBuf::from("tasks").join(format!("task_{index:04}"))
+}
+
 /// Every task of a sweep, as planned into `DIR/sweep.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -55,7 +61,7 @@ impl SweepPlan {
                 seed: p.seed,
                 values: p.values,
                 config: p.config,
-                dir: PathBuf::from("tasks").join(format!("task_{index:04}")),
+                dir: task_dir(index),
             })
             .collect();
         Ok(SweepPlan {
@@ -95,7 +101,30 @@ impl SweepPlan {
                 ),
             });
         }
+        plan.check_task_dirs(&path)?;
         Ok(plan)
+    }
+
+    /// Every task must be in its place, in its own directory
+    /// ([`task_dir`]): an edited `dir` (`../x`, an absolute path) would
+    /// make a task write outside the sweep.
+    fn check_task_dirs(&self, path: &Path) -> Result<()> {
+        for (k, task) in self.tasks.iter().enumerate() {
+            let expected = task_dir(k);
+            if task.index != k || task.dir != expected {
+                return Err(Error::Store {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "task {k} is planned as task {} in `{}`, not in `{}`: the plan was \
+                         edited; plan the sweep again",
+                        task.index,
+                        task.dir.display(),
+                        expected.display()
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Task `index`, or [`Error::TaskIndex`].

@@ -95,10 +95,11 @@ pub struct TaskDir {
 }
 
 impl TaskDir {
-    /// The directory of `task` in the sweep directory `sweep_dir`.
+    /// The directory of `task` in the sweep directory `sweep_dir`, from its
+    /// index ([`super::task_dir`]), never from a path read from a file.
     pub fn new(sweep_dir: &Path, task: &TaskPlan) -> TaskDir {
         TaskDir {
-            run: RunDir::new(sweep_dir.join(&task.dir)),
+            run: RunDir::new(sweep_dir.join(super::task_dir(task.index))),
         }
     }
 

@@ -15,7 +15,6 @@
 //! flags, diameters, velocities), each error a [`CoreError::Parse`] naming
 //! the line (see [`parse_data`]).
 
-use std::io::Write;
 use std::path::Path;
 
 use dem_box::{Cell, CellError};
@@ -586,8 +585,5 @@ pub fn write_data_file(
         path: path.to_path_buf(),
         source,
     };
-    let mut f = atomic_write_file::AtomicWriteFile::open(path).map_err(io)?;
-    f.write_all(format_data(cell, particles, ids).as_bytes())
-        .map_err(io)?;
-    f.commit().map_err(io)
+    safe_write::write(path, format_data(cell, particles, ids).as_bytes()).map_err(io)
 }

@@ -351,13 +351,9 @@ pub fn write_csv_file(set: &ContactSet, path: impl AsRef<Path>) -> Result<()> {
         path: p.display().to_string(),
         source,
     };
-    let file = atomic_write_file::AtomicWriteFile::open(p).map_err(io)?;
-    let mut w = std::io::BufWriter::new(file);
-    write_csv(set, &mut w)?;
-    w.into_inner()
-        .map_err(|e| io(e.into_error()))?
-        .commit()
-        .map_err(io)
+    let mut file = safe_write::AtomicFile::create(p).map_err(io)?;
+    write_csv(set, &mut file)?;
+    file.commit().map_err(io)
 }
 
 #[cfg(test)]
