@@ -177,7 +177,14 @@ pub(crate) fn run_locked(
                     .into_iter()
                     .map(IntegrityEvent::RewroteLog),
             );
+            let restore = untrusted_checkpoint(config, store, &snap)?;
+            if let Some(event) = &restore {
+                events.push(event.clone());
+            }
             events.iter().for_each(|e| obs.integrity(e));
+            if restore.is_some() && !restore_checkpoint(config, store, &snap, obs)? {
+                return Ok(snap.stage.step() + 1);
+            }
             snap
         }
         None => {
@@ -295,6 +302,83 @@ fn compress(
     store: &RunDir,
     obs: &mut dyn Observer,
 ) -> Result<Option<Snapshot>> {
+    let Some(snap) = compress_to_target(config, store, obs)? else {
+        return Ok(None);
+    };
+    let state0 = shear_state_zero(config, snap)?;
+    state0.save(&store.state_path(0))?;
+    store.write_logs(&state0)?;
+    obs.shear_state(&state0.shear_log[0]);
+    Ok(Some(state0))
+}
+
+/// Why the compression checkpoint cannot stand beside the stored states
+/// ending with `last` (`None`: it can): missing, untrusted (moved to
+/// `quarantine/`), or the checkpoint of an interrupted restore, which
+/// goes on. It must be the compression the states were sheared from: of
+/// this configuration, finished, with their compression log.
+fn untrusted_checkpoint(
+    config: &RunConfig,
+    store: &RunDir,
+    last: &Snapshot,
+) -> Result<Option<IntegrityEvent>> {
+    let path = store.compression_path();
+    let why = match Snapshot::load(&path) {
+        Ok(c) if c.config.identity() != config.identity() => {
+            "written by a run of another configuration".to_string()
+        }
+        Ok(c) if c.compression == last.compression => return Ok(None),
+        Ok(c) if !c.compression.done && last.compression.log.starts_with(&c.compression.log) => {
+            return Ok(Some(IntegrityEvent::Restored {
+                file: path,
+                reason: "an interrupted recomputation".into(),
+            }));
+        }
+        Ok(_) => "not the compression the stored states were sheared from".to_string(),
+        Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(Some(IntegrityEvent::Restored {
+                file: path,
+                reason: "missing while shear states are stored".into(),
+            }));
+        }
+        Err(e) => e.to_string(),
+    };
+    store.quarantine(&path, &why).map(Some)
+}
+
+/// Recomputes the compression checkpoint of the stored states ending with
+/// `last` (from the trusted part of it, or from the random packing): the
+/// run is deterministic, so it is the file the run wrote, and a
+/// compression log other than the states' is an error. Returns false if
+/// the observer stopped it.
+fn restore_checkpoint(
+    config: &RunConfig,
+    store: &RunDir,
+    last: &Snapshot,
+    obs: &mut dyn Observer,
+) -> Result<bool> {
+    let Some(done) = compress_to_target(config, store, obs)? else {
+        return Ok(false);
+    };
+    if done.compression != last.compression {
+        return Err(Error::Store {
+            path: store.compression_path(),
+            message: "the recomputed compression is not the one the stored states were \
+                      sheared from (was the program changed?)"
+                .into(),
+        });
+    }
+    Ok(true)
+}
+
+/// The compression from the random packing (or the trusted checkpoint) to
+/// the target, checkpointed at every step; returns its last state (`None`
+/// if the observer stopped it).
+fn compress_to_target(
+    config: &RunConfig,
+    store: &RunDir,
+    obs: &mut dyn Observer,
+) -> Result<Option<Snapshot>> {
     let mut snap = compression_start(config, store, obs)?;
     obs.compression_start(
         snap.particles.disk_area() / snap.cell.area(),
@@ -309,11 +393,7 @@ fn compress(
             return Ok(None);
         }
     }
-    let state0 = shear_state_zero(config, snap)?;
-    state0.save(&store.state_path(0))?;
-    store.write_logs(&state0)?;
-    obs.shear_state(&state0.shear_log[0]);
-    Ok(Some(state0))
+    Ok(Some(snap))
 }
 
 /// The compression's starting point: the trusted checkpoint (its log

@@ -524,3 +524,130 @@ mod fuzz {
         }
     }
 }
+
+/// A file outside the run directory that no command may write.
+fn victim(name: &str) -> PathBuf {
+    let p = fresh(&format!("victim-{name}")).with_extension("txt");
+    std::fs::write(&p, b"precious").unwrap();
+    p
+}
+
+#[test]
+fn a_run_lock_that_is_a_symbolic_or_hard_link_is_refused_and_its_target_untouched() {
+    for name in ["symlink", "hardlink"] {
+        let dir = fresh(&format!("locklink-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let target = victim(&format!("lock-{name}"));
+        let lock = dir.join("run.lock");
+        match name {
+            "symlink" => std::os::unix::fs::symlink(&target, &lock).unwrap(),
+            _ => std::fs::hard_link(&target, &lock).unwrap(),
+        }
+        let e = run(&small(ShearProtocol::PureShear), &dir, &mut Silent)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run.lock") && e.contains("link"), "{e}");
+        assert_eq!(std::fs::read(&target).unwrap(), b"precious");
+        assert_eq!(RunDir::new(&dir).lock_state(), LockState::Free);
+        assert!(!dir.join("states").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_file(&target).unwrap();
+    }
+}
+
+#[test]
+fn leftover_temporaries_that_are_links_are_removed_never_written_through() {
+    let protocol = ShearProtocol::PureShear;
+    let dir = copy_reference(protocol, "tmplinks");
+    let target = victim("tmplinks");
+    let export = dir.join("export").join("csv");
+    let links = [
+        dir.join("config.json.tmp"),
+        dir.join("states/state_0004.bin.tmp"),
+        dir.join("analysis/summary.json.tmp"),
+        dir.join("analysis/stress.csv.tmp"),
+        export.join("contacts_0001.csv.tmp"),
+    ];
+    for l in &links {
+        std::fs::create_dir_all(l.parent().unwrap()).unwrap();
+        std::os::unix::fs::symlink(&target, l).unwrap();
+    }
+    rerun(protocol, &dir);
+    let analysis = softshear::analyse_run(&dir, &Default::default()).unwrap();
+    softshear::write_results(&dir, &analysis).unwrap();
+    softshear::export::export_run(&dir, None, softshear::export::ExportFormat::Csv, &export)
+        .unwrap();
+    assert_eq!(std::fs::read(&target).unwrap(), b"precious");
+    for l in &links {
+        assert!(std::fs::symlink_metadata(l).is_err(), "{} is left", l.display());
+    }
+    for f in [dir.join("analysis/summary.json"), export.join("contacts_0001.csv")] {
+        let meta = std::fs::symlink_metadata(&f).unwrap();
+        assert!(meta.is_file() && !meta.is_symlink(), "{}", f.display());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_file(&target).unwrap();
+}
+
+#[test]
+fn swapped_or_overwritten_states_are_out_of_order_quarantined_and_recomputed() {
+    for protocol in PROTOCOLS {
+        for (name, from, to) in [("swapped", 1usize, 3usize), ("copied-over", 2, 4)] {
+            let dir = copy_reference(protocol, &format!("order-{name}"));
+            let state = |k: usize| dir.join(format!("states/state_{k:04}.bin"));
+            let (a, b) = (std::fs::read(state(from)).unwrap(), std::fs::read(state(to)).unwrap());
+            std::fs::write(state(to), &a).unwrap();
+            if name == "swapped" {
+                std::fs::write(state(from), &b).unwrap();
+            }
+            let ev = rerun(protocol, &dir);
+            // The first file that does not hold its own state.
+            let first = if name == "swapped" { from } else { to };
+            assert!(
+                ev.iter().any(|e| matches!(e, IntegrityEvent::Quarantined { file, reason, .. }
+                    if file.ends_with(format!("state_{first:04}.bin")) && reason.contains("out of order"))),
+                "{ev:?}"
+            );
+            assert_eq!(contents(&dir), *reference(protocol));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_missing_truncated_or_foreign_checkpoint_beside_the_states_is_recomputed_exactly() {
+    for protocol in PROTOCOLS {
+        let foreign = {
+            let other = PROTOCOLS.iter().find(|&&p| p != protocol).unwrap();
+            reference(*other)[Path::new("compression.bin")].clone()
+        };
+        for name in ["missing", "truncated", "foreign"] {
+            let dir = copy_reference(protocol, &format!("checkpoint-{name}"));
+            let ckpt = dir.join("compression.bin");
+            let bytes = std::fs::read(&ckpt).unwrap();
+            match name {
+                "missing" => std::fs::remove_file(&ckpt).unwrap(),
+                "truncated" => std::fs::write(&ckpt, &bytes[..bytes.len() - 100]).unwrap(),
+                _ => std::fs::write(&ckpt, &foreign).unwrap(),
+            }
+            let ev = rerun(protocol, &dir);
+            let said = ev.iter().any(|e| match e {
+                IntegrityEvent::Restored { file, .. } => file == &ckpt && name == "missing",
+                IntegrityEvent::Quarantined { file, reason, .. } => {
+                    file == &ckpt
+                        && reason.contains(if name == "truncated" {
+                            "truncated"
+                        } else {
+                            "another configuration"
+                        })
+                }
+                _ => false,
+            });
+            assert!(said, "{name}: {ev:?}");
+            assert_eq!(contents(&dir), *reference(protocol), "{name}");
+            // Restored, it is trusted as it is.
+            assert!(rerun(protocol, &dir).is_empty());
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+    }
+}

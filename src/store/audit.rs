@@ -44,6 +44,14 @@ pub enum IntegrityEvent {
     RemovedTemporary(PathBuf),
     /// A log did not match the stored states and was rewritten from them.
     RewroteLog(PathBuf),
+    /// A file the stored states need was missing (or is half recomputed)
+    /// and is recomputed.
+    Restored {
+        /// The file.
+        file: PathBuf,
+        /// Why it is recomputed.
+        reason: String,
+    },
 }
 
 impl std::fmt::Display for IntegrityEvent {
@@ -64,6 +72,9 @@ impl std::fmt::Display for IntegrityEvent {
             }
             IntegrityEvent::RewroteLog(p) => {
                 write!(f, "{}: rewritten from the stored states", p.display())
+            }
+            IntegrityEvent::Restored { file, reason } => {
+                write!(f, "{} is recomputed ({reason})", file.display())
             }
         }
     }
