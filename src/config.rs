@@ -565,10 +565,8 @@ impl RunConfig {
         xxhash_rust::xxh3::xxh3_64(&json)
     }
 
-    /// Reads a configuration file: TOML (`.toml`) or JSON (any other
-    /// extension, e.g. the `config.json` a run writes, which reproduces
-    /// that run bit for bit). Missing keys take their defaults; an unknown
-    /// key or a value of the wrong type is an error naming the key.
+    /// Reads a configuration file and validates it ([`RunConfig::parse_file`],
+    /// then [`RunConfig::validate`]).
     ///
     /// ```
     /// let dir = std::env::temp_dir().join(format!("softshear-doc-config-{}", std::process::id()));
@@ -583,9 +581,21 @@ impl RunConfig {
     /// # std::fs::remove_dir_all(&dir).unwrap();
     /// ```
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<RunConfig> {
-        let config: RunConfig = read_toml_or_json(path.as_ref())?;
+        let config = RunConfig::parse_file(path)?;
         config.validate()?;
         Ok(config)
+    }
+
+    /// Reads a configuration file without validating it: TOML or JSON
+    /// (e.g. the `config.json` a run writes, which reproduces that run bit
+    /// for bit; the extension `.toml` or `.json` tells which, else the
+    /// text: JSON if it starts with `{`), with or without a byte-order
+    /// mark. Missing keys take their defaults; an unknown key or
+    /// a value of the wrong type is an error naming the key. For a caller
+    /// that overrides some fields (flags override a file) and validates
+    /// what results, so that a value is judged with the others in force.
+    pub fn parse_file(path: impl AsRef<std::path::Path>) -> Result<RunConfig> {
+        read_toml_or_json(path.as_ref())
     }
 
     /// Checks the values that the lower crates do not check themselves.
@@ -740,19 +750,35 @@ impl RunConfig {
     }
 }
 
-/// Reads `path` as TOML (`.toml`) or JSON (any other extension) into `T`;
-/// an error names the file and, through serde, the key and its position.
+/// Reads `path` into `T`: as TOML with the extension `.toml`, as JSON with
+/// `.json`, otherwise as JSON if its text starts with `{`, else as TOML; a
+/// leading byte-order mark is skipped. An error names the file, the format
+/// tried and why, and, through serde, the key and its position.
 pub(crate) fn read_toml_or_json<T: serde::de::DeserializeOwned>(
     path: &std::path::Path,
 ) -> Result<T> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let parsed = if path.extension().is_some_and(|e| e == "toml") {
-        toml::from_str::<T>(&text).map_err(|e| e.to_string())
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let ext = path.extension().and_then(|e| e.to_str());
+    let (json, why) = match ext {
+        Some("toml") => (false, "by its extension"),
+        Some("json") => (true, "by its extension"),
+        _ if text.trim_start().starts_with('{') => {
+            (true, "by its content: no .toml or .json extension")
+        }
+        _ => (false, "by its content: no .toml or .json extension"),
+    };
+    let parsed = if json {
+        serde_json::from_str::<T>(text).map_err(|e| e.to_string())
     } else {
-        serde_json::from_str::<T>(&text).map_err(|e| e.to_string())
+        toml::from_str::<T>(text).map_err(|e| e.to_string())
     };
     parsed.map_err(|message| Error::ConfigFile {
         path: path.to_path_buf(),
-        message: message.trim_end().to_string(),
+        message: format!(
+            "read as {} ({why}): {}",
+            if json { "JSON" } else { "TOML" },
+            message.trim_end()
+        ),
     })
 }

@@ -93,6 +93,12 @@ pub fn read_state(path: &Path, step: usize, opt: &ContactDataOptions) -> Result<
         }
         None => gamma_from_name(&name).unwrap_or(0.0),
     };
+    if set.is_empty() {
+        return Err(data_error(
+            path,
+            "holds a header and no rows: there are no contacts to analyse",
+        ));
+    }
     if set.branch().is_none() {
         return Err(data_error(
             path,

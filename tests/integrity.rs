@@ -579,9 +579,16 @@ fn leftover_temporaries_that_are_links_are_removed_never_written_through() {
         .unwrap();
     assert_eq!(std::fs::read(&target).unwrap(), b"precious");
     for l in &links {
-        assert!(std::fs::symlink_metadata(l).is_err(), "{} is left", l.display());
+        assert!(
+            std::fs::symlink_metadata(l).is_err(),
+            "{} is left",
+            l.display()
+        );
     }
-    for f in [dir.join("analysis/summary.json"), export.join("contacts_0001.csv")] {
+    for f in [
+        dir.join("analysis/summary.json"),
+        export.join("contacts_0001.csv"),
+    ] {
         let meta = std::fs::symlink_metadata(&f).unwrap();
         assert!(meta.is_file() && !meta.is_symlink(), "{}", f.display());
     }
@@ -595,7 +602,10 @@ fn swapped_or_overwritten_states_are_out_of_order_quarantined_and_recomputed() {
         for (name, from, to) in [("swapped", 1usize, 3usize), ("copied-over", 2, 4)] {
             let dir = copy_reference(protocol, &format!("order-{name}"));
             let state = |k: usize| dir.join(format!("states/state_{k:04}.bin"));
-            let (a, b) = (std::fs::read(state(from)).unwrap(), std::fs::read(state(to)).unwrap());
+            let (a, b) = (
+                std::fs::read(state(from)).unwrap(),
+                std::fs::read(state(to)).unwrap(),
+            );
             std::fs::write(state(to), &a).unwrap();
             if name == "swapped" {
                 std::fs::write(state(from), &b).unwrap();

@@ -267,7 +267,8 @@ impl RunArgs {
     /// flag given in `m` (the matches these arguments were parsed from).
     pub fn config(&self, m: &ArgMatches) -> crate::Result<RunConfig> {
         let mut c = match &self.config {
-            Some(path) => RunConfig::from_file(path)?,
+            // Validated with the flags applied, below.
+            Some(path) => RunConfig::parse_file(path)?,
             None => RunConfig::default(),
         };
         if self.paper {

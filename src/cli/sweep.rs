@@ -158,7 +158,7 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let mut failed = Vec::new();
+    let (mut failed, mut others) = (Vec::new(), Vec::new());
     for &i in &a.tasks {
         let t = &plan.tasks[i];
         say!(
@@ -178,17 +178,37 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
                 r.numbers.fits.m,
                 r.numbers.fits.gamma0
             ),
+            Err(crate::Error::Locked { holder, .. }) => {
+                say!("task {i}: left to {holder}, which runs it");
+                others.push(i);
+            }
             Err(e) => {
                 eprintln!("task {i}: error: {e}");
                 failed.push(i);
             }
         }
     }
+    if !others.is_empty() {
+        say!("{}", left_to_others(&others).trim_start_matches("; "));
+    }
     if failed.is_empty() {
         Ok(())
     } else {
         Err(format!("tasks failed: {}", crate::sweep::array_ranges(&failed)).into())
     }
+}
+
+/// `; N left to another process (tasks …)`, or nothing for none: a task
+/// another live process holds is its work, not a failure.
+fn left_to_others(tasks: &[usize]) -> String {
+    if tasks.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; {} left to another process that runs them (tasks {})",
+        tasks.len(),
+        crate::sweep::array_ranges(tasks)
+    )
 }
 
 fn describe(plan: &SweepPlan, i: usize) -> String {
@@ -230,6 +250,9 @@ fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
                 r.wall_time_s
             ),
             Ok(TaskOutcome::Skipped(_)) => format!("task {i}: finished before, skipped"),
+            Err(crate::Error::Locked { holder, .. }) => {
+                format!("task {i}: left to {holder}, which runs it")
+            }
             Err(e) => format!("task {i}: error: {e}"),
         };
         if bar.is_hidden() {
@@ -241,11 +264,12 @@ fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
     })?;
     bar.finish();
     say!(
-        "{} ran, {} skipped, {} failed in {:.1} s",
+        "{} ran, {} skipped, {} failed in {:.1} s{}",
         report.ran.len(),
         report.skipped.len(),
         report.failed.len(),
-        start.elapsed().as_secs_f64()
+        start.elapsed().as_secs_f64(),
+        left_to_others(&report.left_to_others)
     );
     if report.failed.is_empty() {
         Ok(())

@@ -58,12 +58,40 @@ impl LockHolder {
 
 impl std::fmt::Display for LockHolder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "pid {} on {} since {}", self.pid, self.host, self.since)?;
+        write!(
+            f,
+            "pid {} on {} since {}",
+            self.pid,
+            self.host,
+            utc_date(self.since)
+        )?;
         if let Some(job) = &self.slurm_job {
             write!(f, " (Slurm job {job})")?;
         }
         Ok(())
     }
+}
+
+/// `secs` after the Unix epoch as a UTC date, `2026-12-21 13:05:09 UTC`
+/// (the civil calendar from the day count, proleptic Gregorian).
+fn utc_date(secs: u64) -> String {
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Howard Hinnant's civil_from_days, for days ≥ 0.
+    let z = days + 719_468;
+    let era = z / 146_097;
+    let doe = z % 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + u64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// The host name (`/proc/sys/kernel/hostname`, `HOSTNAME`, or `unknown`).
@@ -236,5 +264,15 @@ impl RunDir {
             holder,
             lock: path,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn lock_dates_are_calendar_dates() {
+        assert_eq!(super::utc_date(0), "1970-01-01 00:00:00 UTC");
+        assert_eq!(super::utc_date(951_782_400), "2000-02-29 00:00:00 UTC");
+        assert_eq!(super::utc_date(1_798_200_309), "2026-12-25 12:05:09 UTC");
     }
 }

@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::plan::SweepPlan;
 use super::task::{TaskOutcome, run_task};
-use crate::{Result, Silent};
+use crate::{Error, Result, Silent};
 
 /// How `sweep local` shares the machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,6 +25,9 @@ pub struct LocalReport {
     pub ran: Vec<usize>,
     /// Tasks finished before.
     pub skipped: Vec<usize>,
+    /// Tasks another live process was running (its lock held): left to
+    /// it, not failed.
+    pub left_to_others: Vec<usize>,
     /// Tasks that failed, with the error.
     pub failed: Vec<(usize, String)>,
 }
@@ -42,7 +45,9 @@ pub fn threads_per_job(threads: usize, jobs: usize) -> usize {
 /// Runs every task of the sweep in `dir` that has not finished, `jobs` at a
 /// time in task order, each on its own pool; `done` is called after each
 /// task (from the worker that ran it). A failing task does not stop the
-/// others; it is listed in the report (and its `failed.json`).
+/// others; it is listed in the report (and its `failed.json`). A task
+/// another process is running (a second `sweep local` on the same plan)
+/// is left to it: listed apart, not a failure.
 pub fn run_local(
     dir: &Path,
     opt: LocalOptions,
@@ -79,6 +84,7 @@ pub fn run_local(
                     match out {
                         Ok(TaskOutcome::Ran(_)) => r.ran.push(i),
                         Ok(TaskOutcome::Skipped(_)) => r.skipped.push(i),
+                        Err(Error::Locked { .. }) => r.left_to_others.push(i),
                         Err(e) => r.failed.push((i, e.to_string())),
                     }
                 }
@@ -88,6 +94,7 @@ pub fn run_local(
     let mut r = report.into_inner().expect("report");
     r.ran.sort_unstable();
     r.skipped.sort_unstable();
+    r.left_to_others.sort_unstable();
     r.failed.sort_unstable();
     Ok(r)
 }

@@ -167,6 +167,8 @@ impl SweepSpec {
             }
             field_slot(&mut base.clone(), &axis.field)
                 .map_err(|message| err(format!("{at}.field"), message))?;
+            axis.check_values(&base)
+                .map_err(|(k, message)| err(format!("{at}.values[{k}]"), message))?;
         }
         let combos = self.combinations().map_err(|m| err("axes".into(), m))?;
         let mut out = Vec::with_capacity(combos.len() * self.seeds.len());
@@ -243,6 +245,41 @@ impl SweepSpec {
 
 /// The slot of a dotted field path in a configuration's JSON, or why there
 /// is none (naming the fields that exist where the path went wrong).
+impl SweepAxis {
+    /// Checks the axis's values against the spelled-out base `base`:
+    /// no value twice (two identical points), and a null only where the
+    /// field may be unset (TOML's `nan` arrives as null: NaN cannot be
+    /// swept). Returns the index of the bad value and why.
+    fn check_values(&self, base: &Value) -> std::result::Result<(), (usize, String)> {
+        let same = |a: &Value, b: &Value| {
+            a == b || matches!((a.as_f64(), b.as_f64()), (Some(x), Some(y)) if x == y)
+        };
+        for (k, v) in self.values.iter().enumerate() {
+            if let Some(j) = self.values[..k].iter().position(|u| same(u, v)) {
+                return Err((
+                    k,
+                    format!("`{}` = {v} is listed twice (values[{j}] too)", self.field),
+                ));
+            }
+            if v.is_null() {
+                let mut with_null = base.clone();
+                *field_slot(&mut with_null, &self.field).map_err(|m| (k, m))? = Value::Null;
+                if serde_json::from_value::<RunConfig>(with_null).is_err() {
+                    return Err((
+                        k,
+                        format!(
+                            "`{}` needs a number, not null (a NaN, which TOML allows, reads as \
+                             null: NaN cannot be swept)",
+                            self.field
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 fn field_slot<'a>(value: &'a mut Value, path: &str) -> std::result::Result<&'a mut Value, String> {
     let mut at = value;
     let mut walked = String::new();

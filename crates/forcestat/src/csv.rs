@@ -9,7 +9,8 @@
 //!   the delimiter is `,`, `;` or a tab (the most frequent of them in the
 //!   header line). Lines starting with `#` and blank lines are ignored.
 //! * Columns in any order. Required: `f_n`, `f_t` and exactly one of
-//!   `alpha` (radians) or `alpha_deg` (degrees). Optional: `l_x` and `l_y`
+//!   `alpha` (radians; a value beyond ±2π, more than a turn, is refused as
+//!   almost surely degrees) or `alpha_deg` (degrees). Optional: `l_x` and `l_y`
 //!   (branch vector, both or neither; it need not be parallel to the normal).
 //!   Other columns are ignored (e.g. particle ids, R's unnamed row-name
 //!   column), or read by [`read_csv_with`].
@@ -262,6 +263,16 @@ pub fn read_csv_with<R: Read>(
         f_t.push(ftv);
         let a_name = if c.alpha_deg { "alpha_deg" } else { "alpha" };
         let a = parse_field(line_no, a_name, &record[c.alpha])?;
+        if !c.alpha_deg && a.abs() > std::f64::consts::TAU {
+            return Err(csv_err(
+                line_no,
+                "alpha",
+                format!(
+                    "α = {a} is more than a turn (2π) in radians: the column holds degrees \
+                     (name it `alpha_deg`)"
+                ),
+            ));
+        }
         alpha.push(if c.alpha_deg { a.to_radians() } else { a });
         if let Some((x, y)) = c.branch {
             let l = [
