@@ -192,3 +192,68 @@ fn mpirun_ranks_take_disjoint_tasks_covering_the_sweep() {
         assert_eq!(r.launcher, format!("mpi rank {}/2", t.index % 2));
     }
 }
+
+#[test]
+fn a_sweep_directory_with_spaces_and_shell_characters_gives_a_working_job_array() {
+    if std::env::var_os("SLURM_CONF").is_none() || !on_path("sbatch") {
+        eprintln!(
+            "skipped: no Slurm cluster (SLURM_CONF unset or sbatch not on PATH); \
+             `.ci/run` starts a one-node cluster for this test"
+        );
+        return;
+    }
+    let d = tmp("odd-names");
+    let odd = d.join("my sweep $HOME;`id` 'q' \"dq\" #1 %a & (x)");
+    std::fs::create_dir_all(&odd).unwrap();
+    let spec = odd.join("spec.toml");
+    std::fs::write(
+        &spec,
+        "seeds = [1, 2]\n[base]\npacking.n = 200\nshear.gamma_max = 0.001\n",
+    )
+    .unwrap();
+    let sweep = odd.join("sweep #2 %j");
+    run_ok(
+        exe()
+            .args(["sweep", "plan"])
+            .arg(&spec)
+            .arg("--out")
+            .arg(&sweep),
+    );
+    let out = run_ok(exe().args(["sweep", "slurm"]).arg(&sweep).args([
+        "--cpus-per-task",
+        "1",
+        "--time",
+        "00:10:00",
+        "--submit",
+    ]));
+    let job = out
+        .lines()
+        .find_map(|l| l.strip_prefix("submitted job "))
+        .unwrap_or_else(|| panic!("no job id in {out}"))
+        .trim()
+        .to_string();
+    let start = Instant::now();
+    while !run_ok(Command::new("squeue").args(["-h", "-j", &job, "-o", "%i"]))
+        .trim()
+        .is_empty()
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(600),
+            "job {job} still queued"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let mut logs: Vec<String> = std::fs::read_dir(sweep.join("logs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    logs.sort();
+    assert_eq!(
+        logs,
+        ["task_0.log", "task_1.log"],
+        "the logs in the sweep's logs/"
+    );
+    assert!(all_done(&sweep), "every task finished under Slurm");
+    let names = run_ok(Command::new("scontrol").args(["show", "job", &job]));
+    assert!(names.contains("JobName=softshear-sweep #2 %j"), "{names}");
+}

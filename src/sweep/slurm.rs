@@ -61,10 +61,31 @@ fn quoted(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
+/// Double-quotes `s` as the value of an `#SBATCH` option: sbatch reads
+/// those lines itself, not through a shell, and splits them at blanks
+/// outside quotes (a `"` inside is escaped by a backslash).
+fn sbatch_quoted(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\\\""))
+}
+
+/// Why sbatch cannot be given `dir` in an `#SBATCH` line (`None`: it can):
+/// a line break ends the line, and a backslash turns off the `%a` of the
+/// log name.
+fn unusable_in_sbatch(dir: &str) -> Option<&'static str> {
+    if dir.contains(['\n', '\r']) {
+        Some("a line break")
+    } else if dir.contains('\\') {
+        Some("a backslash")
+    } else {
+        None
+    }
+}
+
 /// The batch script of the sweep in `dir` (an absolute path, as the job
 /// starts elsewhere) over `tasks`: one array task per sweep task, each
 /// running `softshear sweep run DIR` (which takes its index from
-/// `SLURM_ARRAY_TASK_ID`) with one log per task in `DIR/logs/`.
+/// `SLURM_ARRAY_TASK_ID`) with one log per task in `DIR/logs/`. Paths are
+/// quoted, so spaces and shell characters in them are taken literally.
 pub fn sbatch_script(dir: &Path, tasks: &[usize], opt: &SbatchOptions) -> String {
     let name = dir
         .file_name()
@@ -76,7 +97,10 @@ pub fn sbatch_script(dir: &Path, tasks: &[usize], opt: &SbatchOptions) -> String
     let dir_text = dir.display().to_string();
     let mut s = String::from("#!/bin/bash\n");
     s.push_str("# Written by `softshear sweep slurm`: one array task per sweep task.\n");
-    s.push_str(&format!("#SBATCH --job-name=softshear-{name}\n"));
+    s.push_str(&format!(
+        "#SBATCH --job-name={}\n",
+        sbatch_quoted(&format!("softshear-{name}"))
+    ));
     s.push_str(&format!("#SBATCH --array={array}\n"));
     s.push_str("#SBATCH --ntasks=1\n");
     s.push_str(&format!("#SBATCH --cpus-per-task={}\n", opt.cpus_per_task));
@@ -90,7 +114,9 @@ pub fn sbatch_script(dir: &Path, tasks: &[usize], opt: &SbatchOptions) -> String
             s.push_str(&format!("#SBATCH --{flag}={v}\n"));
         }
     }
-    s.push_str(&format!("#SBATCH --output={dir_text}/logs/task_%a.log\n"));
+    // `%%` is a literal `%` in Slurm's file name patterns.
+    let log = format!("{}/logs/task_%a.log", dir_text.replace('%', "%%"));
+    s.push_str(&format!("#SBATCH --output={}\n", sbatch_quoted(&log)));
     s.push_str("#SBATCH --open-mode=append\n");
     s.push_str("set -euo pipefail\n");
     for line in &opt.setup {
@@ -111,6 +137,15 @@ pub fn sbatch_script(dir: &Path, tasks: &[usize], opt: &SbatchOptions) -> String
 /// tasks it covers (empty: nothing left to run, no script written).
 pub fn write_sbatch(dir: &Path, opt: &SbatchOptions) -> Result<(PathBuf, Vec<usize>)> {
     let dir = std::path::absolute(dir).map_err(|e| Error::io(dir, e))?;
+    if let Some(what) = unusable_in_sbatch(&dir.display().to_string()) {
+        return Err(Error::Sweep {
+            dir,
+            message: format!(
+                "its path holds {what}, which an #SBATCH line cannot carry: move or \
+                 rename the sweep directory"
+            ),
+        });
+    }
     let plan = SweepPlan::load(&dir)?;
     let mut tasks = Vec::new();
     for t in &plan.tasks {

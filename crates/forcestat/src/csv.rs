@@ -142,6 +142,39 @@ fn sniff_delimiter(text: &str) -> u8 {
     [b',', b';', b'\t'][best]
 }
 
+/// Line numbers of byte offsets in a text, counted in the text itself (the
+/// csv crate does not count skipped blank lines). Records come in order,
+/// so each counts the newlines from the previous one only: counting from
+/// the start for every row made reading quadratic in the rows.
+#[derive(Debug, Default)]
+struct LineCounter {
+    /// Offset up to which newlines are counted.
+    at: usize,
+    /// Newlines before `at`.
+    newlines: usize,
+}
+
+impl LineCounter {
+    /// The one-based line of position `p` (0 without a position).
+    fn line_of(&mut self, text: &str, p: Option<&csv::Position>) -> usize {
+        let Some(p) = p else {
+            return 0;
+        };
+        let bytes = text.as_bytes();
+        let mut at = (p.byte() as usize).min(bytes.len());
+        // A record's start may sit before the blank lines it skipped.
+        while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
+            at += 1;
+        }
+        if at < self.at {
+            *self = LineCounter::default();
+        }
+        self.newlines += bytes[self.at..at].iter().filter(|&&b| b == b'\n').count();
+        self.at = at;
+        1 + self.newlines
+    }
+}
+
 /// Reads contacts from CSV text (see the module docs for the format).
 ///
 /// ```
@@ -207,22 +240,11 @@ pub fn read_csv_with<R: Read>(
             format!("the sum of {what} up to this row overflows f64 (values too large to average)"),
         )
     };
+    let mut lines = LineCounter::default();
     for record in rows.records() {
-        // The line of a byte offset, counted in the text itself (the csv
-        // crate does not count skipped blank lines).
-        let line_of = |p: Option<&csv::Position>| {
-            p.map_or(0, |p| {
-                let bytes = text.as_bytes();
-                let mut at = (p.byte() as usize).min(bytes.len());
-                // A record's start may sit before the blank lines it skipped.
-                while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
-                    at += 1;
-                }
-                1 + bytes[..at].iter().filter(|&&b| b == b'\n').count()
-            })
-        };
-        let record = record.map_err(|e| csv_err(line_of(e.position()), "row", e.to_string()))?;
-        let line_no = line_of(record.position());
+        let record =
+            record.map_err(|e| csv_err(lines.line_of(text, e.position()), "row", e.to_string()))?;
+        let line_no = lines.line_of(text, record.position());
         if record.iter().all(str::is_empty) {
             continue;
         }
