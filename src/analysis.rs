@@ -438,6 +438,10 @@ pub fn analyse_contacts(input: &StateContacts, opt: &AnalysisOptions) -> Result<
 }
 
 /// Analyses every stored state of a run directory and fits across states.
+/// It takes no lock: a caller that writes the results beside the states
+/// holds the run's lock ([`RunDir::lock`]) from the analysis to its last
+/// file, as `softshear run` (also with `--analyse-only`) and sweep tasks
+/// do, so that no run goes on meanwhile.
 pub fn analyse_run(dir: impl AsRef<Path>, opt: &AnalysisOptions) -> Result<RunAnalysis> {
     let store = RunDir::new(dir.as_ref());
     let steps = store.checked_series()?;

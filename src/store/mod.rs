@@ -37,7 +37,7 @@ pub use snapshot::{FORMAT_VERSION, SNAPSHOT_MAGIC, Snapshot, SnapshotHeader, Sta
 
 /// Writes `bytes` to `path` atomically, never through a symbolic link it
 /// did not make ([`safe_write`]: the workspace's one writer), with the
-/// crash tests' fault points ([`fault`]).
+/// crash tests' fault points (`SOFTSHEAR_FAULT_KILL`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     safe_write::write_with(path, bytes, |moment| fault::at_write(path, moment))
         .map_err(|e| Error::io(path, e))

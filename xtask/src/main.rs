@@ -84,6 +84,7 @@ fn bench() -> bool {
         && cargo(&["bench", "--bench", "machine"], &[])
         && cargo(&["bench", "--bench", "relax"], &[])
         && cargo(&["bench", "--bench", "protocol"], &[])
+        && cargo(&["bench", "--bench", "analyse"], &[])
         && cargo(&["bench", "-p", "forcestat", "--bench", "fits"], &[])
 }
 

@@ -129,7 +129,7 @@ pub fn write(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_with(path, bytes, |_| {})
 }
 
-/// [`write`], calling `hook` at each [`Moment`] of the commit.
+/// [`write()`], calling `hook` at each [`Moment`] of the commit.
 pub fn write_with(path: &Path, bytes: &[u8], hook: impl FnMut(Moment)) -> io::Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
