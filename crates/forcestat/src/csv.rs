@@ -439,6 +439,30 @@ mod tests {
         assert_eq!(f, "header");
     }
 
+    #[test]
+    fn line_numbers_stay_the_files_after_many_rows_comments_and_blank_lines() {
+        // The line counter goes on from the previous row: every kind of
+        // skipped line between rows must still be counted.
+        let mut text = String::from("f_n,f_t,alpha\n");
+        let mut line = 1;
+        for k in 0..500 {
+            match k % 3 {
+                0 => text.push_str("# a comment\n"),
+                1 => text.push_str("\n\r\n"),
+                _ => {}
+            }
+            line += [1, 2, 0][k % 3];
+            text.push_str("1,0.5,1\n");
+            line += 1;
+        }
+        text.push_str("\n# end\n1,x,1\n");
+        let (l, f, _) = err_of(&text);
+        assert_eq!((l, f.as_str()), (line + 3, "f_t"));
+        let (l, f, m) = err_of("f_n,f_t,alpha\n1,0,0.5\n\n2,0,57.3\n");
+        assert_eq!((l, f.as_str()), (4, "alpha"));
+        assert!(m.contains("alpha_deg"), "{m}");
+    }
+
     proptest! {
         #[test]
         fn write_then_read_round_trips_bitwise(

@@ -231,6 +231,26 @@ mod tests {
     }
 
     #[test]
+    fn the_temporary_of_a_killed_writer_is_recognised_and_removed() {
+        let d = scratch("killed");
+        let target = d.join("state_0003.bin");
+        let mut f = AtomicFile::create(&target).unwrap();
+        f.write_all(b"half").unwrap();
+        f.flush().unwrap();
+        // As a SIGKILL: no destructor runs.
+        std::mem::forget(f);
+        let left: Vec<PathBuf> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert_eq!(left.len(), 1);
+        assert!(is_temporary(&left[0]), "{}", left[0].display());
+        assert_eq!(remove_temporaries(&d).unwrap(), left);
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0);
+        assert!(!target.exists());
+    }
+
+    #[test]
     fn an_abandoned_write_leaves_the_old_file_and_no_temporary() {
         let d = scratch("abandon");
         let target = d.join("a.csv");
