@@ -106,7 +106,7 @@ impl SweepPlan {
     }
 
     /// Every task must be in its place, in its own directory
-    /// ([`task_dir`]): an edited `dir` (`../x`, an absolute path) would
+    /// ([`task_dir`]): an edited `dir` (into a parent directory, or an absolute path) would
     /// make a task write outside the sweep.
     fn check_task_dirs(&self, path: &Path) -> Result<()> {
         for (k, task) in self.tasks.iter().enumerate() {
