@@ -9,7 +9,8 @@
 //!   the delimiter is `,`, `;` or a tab (the most frequent of them in the
 //!   header line). Lines starting with `#` and blank lines are ignored.
 //! * Columns in any order. Required: `f_n`, `f_t` and exactly one of
-//!   `alpha` (radians) or `alpha_deg` (degrees). Optional: `l_x` and `l_y`
+//!   `alpha` (radians; a value beyond ±2π, more than a turn, is refused as
+//!   almost surely degrees) or `alpha_deg` (degrees). Optional: `l_x` and `l_y`
 //!   (branch vector, both or neither; it need not be parallel to the normal).
 //!   Other columns are ignored (e.g. particle ids, R's unnamed row-name
 //!   column), or read by [`read_csv_with`].
@@ -141,6 +142,39 @@ fn sniff_delimiter(text: &str) -> u8 {
     [b',', b';', b'\t'][best]
 }
 
+/// Line numbers of byte offsets in a text, counted in the text itself (the
+/// csv crate does not count skipped blank lines). Records come in order,
+/// so each counts the newlines from the previous one only: counting from
+/// the start for every row made reading quadratic in the rows.
+#[derive(Debug, Default)]
+struct LineCounter {
+    /// Offset up to which newlines are counted.
+    at: usize,
+    /// Newlines before `at`.
+    newlines: usize,
+}
+
+impl LineCounter {
+    /// The one-based line of position `p` (0 without a position).
+    fn line_of(&mut self, text: &str, p: Option<&csv::Position>) -> usize {
+        let Some(p) = p else {
+            return 0;
+        };
+        let bytes = text.as_bytes();
+        let mut at = (p.byte() as usize).min(bytes.len());
+        // A record's start may sit before the blank lines it skipped.
+        while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
+            at += 1;
+        }
+        if at < self.at {
+            *self = LineCounter::default();
+        }
+        self.newlines += bytes[self.at..at].iter().filter(|&&b| b == b'\n').count();
+        self.at = at;
+        1 + self.newlines
+    }
+}
+
 /// Reads contacts from CSV text (see the module docs for the format).
 ///
 /// ```
@@ -206,22 +240,11 @@ pub fn read_csv_with<R: Read>(
             format!("the sum of {what} up to this row overflows f64 (values too large to average)"),
         )
     };
+    let mut lines = LineCounter::default();
     for record in rows.records() {
-        // The line of a byte offset, counted in the text itself (the csv
-        // crate does not count skipped blank lines).
-        let line_of = |p: Option<&csv::Position>| {
-            p.map_or(0, |p| {
-                let bytes = text.as_bytes();
-                let mut at = (p.byte() as usize).min(bytes.len());
-                // A record's start may sit before the blank lines it skipped.
-                while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
-                    at += 1;
-                }
-                1 + bytes[..at].iter().filter(|&&b| b == b'\n').count()
-            })
-        };
-        let record = record.map_err(|e| csv_err(line_of(e.position()), "row", e.to_string()))?;
-        let line_no = line_of(record.position());
+        let record =
+            record.map_err(|e| csv_err(lines.line_of(text, e.position()), "row", e.to_string()))?;
+        let line_no = lines.line_of(text, record.position());
         if record.iter().all(str::is_empty) {
             continue;
         }
@@ -262,6 +285,16 @@ pub fn read_csv_with<R: Read>(
         f_t.push(ftv);
         let a_name = if c.alpha_deg { "alpha_deg" } else { "alpha" };
         let a = parse_field(line_no, a_name, &record[c.alpha])?;
+        if !c.alpha_deg && a.abs() > std::f64::consts::TAU {
+            return Err(csv_err(
+                line_no,
+                "alpha",
+                format!(
+                    "α = {a} is more than a turn (2π) in radians: the column holds degrees \
+                     (name it `alpha_deg`)"
+                ),
+            ));
+        }
         alpha.push(if c.alpha_deg { a.to_radians() } else { a });
         if let Some((x, y)) = c.branch {
             let l = [
@@ -351,13 +384,9 @@ pub fn write_csv_file(set: &ContactSet, path: impl AsRef<Path>) -> Result<()> {
         path: p.display().to_string(),
         source,
     };
-    let file = atomic_write_file::AtomicWriteFile::open(p).map_err(io)?;
-    let mut w = std::io::BufWriter::new(file);
-    write_csv(set, &mut w)?;
-    w.into_inner()
-        .map_err(|e| io(e.into_error()))?
-        .commit()
-        .map_err(io)
+    let mut file = safe_write::AtomicFile::create(p).map_err(io)?;
+    write_csv(set, &mut file)?;
+    file.commit().map_err(io)
 }
 
 #[cfg(test)]
@@ -408,6 +437,30 @@ mod tests {
         assert_eq!((l, f.as_str()), (1, "l_y"));
         let (_, f, _) = err_of("# only comments\n");
         assert_eq!(f, "header");
+    }
+
+    #[test]
+    fn line_numbers_stay_the_files_after_many_rows_comments_and_blank_lines() {
+        // The line counter goes on from the previous row: every kind of
+        // skipped line between rows must still be counted.
+        let mut text = String::from("f_n,f_t,alpha\n");
+        let mut line = 1;
+        for k in 0..500 {
+            match k % 3 {
+                0 => text.push_str("# a comment\n"),
+                1 => text.push_str("\n\r\n"),
+                _ => {}
+            }
+            line += [1, 2, 0][k % 3];
+            text.push_str("1,0.5,1\n");
+            line += 1;
+        }
+        text.push_str("\n# end\n1,x,1\n");
+        let (l, f, _) = err_of(&text);
+        assert_eq!((l, f.as_str()), (line + 3, "f_t"));
+        let (l, f, m) = err_of("f_n,f_t,alpha\n1,0,0.5\n\n2,0,57.3\n");
+        assert_eq!((l, f.as_str()), (4, "alpha"));
+        assert!(m.contains("alpha_deg"), "{m}");
     }
 
     proptest! {
