@@ -165,37 +165,42 @@ pub fn correlation(cov: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The internal covariance of one fit whose free coordinates are `free`
-/// (the others held fixed: zero rows and columns), for `n` contacts.
-pub(crate) fn fit_covariance<O: Objective>(
+/// The internal covariances `(chosen by model, Hessian)` of one fit whose
+/// free coordinates are `free` (the others held fixed: zero rows and
+/// columns), for `n` contacts: the Hessian is computed once and serves
+/// both; `scores` are asked for only by the sandwich.
+pub(crate) fn fit_covariances<O: Objective>(
     restricted: &O,
     y: &[f64],
     free: &[usize],
-    scores: &[[f64; DIM]],
+    n: usize,
+    scores: impl FnOnce() -> Vec<[f64; DIM]>,
     clusters: Option<&[u32]>,
     model: ErrorModel,
-) -> Vec<Vec<f64>> {
-    let n = scores.len();
-    let m = free.len();
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let h = total_hessian(restricted, y, n);
-    let j = match model {
-        ErrorModel::Hessian => None,
+    let embed = |c: Vec<Vec<f64>>| {
+        let mut full = vec![vec![0.0; DIM]; DIM];
+        for (a, &ka) in free.iter().enumerate() {
+            for (b, &kb) in free.iter().enumerate() {
+                full[ka][kb] = c[a][b];
+            }
+        }
+        full
+    };
+    let hess = embed(combine(&h, None));
+    let chosen = match model {
+        ErrorModel::Hessian => hess.clone(),
         ErrorModel::Sandwich => {
             let mut place = [usize::MAX; DIM];
             for (a, &k) in free.iter().enumerate() {
                 place[k] = a;
             }
             let mut sums = std::collections::BTreeMap::new();
-            cluster_sums(scores, clusters, &place, m, &mut sums, 0);
-            meat(&sums.into_values().collect::<Vec<_>>())
+            cluster_sums(&scores(), clusters, &place, free.len(), &mut sums, 0);
+            let j = meat(&sums.into_values().collect::<Vec<_>>());
+            embed(combine(&h, j.as_deref()))
         }
     };
-    let c = combine(&h, j.as_deref());
-    let mut full = vec![vec![0.0; DIM]; DIM];
-    for (a, &ka) in free.iter().enumerate() {
-        for (b, &kb) in free.iter().enumerate() {
-            full[ka][kb] = c[a][b];
-        }
-    }
-    full
+    (chosen, hess)
 }

@@ -450,16 +450,15 @@ fn likelihood_covariances(
         free: free.to_vec(),
         base: x.to_vec(),
     };
-    let y = r.restrict(x);
-    let scores = prep.obj.scores(x);
-    let hess = covariance::fit_covariance(&r, &y, free, &scores, None, ErrorModel::Hessian);
-    let chosen = match model {
-        ErrorModel::Hessian => hess.clone(),
-        ErrorModel::Sandwich => {
-            covariance::fit_covariance(&r, &y, free, &scores, prep.clusters(), model)
-        }
-    };
-    (chosen, hess)
+    covariance::fit_covariances(
+        &r,
+        &r.restrict(x),
+        free,
+        prep.obj.len(),
+        || prep.obj.scores(x),
+        prep.clusters(),
+        model,
+    )
 }
 
 /// What every estimator's result is made of.
