@@ -9,7 +9,7 @@ use std::path::Path;
 use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run, tables};
 
 /// FNV-1a of the run's states (in order) and tables (by name).
-const PINNED: u64 = 0x6f75_1911_1177_30e4;
+const PINNED: u64 = 0x02d7_5756_b4da_3eb3;
 
 fn fnv1a(hash: &mut u64, bytes: &[u8]) {
     for &b in bytes {

@@ -261,7 +261,11 @@ fn pipeline_writes_every_table_and_figure_and_the_report_matches_the_tables() {
     let fig5 = labels("fig5_params_vs_gamma");
     assert_eq!(
         fig5.iter().any(|l| l.starts_with("fit m tanh(nγ)")),
-        a.ab_fit.is_some() || a.ab_bins_fit.is_some()
+        a.ab_fit.is_some()
+    );
+    assert_eq!(
+        fig5.iter().any(|l| l.starts_with("fit (per-bin b)")),
+        a.ab_bins_fit.is_some()
     );
     let report = std::fs::read_to_string(&files.report).unwrap();
     for (fit, what) in [

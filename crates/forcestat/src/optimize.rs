@@ -14,6 +14,19 @@ pub(crate) trait Objective {
     fn eval(&self, x: &[f64], grad: &mut [f64]) -> f64;
 }
 
+/// The cost the line search sees where the objective is not finite: far
+/// above any real cost, far below overflow in the line search's cubic
+/// interpolation.
+const NON_FINITE_COST: f64 = 1e100;
+
+/// L-BFGS restarts before the Nelder–Mead fallback.
+const LBFGS_RESTARTS: usize = 3;
+
+/// Below a gradient of `STALL_FACTOR × tolerance × max(1, |cost|)` the
+/// search stops (reported as not converged when above 10 × the
+/// tolerance); above, L-BFGS is restarted and then Nelder–Mead tried.
+const STALL_FACTOR: f64 = 50.0;
+
 /// Last evaluation `(x, cost, gradient)`: argmin asks for cost and
 /// gradient separately at the same point.
 type LastEval = RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>;
@@ -32,8 +45,10 @@ impl<O: Objective> Cached<'_, O> {
         }
         let mut g = vec![0.0; x.len()];
         let c = self.obj.eval(x, &mut g);
-        // Non-finite values make the line search back off instead of failing.
-        let c = if c.is_finite() { c } else { f64::MAX / 4.0 };
+        // Non-finite values make the line search back off instead of failing:
+        // a large but finite cost (f64::MAX would overflow in the Moré–Thuente
+        // interpolation, which then gives up and leaves the fit to Nelder–Mead).
+        let c = if c.is_finite() { c } else { NON_FINITE_COST };
         if g.iter().any(|v| !v.is_finite()) {
             g.iter_mut().for_each(|v| *v = 0.0);
         }
@@ -131,8 +146,9 @@ pub(crate) fn minimise_lbfgs<O: Objective>(
     }
 }
 
-/// Minimises `obj` from `x0`: L-BFGS, then Nelder–Mead (and L-BFGS again)
-/// if L-BFGS stopped without meeting the gradient tolerance.
+/// Minimises `obj` from `x0`: L-BFGS, restarted from its best point while
+/// that lowers the cost and the gradient is far above the tolerance, then
+/// Nelder–Mead (and L-BFGS again) if it still is.
 pub(crate) fn minimise<O: Objective>(
     obj: &O,
     x0: Vec<f64>,
@@ -154,8 +170,32 @@ pub(crate) fn minimise<O: Objective>(
         }
     }
     let tol_ok = |x: &[f64]| grad_norm(obj, x) <= 10.0 * grad_tol;
-    if !tol_ok(&best.0) {
-        // Nelder–Mead is slow but robust to poor starts; then polish again.
+    // A gradient within STALL_FACTOR of the tolerance, relative to the
+    // cost's magnitude, is the objective's own precision (its quadrature
+    // nodes move with the parameters, an error that scales with the cost):
+    // neither a restart nor Nelder–Mead improves on it.
+    let stalled =
+        |x: &[f64], cost: f64| grad_norm(obj, x) <= STALL_FACTOR * grad_tol * cost.abs().max(1.0);
+    // Above it, an L-BFGS stopped early (its curvature pairs spoilt by a
+    // flat, curved valley) usually goes on from its best point with a
+    // fresh memory.
+    for _ in 0..LBFGS_RESTARTS {
+        if stalled(&best.0, best.1) {
+            break;
+        }
+        let Some((x, c, it, r)) = run_lbfgs(best.0.clone()) else {
+            break;
+        };
+        total_iters += it;
+        if c >= best.1 {
+            break;
+        }
+        best = (x, c);
+        reason = format!("L-BFGS restarted: {r}");
+    }
+    // Nelder–Mead is slow but robust to poor starts.
+    if !stalled(&best.0, best.1) {
+        // Then polish again.
         let n = best.0.len();
         let mut simplex = vec![best.0.clone()];
         for i in 0..n {

@@ -302,3 +302,41 @@ fn bad_inputs_are_errors_that_name_them() {
     let e = fit_joint_series(&[s, tiny], JointEstimator::SharedShape, &options()).unwrap_err();
     assert!(e.to_string().contains("state 1"), "{e}");
 }
+
+/// An exponential sample (δ → 1, the edge of the model) of 10⁵ contacts,
+/// where the likelihood's gradient cannot get below the precision of its
+/// quadrature: the fits stop by L-BFGS at that floor instead of spending
+/// hundreds of Nelder–Mead iterations on it (`softshear analyse` of 10⁶
+/// contacts took 27 s with them).
+#[test]
+fn fits_at_the_edge_of_the_model_stop_at_the_gradient_floor() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let n = 100_000;
+    let a: Vec<f64> = (0..n)
+        .map(|_| rng.random::<f64>() * std::f64::consts::PI)
+        .collect();
+    let f: Vec<f64> = a
+        .iter()
+        .map(|&al| {
+            let aniso = 1.0 + 0.3 * (2.0 * (al - std::f64::consts::FRAC_PI_4)).cos();
+            -(1.0 - rng.random::<f64>()).ln() * aniso
+        })
+        .collect();
+    let mean = f.iter().sum::<f64>() / n as f64;
+    let f: Vec<f64> = f.iter().map(|v| v / mean).collect();
+    for est in [JointEstimator::Mle, JointEstimator::BinnedLeastSquares] {
+        let fit = fit(&f, &a, est);
+        assert!(
+            !fit.termination.contains("Nelder"),
+            "{est}: {} after {} iterations",
+            fit.termination,
+            fit.iterations
+        );
+        if est == JointEstimator::Mle {
+            // The premise: the likelihood's optimum is at the model's edge.
+            assert!(fit.params.delta < 1.1, "δ = {}", fit.params.delta);
+        }
+        // The anisotropy of the sample is found all the same.
+        assert!(fit.params.a_b > 0.2, "{est}: a_b = {}", fit.params.a_b);
+    }
+}

@@ -41,15 +41,17 @@ pub(crate) fn total_hessian<O: Objective>(obj: &O, x: &[f64], n: usize) -> Vec<V
 }
 
 /// `J = G/(G−1) Σ_g s_g s_gᵀ` of per-contact scores already summed per
-/// cluster (`sums[g]`); `None` with fewer than two clusters.
-pub(crate) fn meat(sums: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let g = sums.len();
-    if g < 2 {
-        return None;
-    }
-    let d = sums[0].len();
+/// cluster (`sums[g]`, the first `d` coordinates of each); `None` with
+/// fewer than two clusters.
+pub(crate) fn meat<S: AsRef<[f64]>>(
+    sums: impl IntoIterator<Item = S>,
+    d: usize,
+) -> Option<Vec<Vec<f64>>> {
     let mut j = vec![vec![0.0; d]; d];
+    let mut g = 0usize;
     for s in sums {
+        let s = s.as_ref();
+        g += 1;
         for a in 0..d {
             if s[a] == 0.0 {
                 continue;
@@ -58,6 +60,9 @@ pub(crate) fn meat(sums: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
                 j[a][b] += s[a] * s[b];
             }
         }
+    }
+    if g < 2 {
+        return None;
     }
     let c = g as f64 / (g - 1) as f64;
     for r in &mut j {
@@ -196,9 +201,27 @@ pub(crate) fn fit_covariances<O: Objective>(
             for (a, &k) in free.iter().enumerate() {
                 place[k] = a;
             }
-            let mut sums = std::collections::BTreeMap::new();
-            cluster_sums(&scores(), clusters, &place, free.len(), &mut sums, 0);
-            let j = meat(&sums.into_values().collect::<Vec<_>>());
+            let scores = scores();
+            let j = match clusters {
+                Some(_) => {
+                    let mut sums = std::collections::BTreeMap::new();
+                    cluster_sums(&scores, clusters, &place, free.len(), &mut sums, 0);
+                    meat(sums.into_values(), free.len())
+                }
+                // Every contact its own cluster: its score is the cluster's sum.
+                None => meat(
+                    scores.iter().map(|s| {
+                        let mut placed = [0.0; DIM];
+                        for k in 0..DIM {
+                            if place[k] < DIM {
+                                placed[place[k]] = s[k];
+                            }
+                        }
+                        placed
+                    }),
+                    free.len(),
+                ),
+            };
             embed(combine(&h, j.as_deref()))
         }
     };

@@ -17,7 +17,14 @@ use crate::optimize::Objective;
 use crate::quadrature::gl32;
 use crate::sample::fold_angle;
 use crate::stretched_exp::push_nodes;
+use rayon::prelude::*;
 use std::f64::consts::PI;
+
+/// Contacts per chunk of the likelihood's parallel sums. The chunks and
+/// the order in which their partial sums are added are fixed, so the sums
+/// do not depend on the number of threads; up to `CHUNK` contacts they are
+/// one sequential pass.
+const CHUNK: usize = 1 << 15;
 
 /// Number of internal coordinates.
 pub(crate) const DIM: usize = 5;
@@ -106,25 +113,28 @@ impl JointObjective {
             per_alpha.push((start, nodes.len(), h, c2, s2, beta));
         }
         let mut mx = f64::NEG_INFINITY;
+        // Per node: ln f, the log integrand, and |u|^δ's terms (kept for
+        // the second pass).
         let mut lv = Vec::with_capacity(nodes.len());
         for &(start, end, _, _, _, beta) in &per_alpha {
             for &(f, _) in &nodes[start..end] {
-                let (p, _, _) = pow_terms(0.5 * (f - beta), delta);
-                let l = nu * f.ln() - p;
+                let terms = pow_terms(0.5 * (f - beta), delta);
+                let ln_f = f.ln();
+                let l = nu * ln_f - terms.0;
                 mx = mx.max(l);
-                lv.push(l);
+                lv.push((ln_f, l, terms));
             }
         }
         let (mut z, mut m1) = (0.0, 0.0);
         let mut a_k = [0.0; DIM];
         let mut b_k = [0.0; DIM];
-        for &(start, end, h, c2, s2, beta) in &per_alpha {
+        for &(start, end, h, c2, s2, _) in &per_alpha {
             for i in start..end {
                 let (f, wt) = nodes[i];
-                let g = wt * (lv[i] - mx).exp();
-                let (_, pl, d) = pow_terms(0.5 * (f - beta), delta);
+                let (ln_f, l, (_, pl, d)) = lv[i];
+                let g = wt * (l - mx).exp();
                 let dk = [
-                    f.ln(),
+                    ln_f,
                     0.5 * d * h,
                     -pl,
                     0.5 * d * rho * c2,
@@ -206,6 +216,7 @@ impl JointObjective {
         let jac = [nu + 1.0, 1.0, delta - 1.0, 1.0, 1.0];
         let constant = (nu + 1.0) * ln_w + mm.ln_norm1;
         (0..self.len())
+            .into_par_iter()
             .map(|i| {
                 let t = self.sample(i, &xn, w);
                 let d_w = t.d_w + (nu + 1.0) / w;
@@ -227,17 +238,30 @@ impl Objective for JointObjective {
         let mm = self.moments(x);
         let w = self.target / mm.mean1;
         let n = self.len() as f64;
-        let mut sp = 0.0;
-        let mut ds = [0.0; DIM];
-        let mut d_w = 0.0;
-        for i in 0..self.len() {
-            let t = self.sample(i, &xn, w);
-            sp += t.p;
-            for k in 1..DIM {
-                ds[k] += t.ds[k];
+        let chunk_sums = |c: usize| {
+            let (mut sp, mut ds, mut d_w) = (0.0, [0.0; DIM], 0.0);
+            for i in c * CHUNK..self.len().min((c + 1) * CHUNK) {
+                let t = self.sample(i, &xn, w);
+                sp += t.p;
+                for k in 1..DIM {
+                    ds[k] += t.ds[k];
+                }
+                d_w += t.d_w;
             }
-            d_w += t.d_w;
-        }
+            (sp, ds, d_w)
+        };
+        let (sp, mut ds, d_w) = (0..self.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(chunk_sums)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .reduce(|(sp, mut ds, d_w), (sp2, ds2, d_w2)| {
+                for k in 1..DIM {
+                    ds[k] += ds2[k];
+                }
+                (sp + sp2, ds, d_w + d_w2)
+            })
+            .unwrap_or((0.0, [0.0; DIM], 0.0));
         ds[0] = -self.mean_ln_f;
         for v in &mut ds[1..] {
             *v /= n;
@@ -309,6 +333,45 @@ pub(crate) mod tests {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(2);
         let (f, a) = crate::synthetic::sample_joint(&TRUTH, n, &mut rng).unwrap();
         JointObjective::new(f, &a, 1.0)
+    }
+
+    /// Above [`CHUNK`] contacts the sums run in parallel chunks: the same
+    /// bits on any number of threads, and the mean of the per-contact
+    /// `ℓ_i` (each computed alone) to rounding.
+    #[test]
+    fn chunked_sums_do_not_depend_on_the_threads() {
+        let obj = objective(2 * CHUNK + 1234);
+        let x = vec![0.2, 2.0, -0.3, 0.2, 0.1];
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut g = vec![0.0; DIM];
+            let c = pool.install(|| obj.eval(&x, &mut g));
+            (
+                c.to_bits(),
+                g.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            )
+        };
+        let one = on(1);
+        assert_eq!(one, on(2));
+        assert_eq!(one, on(3));
+        let (l, s) = obj.per_contact(&x);
+        let mean_l = l.iter().sum::<f64>() / l.len() as f64;
+        let cost = f64::from_bits(one.0);
+        assert!(
+            (mean_l - cost).abs() < 1e-12 * cost.abs(),
+            "{mean_l} vs {cost}"
+        );
+        for k in 0..DIM {
+            let mean = s.iter().map(|v| v[k]).sum::<f64>() / s.len() as f64;
+            let g = f64::from_bits(one.1[k]);
+            assert!(
+                (mean - g).abs() < 1e-10 * (1.0 + g.abs()),
+                "{k}: {mean} vs {g}"
+            );
+        }
     }
 
     #[test]

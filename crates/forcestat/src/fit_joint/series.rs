@@ -266,7 +266,7 @@ fn series_covariance(
                     (k as u64 + 1) << 32,
                 );
             }
-            let j = covariance::meat(&sums.into_values().collect::<Vec<_>>());
+            let j = covariance::meat(sums.into_values(), dim);
             covariance::combine(&h, j.as_deref())
         }
     };
