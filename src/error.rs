@@ -74,6 +74,24 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A calibration spec is invalid.
+    #[error("{path}: `{field}`: {message}")]
+    CalibrationSpec {
+        /// The spec file.
+        path: PathBuf,
+        /// The field of the spec (e.g. `knobs[1].range`).
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A calibration cannot go on as asked.
+    #[error("{dir}: {message}")]
+    Calibration {
+        /// The calibration directory (or the evaluation's).
+        dir: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A sweep directory cannot be used as asked.
     #[error("{dir}: {message}")]
     Sweep {

@@ -30,6 +30,7 @@ pub use dem_relax;
 pub use forcestat;
 
 mod analysis;
+pub mod calibrate;
 #[cfg(feature = "cli")]
 pub mod cli;
 mod config;

@@ -13,6 +13,7 @@ macro_rules! say {
 }
 
 mod analyse;
+mod calibrate;
 mod export;
 mod progress;
 mod run;
@@ -23,6 +24,7 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 pub use analyse::AnalyseArgs;
+pub use calibrate::CalibrateArgs;
 pub use export::ExportArgs;
 pub use progress::Bars;
 pub use run::{
@@ -56,6 +58,10 @@ pub enum Command {
     /// Analyse contact data from a CSV file or a directory of them (forces,
     /// orientations, branch vectors): the run's tables, figures and report.
     Analyse(AnalyseArgs),
+    /// Calibrate knobs of the configuration against a target table (the
+    /// paper's by default): seed ensembles chosen by Bayesian optimisation,
+    /// run locally or on Slurm, resumable (docs/calibration.md).
+    Calibrate(CalibrateArgs),
 }
 
 /// Quasi-static pure shear of soft frictional disks (Boberski et al. protocol).
@@ -121,6 +127,7 @@ pub fn main() -> ExitCode {
         Command::Sweep(s) => sweep::execute(s),
         Command::Export(a) => export::execute(a),
         Command::Analyse(a) => analyse::execute(a),
+        Command::Calibrate(a) => calibrate::execute(a),
     })
 }
 

@@ -20,6 +20,7 @@
 //! system font or font library is needed.
 
 mod build;
+mod calibration;
 mod render;
 mod sweep;
 #[cfg(test)]
@@ -35,6 +36,7 @@ pub use build::{
     fig1_stress, fig2_pfn, fig3_conditional, fig4_params_vs_alpha, fig5_params_vs_gamma, fig6_an,
     fig7_ft, force_network,
 };
+pub use calibration::{calibration_figures, importance};
 pub use render::{render_png, render_svg};
 pub use sweep::sweep_axis;
 

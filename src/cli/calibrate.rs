@@ -1,0 +1,163 @@
+//! `softshear calibrate`: the calibration of a spec, locally or on Slurm.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::calibrate::{CalibrationSpec, Launcher, Progress, calibrate};
+use crate::sweep::{LocalOptions, SbatchOptions};
+
+type CliResult = Result<(), Box<dyn std::error::Error>>;
+
+/// Options of `softshear calibrate`.
+#[derive(Debug, Clone, Args)]
+pub struct CalibrateArgs {
+    /// The calibration spec (TOML or JSON: base, knobs, seeds, target,
+    /// budget, batch; docs/calibration.md).
+    pub spec: PathBuf,
+    /// The calibration directory (created; the same command resumes it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Tasks (seeds) at a time on this machine.
+    #[arg(short = 'j', long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Threads in all on this machine (0: every core), shared by the tasks.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Run every round as Slurm job arrays (one per evaluation) and wait
+    /// for them, instead of running locally.
+    #[arg(long)]
+    pub slurm: bool,
+    /// Seconds between looks at the Slurm tasks.
+    #[arg(long, default_value_t = 30.0)]
+    pub poll: f64,
+    /// At most M array tasks at once (`--array=…%M`) [default: no limit].
+    #[arg(long, value_name = "M")]
+    pub max_parallel: Option<usize>,
+    /// Time limit per task, as sbatch takes it [default: the partition's].
+    #[arg(long)]
+    pub time: Option<String>,
+    /// CPUs (threads) per Slurm task.
+    #[arg(long, default_value_t = 2)]
+    pub cpus_per_task: usize,
+    /// Memory per Slurm task (e.g. 2G) [default: the partition's].
+    #[arg(long)]
+    pub mem: Option<String>,
+    /// Slurm partition [default: the cluster's default].
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Slurm account [default: the user's default].
+    #[arg(long)]
+    pub account: Option<String>,
+    /// A line run before each Slurm task (e.g. "module load gcc"); repeatable.
+    #[arg(long, value_name = "LINE")]
+    pub setup: Vec<String>,
+    /// The softshear executable the Slurm tasks run [default: this one].
+    #[arg(long)]
+    pub exe: Option<PathBuf>,
+}
+
+impl CalibrateArgs {
+    fn launcher(&self) -> std::io::Result<Launcher> {
+        if !self.slurm {
+            return Ok(Launcher::Local(LocalOptions {
+                jobs: self.jobs.max(1),
+                threads: self.threads,
+            }));
+        }
+        let exe = match &self.exe {
+            Some(p) => std::path::absolute(p)?,
+            None => std::env::current_exe()?,
+        };
+        Ok(Launcher::Slurm {
+            sbatch: SbatchOptions {
+                exe,
+                max_parallel: self.max_parallel,
+                time: self.time.clone(),
+                cpus_per_task: self.cpus_per_task.max(1),
+                mem: self.mem.clone(),
+                partition: self.partition.clone(),
+                account: self.account.clone(),
+                unfinished_only: true,
+                setup: self.setup.clone(),
+            },
+            poll: self.poll,
+        })
+    }
+}
+
+/// Runs `softshear calibrate`.
+pub fn execute(a: &CalibrateArgs) -> CliResult {
+    let spec = CalibrationSpec::load(&a.spec)?;
+    let launcher = a.launcher()?;
+    say!(
+        "calibrating {} knobs over {} evaluations ({} seeds each, {} per round, {} in the \
+         initial design) into {}",
+        spec.knobs.len(),
+        spec.budget,
+        spec.seeds.len(),
+        spec.batch,
+        spec.initial_design(),
+        a.out.display()
+    );
+    let bar = ProgressBar::new(spec.budget as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "calibrate [{elapsed_precise}] {bar:30} {pos}/{len} evaluations, best D {msg}, ETA {eta}",
+        )
+        .expect("template"),
+    );
+    let best = std::sync::Mutex::new(f64::INFINITY);
+    let line = |s: String| {
+        if bar.is_hidden() {
+            say!("{s}");
+        } else {
+            bar.println(s);
+        }
+    };
+    let start = std::time::Instant::now();
+    let evals = calibrate(&spec, &a.out, &launcher, &|p| match p {
+        Progress::Round { evaluations } => line(format!(
+            "round: evaluations {}–{}",
+            evaluations.start,
+            evaluations.end - 1
+        )),
+        Progress::Task {
+            evaluation,
+            message,
+        } => line(format!("  evaluation {evaluation}: {message}")),
+        Progress::Evaluated(e) => {
+            let values: Vec<String> = spec
+                .knobs
+                .iter()
+                .zip(&e.values)
+                .map(|(k, v)| format!("{} = {}", k.field, crate::sweep::value_text(v)))
+                .collect();
+            line(format!(
+                "evaluation {}: {} → D = {:.4} ± {:.4}",
+                e.index,
+                values.join(", "),
+                e.distance,
+                e.distance_err
+            ));
+            let mut b = best.lock().unwrap_or_else(|p| p.into_inner());
+            if e.distance < *b {
+                *b = e.distance;
+            }
+            bar.set_message(format!("{:.4}", *b));
+            bar.inc(1);
+        }
+    })?;
+    bar.finish();
+    let b = crate::calibrate::best(&evals);
+    say!(
+        "{} evaluations in {:.0} s; best: evaluation {} (D = {:.4}): {}",
+        evals.len(),
+        start.elapsed().as_secs_f64(),
+        b.map_or(0, |b| b.index),
+        b.map_or(f64::NAN, |b| b.distance),
+        a.out.join("best.toml").display()
+    );
+    Ok(())
+}
