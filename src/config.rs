@@ -598,6 +598,24 @@ impl RunConfig {
         read_toml_or_json(path.as_ref())
     }
 
+    /// Reads `text` as [`RunConfig::from_file`] reads a file named
+    /// `origin` (the format by its extension, else by the text; missing
+    /// keys take their defaults, unknown keys are an error) and validates
+    /// it; `origin` names the source in errors. For configurations that
+    /// are not files, e.g. a Python dict sent as JSON.
+    ///
+    /// ```
+    /// let c = softshear::RunConfig::from_text(r#"{"packing": {"n": 500}}"#, "dict.json").unwrap();
+    /// assert_eq!(c.packing.n, 500);
+    /// let e = softshear::RunConfig::from_text(r#"{"packing": {"N": 500}}"#, "dict.json").unwrap_err();
+    /// assert!(e.to_string().contains("unknown field `N`"), "{e}");
+    /// ```
+    pub fn from_text(text: &str, origin: impl AsRef<std::path::Path>) -> Result<RunConfig> {
+        let config: RunConfig = parse_toml_or_json(text, origin.as_ref())?;
+        config.validate()?;
+        Ok(config)
+    }
+
     /// Checks the values that the lower crates do not check themselves.
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &'static str, value: f64, reason: &str| {
@@ -758,7 +776,15 @@ pub(crate) fn read_toml_or_json<T: serde::de::DeserializeOwned>(
     path: &std::path::Path,
 ) -> Result<T> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    parse_toml_or_json(&text, path)
+}
+
+/// [`read_toml_or_json`] on the text of the file `path`.
+fn parse_toml_or_json<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &std::path::Path,
+) -> Result<T> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let ext = path.extension().and_then(|e| e.to_str());
     let (json, why) = match ext {
         Some("toml") => (false, "by its extension"),

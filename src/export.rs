@@ -53,11 +53,20 @@ struct ExportState {
     contacts: Vec<ContactRecord>,
 }
 
+/// The system of a stored state with its forces evaluated (the elastic
+/// forces at rest, the relaxed state's: [`Dashpots::Off`]) and its contacts:
+/// what every export format writes, and what the Python bindings hand out
+/// as arrays.
+pub fn evaluated_state(snap: &Snapshot) -> Result<(System, Vec<ContactRecord>)> {
+    let mut sys = snap.system()?;
+    sys.compute_forces(Dashpots::Off)?;
+    let contacts = sys.contacts();
+    Ok((sys, contacts))
+}
+
 impl ExportState {
     fn of(snap: &Snapshot) -> Result<ExportState> {
-        let mut sys = snap.system()?;
-        sys.compute_forces(Dashpots::Off)?;
-        let contacts = sys.contacts();
+        let (sys, contacts) = evaluated_state(snap)?;
         Ok(ExportState {
             step: snap.stage.step(),
             gamma: snap.gamma,

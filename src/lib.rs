@@ -78,3 +78,18 @@ pub fn write_results(run_dir: &std::path::Path, analysis: &RunAnalysis) -> Resul
     tables::write_tables(analysis, &run_dir.join("analysis"))?;
     Ok(())
 }
+
+/// Analyses the run in `run_dir` ([`analyse_run`]) and writes its results
+/// ([`write_results`]) holding the run's lock from the first state read
+/// to the last file written, as `softshear run --analyse-only` does: a
+/// directory another process runs or analyses is refused
+/// ([`Error::Locked`]).
+pub fn analyse_and_write(
+    run_dir: &std::path::Path,
+    options: &AnalysisOptions,
+) -> Result<RunAnalysis> {
+    let _lock = store::RunDir::new(run_dir).lock()?;
+    let analysis = analyse_run(run_dir, options)?;
+    write_results(run_dir, &analysis)?;
+    Ok(analysis)
+}
