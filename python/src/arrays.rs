@@ -52,3 +52,6 @@ pub fn pairs(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<[f64; 2]
         .map_err(|_| PyValueError::new_err(format!("`{name}` must be a contiguous array")))?;
     Ok(flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
 }
+
+/// A 1-D `float64` array out.
+pub type Array<'py> = Bound<'py, PyArray1<f64>>;

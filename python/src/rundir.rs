@@ -13,8 +13,15 @@ use softshear::dem_core::System;
 use softshear::dem_core::observables::{ContactRecord, StateSummary};
 use softshear::store::{RunDir, ShearRecord, Snapshot};
 
-use crate::arrays::{rows, vec1, vec2};
+use crate::arrays::{Array, rows, vec1, vec2};
 use crate::errors::{conversion_error, run_error};
+
+/// The analysis's joint-fit input: `f`, `alpha` and the clusters.
+type JointInput<'py> = (
+    Array<'py>,
+    Array<'py>,
+    Option<Bound<'py, numpy::PyArray1<u32>>>,
+);
 
 /// A run directory opened for reading (`softshear.open_run`).
 #[pyclass(module = "softshear._native", frozen)]
@@ -159,17 +166,12 @@ impl NativeRun {
     /// orientations α′ from the compression direction folded into [0, π),
     /// and the spatial block of every contact on a `blocks × blocks` grid
     /// (`None` for `blocks = 0`).
-    #[allow(clippy::type_complexity)]
     fn joint_input<'py>(
         &self,
         py: Python<'py>,
         step: usize,
         blocks: usize,
-    ) -> PyResult<(
-        Bound<'py, numpy::PyArray1<f64>>,
-        Bound<'py, numpy::PyArray1<f64>>,
-        Option<Bound<'py, numpy::PyArray1<u32>>>,
-    )> {
+    ) -> PyResult<JointInput<'py>> {
         let input = py
             .detach(|| {
                 let snap = self.dir.load_state(step)?;

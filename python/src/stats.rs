@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Serialize;
 
-use crate::arrays::{pairs, slice, vec1};
+use crate::arrays::{Array, pairs, slice, vec1};
 use crate::errors::{conversion_error, stat_error};
 
 /// A forcestat result as a Python object.
@@ -69,7 +69,7 @@ fn normalised_forces<'py>(
     f_n: PyReadonlyArray1<'py, f64>,
     f_t: PyReadonlyArray1<'py, f64>,
     alpha: PyReadonlyArray1<'py, f64>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<(Array<'py>, Array<'py>)> {
     let (a, b, c) = (
         slice("f_n", &f_n)?,
         slice("f_t", &f_t)?,
