@@ -22,7 +22,7 @@ use pyo3::types::PyDict;
 use serde::Serialize;
 
 use crate::arrays::{Array, pairs, slice, vec1};
-use crate::errors::{conversion_error, stat_error};
+use crate::errors::stat_error;
 
 /// A forcestat result as a Python object.
 fn out<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
@@ -468,17 +468,6 @@ fn read_contacts_csv<'py>(
     Ok(d)
 }
 
-/// Checks that a Python value converts to joint parameters (for the
-/// Python layer's error messages).
-#[pyfunction]
-fn check_joint_params(params: &Bound<'_, PyAny>) -> PyResult<()> {
-    let p: JointParams = from_py("params", params)?;
-    p.validate().map_err(stat_error)?;
-    serde_json::to_string(&p)
-        .map(|_| ())
-        .map_err(conversion_error)
-}
-
 /// Adds the estimators (under forcestat's names: the `_py` suffixes are
 /// dropped).
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -498,6 +487,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bessel_curves, m)?)?;
     m.add_function(wrap_pyfunction!(fit_tanh_py, m)?)?;
     m.add_function(wrap_pyfunction!(read_contacts_csv, m)?)?;
-    m.add_function(wrap_pyfunction!(check_joint_params, m)?)?;
     Ok(())
 }
