@@ -53,25 +53,45 @@ struct ExportState {
     contacts: Vec<ContactRecord>,
 }
 
-/// The system of a stored state with its forces evaluated (the elastic
-/// forces at rest, the relaxed state's: [`Dashpots::Off`]) and its contacts:
-/// what every export format writes, and what the Python bindings hand out
-/// as arrays.
-pub fn evaluated_state(snap: &Snapshot) -> Result<(System, Vec<ContactRecord>)> {
-    let mut sys = snap.system()?;
-    sys.compute_forces(Dashpots::Off)?;
-    let contacts = sys.contacts();
-    Ok((sys, contacts))
+/// A stored state ready to be handed out: its contacts and summary as
+/// stored (the springs ξ of its relaxation's last force evaluation, as the
+/// analysis and the shear log see them), and its system with the forces
+/// evaluated (the elastic forces at rest, [`Dashpots::Off`]: the disks'
+/// forces and torques). What every export format writes, and what the
+/// Python bindings hand out as arrays.
+#[derive(Debug, Clone)]
+pub struct EvaluatedState {
+    /// The system, forces evaluated. Its springs have taken one more
+    /// (zero-displacement) update, which can move ξ in the last bits: the
+    /// contacts are taken before it.
+    pub system: System,
+    /// The contacts as stored.
+    pub contacts: Vec<ContactRecord>,
+    /// Stress, coordination and means of the state as stored.
+    pub summary: dem_core::observables::StateSummary,
+}
+
+/// The [`EvaluatedState`] of a snapshot.
+pub fn evaluated_state(snap: &Snapshot) -> Result<EvaluatedState> {
+    let mut system = snap.system()?;
+    let contacts = system.contacts();
+    let summary = system.summary();
+    system.compute_forces(Dashpots::Off)?;
+    Ok(EvaluatedState {
+        system,
+        contacts,
+        summary,
+    })
 }
 
 impl ExportState {
     fn of(snap: &Snapshot) -> Result<ExportState> {
-        let (sys, contacts) = evaluated_state(snap)?;
+        let state = evaluated_state(snap)?;
         Ok(ExportState {
             step: snap.stage.step(),
             gamma: snap.gamma,
-            sys,
-            contacts,
+            sys: state.system,
+            contacts: state.contacts,
         })
     }
 }

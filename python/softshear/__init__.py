@@ -146,7 +146,11 @@ class Record:
         return json.loads(json.dumps(self._data))
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Record) and _same(self._data, other._data)
+        """Equal to a record or a dict of the same fields (NaN equal to
+        NaN)."""
+        if isinstance(other, Record):
+            other = other._data
+        return isinstance(other, Mapping) and _same(self._data, dict(other))
 
     def __repr__(self) -> str:
         shown = []

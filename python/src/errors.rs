@@ -91,6 +91,16 @@ pub fn run_error(e: softshear::Error) -> PyErr {
     }
 }
 
+/// The Python exception of an error reading or validating a
+/// configuration: [`ConfigError`] (also for the lower crates' parameter
+/// checks, e.g. a negative μ), `FileNotFoundError` for a missing file.
+pub fn config_error(e: softshear::Error) -> PyErr {
+    match e {
+        softshear::Error::Io { .. } => run_error(e),
+        e => ConfigError::new_err(e.to_string()),
+    }
+}
+
 /// The Python exception of a forcestat error: `ValueError` for bad input.
 pub fn stat_error(e: ForcestatError) -> PyErr {
     use ForcestatError as F;

@@ -45,14 +45,13 @@ struct StateData {
 
 impl StateData {
     fn of(snap: &Snapshot) -> softshear::Result<StateData> {
-        let (sys, contacts) = softshear::export::evaluated_state(snap)?;
-        let summary = sys.summary();
+        let state = softshear::export::evaluated_state(snap)?;
         Ok(StateData {
             step: snap.stage.step(),
             gamma: snap.gamma,
-            sys,
-            contacts,
-            summary,
+            sys: state.system,
+            contacts: state.contacts,
+            summary: state.summary,
             record: snap.shear_log.last().copied(),
         })
     }

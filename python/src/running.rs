@@ -19,7 +19,7 @@ use softshear::store::audit::IntegrityEvent;
 use softshear::store::{CompressionRecord, ShearRecord};
 use softshear::{AnalysisOptions, CompressionParams, Control, Observer, RunConfig};
 
-use crate::errors::{conversion_error, run_error, stat_error};
+use crate::errors::{config_error, conversion_error, run_error, stat_error};
 
 /// What the run reports, owned so that it crosses to the calling thread.
 enum Event {
@@ -175,7 +175,7 @@ fn run(
     analyse: bool,
     estimator: Option<String>,
 ) -> PyResult<(usize, bool)> {
-    let config = config_of(config_json.as_deref(), config_path.as_deref()).map_err(run_error)?;
+    let config = config_of(config_json.as_deref(), config_path.as_deref()).map_err(config_error)?;
     let options = analysis_options(estimator.as_deref())?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -272,7 +272,7 @@ fn resolve_config(
     config_json: Option<String>,
     config_path: Option<std::path::PathBuf>,
 ) -> PyResult<String> {
-    let config = config_of(config_json.as_deref(), config_path.as_deref()).map_err(run_error)?;
+    let config = config_of(config_json.as_deref(), config_path.as_deref()).map_err(config_error)?;
     serde_json::to_string(&config).map_err(conversion_error)
 }
 

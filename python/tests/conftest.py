@@ -18,9 +18,11 @@ import softshear
 
 REPO = Path(__file__).resolve().parents[2]
 
-# A few hundred disks, the default strain path (61 states, γ ≤ 0.03): the
-# tanh fits across states are determined.
-SMALL = {"packing": {"n": 300, "seed": 7}}
+# A few hundred disks, 11 states (γ ≤ 0.01 in steps of 10⁻³): every state
+# jammed, enough contacts per angular bin for the per-bin fits, the τ/p and
+# a_b tanh fits determined (the per-bin b's is not: its failure is compared).
+# The analysis of these 11 states takes about 20 s.
+SMALL = {"packing": {"n": 500, "seed": 7}, "shear": {"gamma_max": 0.01, "dgamma": 0.001}}
 
 
 def in_ci() -> bool:

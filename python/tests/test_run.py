@@ -10,10 +10,9 @@ from pathlib import Path
 import pytest
 
 import softshear
-from conftest import SMALL
 
-# 21 states of the small run's packing: enough to interrupt in the middle.
-SHORT = {"packing": SMALL["packing"], "shear": {"gamma_max": 0.01}}
+# 21 states of 300 disks (the simulation alone: a few seconds).
+SHORT = {"packing": {"n": 300, "seed": 7}, "shear": {"gamma_max": 0.01}}
 
 
 def state_bytes(path) -> dict:

@@ -40,7 +40,7 @@ def exported(small_run, cli, tmp_path_factory):
 
 def test_every_state_equals_its_csv_export(small_run, exported):
     states = small_run.load_all()
-    assert len(states) == len(small_run) == 61
+    assert len(states) == len(small_run) == 11
     for s in states:
         header, rows = read_csv(exported / f"contacts_{s.step:04d}.csv")
         c = s.contacts
@@ -60,7 +60,7 @@ def test_every_state_equals_its_csv_export(small_run, exported):
             assert same_bits(column(header, rows, name), values), (s.step, name)
         assert np.array_equal(column(header, rows, "sliding", int).astype(bool), c.sliding)
         header, rows = read_csv(exported / f"disks_{s.step:04d}.csv")
-        assert len(rows) == len(s) == 300
+        assert len(rows) == len(s) == 500
         assert np.array_equal(column(header, rows, "id", int), np.arange(len(s)))
         for name, values in [
             ("radius", s.radii),
@@ -92,7 +92,7 @@ def test_indexing_iteration_and_load_all_agree(small_run):
 def test_configuration_and_shear_log_equal_the_files(small_run):
     root = Path(small_run.path)
     assert small_run.config == json.loads((root / "config.json").read_text())
-    assert small_run.config["packing"]["n"] == 300
+    assert small_run.config["packing"]["n"] == 500
     log = small_run.shear_log_arrays()
     header, rows = read_csv(root / "shear.csv")
     assert np.array_equal(log["step"], np.arange(len(small_run)))
@@ -103,7 +103,7 @@ def test_configuration_and_shear_log_equal_the_files(small_run):
 
 def test_state_scalars_equal_the_shear_log(small_run):
     log = small_run.shear_log_arrays()
-    for s in (small_run[0], small_run[30], small_run[-1]):
+    for s in (small_run[0], small_run[5], small_run[-1]):
         assert s.gamma == log["gamma"][s.step]
         assert s.pressure == log["pressure"][s.step]
         assert s.shear_stress == log["shear_stress"][s.step]
@@ -120,8 +120,8 @@ def test_shear_log_frame_when_pandas_is_installed(small_run):
 
 
 def test_contact_csv_reader_reads_the_export(small_run, exported):
-    s = small_run[20]
-    data = softshear.read_contacts_csv(exported / "contacts_0020.csv", extra=["gamma", "nope"])
+    s = small_run[8]
+    data = softshear.read_contacts_csv(exported / "contacts_0008.csv", extra=["gamma", "nope"])
     assert same_bits(data["f_n"], s.contacts.f_n)
     assert same_bits(data["f_t"], s.contacts.f_t)
     assert same_bits(data["alpha"], s.contacts.alpha)
