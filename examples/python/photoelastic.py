@@ -33,7 +33,7 @@ def demonstration_csv(path: str) -> float:
     """Writes a photoelastic-style CSV from a simulated state; returns the
     image area in mm²."""
     run = softshear.run(
-        {"packing": {"n": 600, "seed": 11}, "shear": {"gamma_max": 0.01}},
+        {"packing": {"n": 2000, "seed": 11}, "shear": {"gamma_max": 0.01}},
         os.path.join(os.path.dirname(path), "photoelastic_run"),
         progress=False,
         analyse=False,

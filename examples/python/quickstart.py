@@ -2,10 +2,11 @@
 P(f_n | α) in three directions from the stored states.
 
     pip install ./python matplotlib tqdm      # once, from the repository root
-    python examples/python/quickstart.py      # about a minute on two cores
+    python examples/python/quickstart.py      # about 20 s on two cores
 
-Writes out/quickstart/ (the run, its analysis and report, as `softshear run`
-writes them) and, beside it, stress_ratio.png and conditional.png. Ctrl-C
+Writes the run into out/quickstart/ and, beside its states, stress_ratio.png
+and conditional.png (--analyse adds the analysis and report `softshear run`
+writes). Ctrl-C
 stops the run after the state being computed; running the script again
 resumes it.
 """
@@ -24,6 +25,9 @@ def main() -> None:
     parser.add_argument("--disks", type=int, default=2000)
     parser.add_argument("--out", default=os.path.join("out", "quickstart"))
     parser.add_argument("--threads", type=int, default=0)
+    parser.add_argument(
+        "--analyse", action="store_true", help="also write the full analysis and report (minutes for 61 states)"
+    )
     args = parser.parse_args()
 
     import matplotlib
@@ -31,7 +35,7 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    run = softshear.run({"packing": {"n": args.disks}}, args.out, threads=args.threads)
+    run = softshear.run({"packing": {"n": args.disks}}, args.out, threads=args.threads, analyse=args.analyse)
     log = run.shear_log_arrays()
     print(f"{len(run)} states in {run.path}")
 

@@ -105,10 +105,13 @@ def test_state_scalars_equal_the_shear_log(small_run):
     log = small_run.shear_log_arrays()
     for s in (small_run[0], small_run[5], small_run[-1]):
         assert s.gamma == log["gamma"][s.step]
-        assert s.pressure == log["pressure"][s.step]
-        assert s.shear_stress == log["shear_stress"][s.step]
         assert s.ly / s.lx == log["aspect"][s.step]
-        assert s.record["step"] == s.step
+        assert s.record == {k: v[s.step] for k, v in log.items()}
+        # The log's stress is the running system's, summed over its pairs
+        # in their order then; the state's is that of the system rebuilt
+        # from the snapshot (the analysis's): equal up to that summation.
+        assert s.pressure == pytest.approx(log["pressure"][s.step], rel=1e-13)
+        assert s.shear_stress == pytest.approx(log["shear_stress"][s.step], rel=1e-11)
 
 
 def test_shear_log_frame_when_pandas_is_installed(small_run):
