@@ -84,8 +84,14 @@ def test_sigint_stops_and_resumes(uninterrupted, tmp_path):
             # A real Ctrl-C: the signal, handled by Python's default handler.
             os.kill(os.getpid(), signal.SIGINT)
 
-    with pytest.raises(KeyboardInterrupt):
-        softshear.run(SHORT, out, progress=interrupt_once, analyse=False)
+    # Python's own handler (a shell may start a background job with SIGINT
+    # ignored, and Python then leaves it ignored).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            softshear.run(SHORT, out, progress=interrupt_once, analyse=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert 0 < len(state_bytes(out)) < 21
     softshear.run(SHORT, out, progress=False, analyse=False)
     assert state_bytes(out) == state_bytes(uninterrupted[0].path)
