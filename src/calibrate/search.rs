@@ -57,11 +57,23 @@ impl Surrogate {
             })
             .collect();
         let x: Vec<Vec<f64>> = obs.iter().map(|o| o.x.clone()).collect();
-        let gp = GaussianProcess::builder(x, y)
-            .set_kernel(Gaussian::default())
-            .fit_kernel()
-            .fit_prior()
-            .train();
+        let mean = y.iter().sum::<f64>() / y.len() as f64;
+        let sd = (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
+        // The noise's starting value (then fitted): friedrich's default, a
+        // tenth of the outputs' spread, with a floor for outputs that are
+        // (nearly) all equal; a jitter where the Cholesky factor would fail.
+        let build = move || {
+            GaussianProcess::builder(x, y)
+                .set_kernel(Gaussian::default())
+                .set_noise((0.1 * sd).max(1e-3))
+                .set_cholesky_epsilon(Some(1e-9))
+                .fit_kernel()
+                .fit_prior()
+                .train()
+        };
+        // friedrich panics where its linear algebra fails: no surrogate then
+        // (the search falls back to a design point).
+        let gp = std::panic::catch_unwind(std::panic::AssertUnwindSafe(build)).ok()?;
         Some(Surrogate { gp })
     }
 
