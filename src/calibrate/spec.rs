@@ -313,7 +313,7 @@ impl CalibrationSpec {
                     format!("{} is not a positive number", t.tolerance),
                 ));
             }
-            if !(t.weight >= 0.0 && t.weight.is_finite()) || !t.value.is_finite() {
+            if !(t.weight >= 0.0 && t.weight.is_finite() && t.value.is_finite()) {
                 return Err(err(
                     at,
                     "value must be finite and weight a non-negative number".into(),
