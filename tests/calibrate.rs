@@ -337,3 +337,67 @@ fn help_lists_every_option_with_its_default() {
         assert!(help.contains(default), "{default} missing from:\n{help}");
     }
 }
+
+#[test]
+fn the_shipped_paper_calibration_spec_is_valid() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/calibration/paper.toml");
+    let spec = CalibrationSpec::load(&path).unwrap();
+    assert_eq!(spec.knobs.len(), 2);
+    // The paper's table as target: its six numbers, tolerance = value.
+    let t = spec.targets();
+    assert_eq!(t.len(), 6);
+    assert!(t.iter().all(|q| q.tolerance == q.value.abs()));
+}
+
+#[test]
+fn the_distance_from_the_paper_table_is_paper_distance() {
+    use softshear::ensemble::MeanError;
+    use softshear::paper::{PaperNumbers, distance};
+    use softshear::sweep::RunNumbers;
+    let run = PaperNumbers {
+        m: 0.15,
+        gamma0: 0.008,
+        ab_m: 0.4,
+        ab_n: 100.0,
+        at_over_an: 0.12,
+        delta: 1.7,
+    };
+    let mut q = vec![
+        MeanError {
+            mean: 1.0,
+            error: 0.0
+        };
+        RunNumbers::COLUMNS.len()
+    ];
+    for (name, v) in ["m", "gamma0", "ab_m", "ab_n", "at_over_an", "delta"]
+        .iter()
+        .zip(run.values())
+    {
+        let k = RunNumbers::COLUMNS.iter().position(|c| c == name).unwrap();
+        q[k] = MeanError {
+            mean: v,
+            error: 0.01 * v,
+        };
+    }
+    let spec = two_knobs(4, 1);
+    let (d, err) = softshear::calibrate::distance(&spec, &q);
+    assert!(
+        (d - distance(&run)).abs() < 1e-15,
+        "{d} vs {}",
+        distance(&run)
+    );
+    // 1 % errors on every number, propagated: ∂D/∂q_k = r_k/(6 P_k D)
+    // with r_k = (q_k − P_k)/P_k.
+    let paper = softshear::paper::PAPER.values();
+    let expected = run
+        .values()
+        .iter()
+        .zip(paper)
+        .map(|(v, p)| ((v - p) / p / (6.0 * p * d) * 0.01 * v).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        (err - expected).abs() < 1e-12 * expected,
+        "{err} vs {expected}"
+    );
+}
