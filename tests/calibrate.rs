@@ -306,8 +306,24 @@ fn a_real_calibration_of_two_knobs_killed_and_resumed_gives_the_uninterrupted_re
             .collect()
     };
     assert_eq!(strip(&csv), strip(&resumed));
-    // A spec edited under a calibration is refused, naming the directory.
+    // A larger budget continues the same calibration: the first rows stay.
     std::fs::write(&spec, E2E.replace("budget = 3", "budget = 4")).unwrap();
+    let out = calibrate(&spec, &killed).wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let longer = std::fs::read_to_string(killed.join("calibration.csv")).unwrap();
+    assert_eq!(strip(&longer)[..4], strip(&csv)[..]);
+    assert_eq!(longer.lines().count(), 5);
+    // Any other edit of the spec under a calibration is refused.
+    std::fs::write(
+        &spec,
+        E2E.replace("budget = 3", "budget = 4")
+            .replace("design_seed = 5", "design_seed = 6"),
+    )
+    .unwrap();
     let out = calibrate(&spec, &killed).wait_with_output().unwrap();
     assert!(!out.status.success());
 }

@@ -171,16 +171,35 @@ pub fn calibrate(
     Ok(done)
 }
 
-/// Writes `DIR/calibration.json`, or checks that the one there is `spec`.
+/// Writes `DIR/calibration.json`, or checks that the one there is `spec`
+/// up to its budget: a calibration continues with a larger (or smaller)
+/// budget as long as its initial design stays the same, since the
+/// sequence of evaluations does not depend on the budget otherwise.
 fn claim(spec: &CalibrationSpec, dir: &Path) -> Result<()> {
     let path = dir.join("calibration.json");
     let json = serde_json::to_string_pretty(spec).expect("spec serialises");
     match std::fs::read_to_string(&path) {
         Ok(old) if old == json => Ok(()),
-        Ok(_) => Err(Error::Calibration {
-            dir: dir.to_path_buf(),
-            message: "holds a calibration of another spec; calibrate into a new directory".into(),
-        }),
+        Ok(old) => {
+            let same_but_budget = serde_json::from_str::<CalibrationSpec>(&old)
+                .ok()
+                .filter(|o| {
+                    o.initial_design() == spec.initial_design()
+                        && CalibrationSpec {
+                            budget: spec.budget,
+                            ..o.clone()
+                        } == *spec
+                });
+            match same_but_budget {
+                Some(_) => write_atomic(&path, json.as_bytes()),
+                None => Err(Error::Calibration {
+                    dir: dir.to_path_buf(),
+                    message: "holds a calibration of another spec (only the budget may change); \
+                              calibrate into a new directory"
+                        .into(),
+                }),
+            }
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             if let Ok(mut entries) = std::fs::read_dir(dir)
                 && entries.next().is_some()
