@@ -266,6 +266,23 @@ fn a_real_calibration_of_two_knobs_killed_and_resumed_gives_the_uninterrupted_re
     let csv = std::fs::read_to_string(whole.join("calibration.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     assert!(csv.starts_with("evaluation,compression.mu,compression.target_overlap,distance"));
+    // The packing before shear, per evaluation: φ of the compressed state
+    // as the stored disks give it.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let phi: f64 = row[header.iter().position(|h| *h == "phi0").unwrap()]
+        .parse()
+        .unwrap();
+    let state = softshear::store::RunDir::new(whole.join("evaluations/eval_0000/tasks/task_0000"))
+        .load_state(0)
+        .unwrap();
+    assert_eq!(phi, state.particles.disk_area() / state.cell.area());
+    // Frictional packings jam below the frictionless φ_J ≈ 0.84.
+    assert!(phi > 0.75 && phi < 0.9, "φ = {phi}");
+    let z0: f64 = row[header.iter().position(|h| *h == "z0").unwrap()]
+        .parse()
+        .unwrap();
+    assert!(z0 > 3.0, "Z = {z0}");
     // The best point is a configuration `softshear run` reads.
     let best = softshear::RunConfig::from_file(whole.join("best.toml")).unwrap();
     assert_eq!(best.packing.n, 300);

@@ -55,6 +55,11 @@ pub struct Evaluation {
     pub distance: f64,
     /// Its seed error (propagated from the quantities').
     pub distance_err: f64,
+    /// What characterises the packing before shear, over the seeds
+    /// ([`PACKING_COLUMNS`]): φ, Z, Z without rattlers and the sliding
+    /// fraction at γ = 0 (p is the quantity `p0`), and the initial slope
+    /// G/p = d(τ/p)/dγ over the first strain step.
+    pub packing: Vec<MeanError>,
     /// Seeds that finished.
     pub seeds: usize,
     /// Wall time of its tasks, summed, s.
@@ -77,6 +82,49 @@ pub enum Progress<'a> {
     },
     /// An evaluation is complete.
     Evaluated(&'a Evaluation),
+}
+
+/// The names of [`Evaluation::packing`], in order.
+pub const PACKING_COLUMNS: [&str; 5] = ["phi0", "z0", "z0_nr", "sliding0", "g_over_p"];
+
+/// [`PACKING_COLUMNS`] of one finished run: φ from its compressed state,
+/// the rest from its analysis's `fig1_anisotropies.csv` (first two rows).
+fn packing_of(run: &crate::store::RunDir) -> Result<[f64; 5]> {
+    let s0 = run.load_state(0)?;
+    let phi = s0.particles.disk_area() / s0.cell.area();
+    let path = run.root().join("analysis").join("fig1_anisotropies.csv");
+    let bad = |m: String| Error::Calibration {
+        dir: path.clone(),
+        message: m,
+    };
+    let mut r = csv::Reader::from_path(&path).map_err(|e| bad(e.to_string()))?;
+    let header = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| bad(format!("no column `{name}`")))
+    };
+    let (g, sr, z, znr, sl) = (
+        col("gamma")?,
+        col("stress_ratio")?,
+        col("z")?,
+        col("z_without_rattlers")?,
+        col("sliding_fraction")?,
+    );
+    let rows: Vec<Vec<f64>> = r
+        .records()
+        .take(2)
+        .map(|rec| {
+            let rec = rec.map_err(|e| bad(e.to_string()))?;
+            Ok(rec.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        })
+        .collect::<Result<_>>()?;
+    let [first, second] = rows.as_slice() else {
+        return Err(bad("fewer than two states".into()));
+    };
+    let slope = (second[sr] - first[sr]) / (second[g] - first[g]);
+    Ok([phi, first[z], first[znr], first[sl], slope])
 }
 
 /// The distance `D = √(Σ w_k ((q_k − v_k)/t_k)² / Σ w_k)` of `quantities`
@@ -291,12 +339,15 @@ fn run_round(
 fn collect(spec: &CalibrationSpec, index: usize, x: &[f64], d: &Path) -> Result<Evaluation> {
     let plan = SweepPlan::load(d)?;
     let mut runs = Vec::new();
+    let mut packings = Vec::new();
     let mut task_time_s = 0.0;
     for t in &plan.tasks {
-        match TaskDir::new(d, t).status()? {
+        let task = TaskDir::new(d, t);
+        match task.status()? {
             TaskStatus::Done(r) => {
                 task_time_s += r.wall_time_s;
                 runs.push(r.numbers.values());
+                packings.push(packing_of(task.run_dir())?);
             }
             other => {
                 return Err(Error::Calibration {
@@ -315,6 +366,9 @@ fn collect(spec: &CalibrationSpec, index: usize, x: &[f64], d: &Path) -> Result<
     let quantities: Vec<MeanError> = (0..RunNumbers::COLUMNS.len())
         .map(|k| MeanError::of(&runs.iter().map(|v| v[k]).collect::<Vec<_>>()))
         .collect();
+    let packing = (0..PACKING_COLUMNS.len())
+        .map(|k| MeanError::of(&packings.iter().map(|v| v[k]).collect::<Vec<_>>()))
+        .collect();
     let (distance, distance_err) = distance(spec, &quantities);
     Ok(Evaluation {
         index,
@@ -323,6 +377,7 @@ fn collect(spec: &CalibrationSpec, index: usize, x: &[f64], d: &Path) -> Result<
         quantities,
         distance,
         distance_err,
+        packing,
         seeds: runs.len(),
         task_time_s,
     })

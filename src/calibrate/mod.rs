@@ -24,7 +24,9 @@ mod output;
 mod search;
 mod spec;
 
-pub use evaluate::{Evaluation, Launcher, Progress, best, calibrate, distance, evaluation_dir};
+pub use evaluate::{
+    Evaluation, Launcher, PACKING_COLUMNS, Progress, best, calibrate, distance, evaluation_dir,
+};
 pub use output::{best_config, surrogate, write_results, write_table};
 pub use search::{Observation, Surrogate, expected_improvement, propose};
 pub use spec::{CalibrationSpec, Knob, Scale, TargetQuantity};

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde_json::{Map, Value};
 
-use super::evaluate::{Evaluation, best};
+use super::evaluate::{Evaluation, PACKING_COLUMNS, best};
 use super::search::{Observation, Surrogate};
 use super::spec::CalibrationSpec;
 use crate::store::write_atomic;
@@ -15,7 +15,8 @@ use crate::sweep::{RunNumbers, value_text};
 use crate::{Error, Result};
 
 /// `DIR/calibration.csv`: one row per evaluation (index, the knobs'
-/// values, distance ± error, seeds, task time, every quantity ± error).
+/// values, distance ± error, seeds, task time, every quantity ± error,
+/// then the packing's characteristics ± error).
 pub fn write_table(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> Result<()> {
     let mut header: Vec<String> = vec!["evaluation".into()];
     header.extend(spec.knobs.iter().map(|k| k.field.clone()));
@@ -24,7 +25,7 @@ pub fn write_table(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> 
             .iter()
             .map(|s| s.to_string()),
     );
-    for c in RunNumbers::COLUMNS {
+    for c in RunNumbers::COLUMNS.iter().chain(&PACKING_COLUMNS) {
         header.push(c.to_string());
         header.push(format!("{c}_err"));
     }
@@ -40,7 +41,7 @@ pub fn write_table(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> 
             e.seeds.to_string(),
             format!("{:.1}", e.task_time_s),
         ]);
-        for q in &e.quantities {
+        for q in e.quantities.iter().chain(&e.packing) {
             row.push(format!("{:?}", q.mean));
             row.push(format!("{:?}", q.error));
         }
