@@ -66,6 +66,16 @@ pub struct Evaluation {
     pub task_time_s: f64,
 }
 
+impl Evaluation {
+    /// What the surrogate learns from it.
+    pub fn observation(&self) -> Observation {
+        Observation {
+            x: self.x.clone(),
+            distance: self.distance,
+        }
+    }
+}
+
 /// What [`calibrate`] reports while it runs.
 pub enum Progress<'a> {
     /// A round's points are planned and about to run.
@@ -179,13 +189,7 @@ pub fn calibrate(
     while done.len() < spec.budget {
         let first = done.len();
         let count = spec.batch.min(spec.budget - first);
-        let obs: Vec<Observation> = done
-            .iter()
-            .map(|e| Observation {
-                x: e.x.clone(),
-                distance: e.distance,
-            })
-            .collect();
+        let obs: Vec<Observation> = done.iter().map(Evaluation::observation).collect();
         let points = propose(spec, &obs, first, count);
         let dirs: Vec<PathBuf> = (first..first + count)
             .map(|i| dir.join(evaluation_dir(i)))
@@ -383,18 +387,21 @@ fn collect(spec: &CalibrationSpec, index: usize, x: &[f64], d: &Path) -> Result<
     })
 }
 
+/// The surrogate of every finished evaluation.
+pub fn surrogate(evals: &[Evaluation]) -> Option<Surrogate> {
+    Surrogate::fit(
+        &evals
+            .iter()
+            .map(Evaluation::observation)
+            .collect::<Vec<_>>(),
+    )
+}
+
 /// The evaluation the surrogate predicts best (lowest posterior mean of
 /// `ln D` among the evaluated points: a noisy minimum is not trusted
 /// alone), or the lowest measured distance without a surrogate.
 pub fn best(evals: &[Evaluation]) -> Option<&Evaluation> {
-    let obs: Vec<Observation> = evals
-        .iter()
-        .map(|e| Observation {
-            x: e.x.clone(),
-            distance: e.distance,
-        })
-        .collect();
-    match Surrogate::fit(&obs) {
+    match surrogate(evals) {
         Some(s) => evals
             .iter()
             .filter(|e| e.distance.is_finite())

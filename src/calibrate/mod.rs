@@ -26,7 +26,8 @@ mod spec;
 
 pub use evaluate::{
     Evaluation, Launcher, PACKING_COLUMNS, Progress, best, calibrate, distance, evaluation_dir,
+    surrogate,
 };
-pub use output::{best_config, surrogate, write_results, write_table};
+pub use output::{best_config, write_results, write_table};
 pub use search::{Observation, Surrogate, expected_improvement, propose};
 pub use spec::{CalibrationSpec, Knob, Scale, TargetQuantity};

@@ -7,8 +7,7 @@ use std::path::Path;
 
 use serde_json::{Map, Value};
 
-use super::evaluate::{Evaluation, PACKING_COLUMNS, best};
-use super::search::{Observation, Surrogate};
+use super::evaluate::{Evaluation, PACKING_COLUMNS, best, surrogate};
 use super::spec::CalibrationSpec;
 use crate::store::write_atomic;
 use crate::sweep::{RunNumbers, value_text};
@@ -54,18 +53,6 @@ pub fn write_table(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> 
         )
     })?;
     write_atomic(&dir.join("calibration.csv"), &bytes)
-}
-
-/// The surrogate of every finished evaluation.
-pub fn surrogate(evals: &[Evaluation]) -> Option<Surrogate> {
-    let obs: Vec<Observation> = evals
-        .iter()
-        .map(|e| Observation {
-            x: e.x.clone(),
-            distance: e.distance,
-        })
-        .collect();
-    Surrogate::fit(&obs)
 }
 
 /// The best point's configuration (the first seed's packing).

@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::sweep::SbatchArgs;
 use crate::calibrate::{CalibrationSpec, Launcher, Progress, calibrate};
-use crate::sweep::{LocalOptions, SbatchOptions};
+use crate::sweep::LocalOptions;
 
 type CliResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -32,30 +33,9 @@ pub struct CalibrateArgs {
     /// Seconds between looks at the Slurm tasks.
     #[arg(long, default_value_t = 30.0)]
     pub poll: f64,
-    /// At most M array tasks at once (`--array=…%M`) [default: no limit].
-    #[arg(long, value_name = "M")]
-    pub max_parallel: Option<usize>,
-    /// Time limit per task, as sbatch takes it [default: the partition's].
-    #[arg(long)]
-    pub time: Option<String>,
-    /// CPUs (threads) per Slurm task.
-    #[arg(long, default_value_t = 2)]
-    pub cpus_per_task: usize,
-    /// Memory per Slurm task (e.g. 2G) [default: the partition's].
-    #[arg(long)]
-    pub mem: Option<String>,
-    /// Slurm partition [default: the cluster's default].
-    #[arg(long)]
-    pub partition: Option<String>,
-    /// Slurm account [default: the user's default].
-    #[arg(long)]
-    pub account: Option<String>,
-    /// A line run before each Slurm task (e.g. "module load gcc"); repeatable.
-    #[arg(long, value_name = "LINE")]
-    pub setup: Vec<String>,
-    /// The softshear executable the Slurm tasks run [default: this one].
-    #[arg(long)]
-    pub exe: Option<PathBuf>,
+    /// The Slurm job arrays' resources and setup (with --slurm).
+    #[command(flatten)]
+    pub sbatch: SbatchArgs,
 }
 
 impl CalibrateArgs {
@@ -66,22 +46,8 @@ impl CalibrateArgs {
                 threads: self.threads,
             }));
         }
-        let exe = match &self.exe {
-            Some(p) => std::path::absolute(p)?,
-            None => std::env::current_exe()?,
-        };
         Ok(Launcher::Slurm {
-            sbatch: SbatchOptions {
-                exe,
-                max_parallel: self.max_parallel,
-                time: self.time.clone(),
-                cpus_per_task: self.cpus_per_task.max(1),
-                mem: self.mem.clone(),
-                partition: self.partition.clone(),
-                account: self.account.clone(),
-                unfinished_only: true,
-                setup: self.setup.clone(),
-            },
+            sbatch: self.sbatch.options(true)?,
             poll: self.poll,
         })
     }

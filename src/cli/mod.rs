@@ -30,7 +30,7 @@ pub use progress::Bars;
 pub use run::{
     InertiaKind, LawKind, PredictorFlag, ProtocolKind, RelaxerKind, RollingFlag, RunArgs,
 };
-pub use sweep::{SlurmArgs, SweepCommand};
+pub use sweep::{SbatchArgs, SlurmArgs, SweepCommand};
 
 /// Quasi-static DEM of sheared soft frictional disks, and the statistics of
 /// their contact forces.

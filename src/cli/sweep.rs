@@ -73,6 +73,20 @@ pub enum SweepCommand {
 pub struct SlurmArgs {
     /// The sweep directory.
     pub dir: PathBuf,
+    /// The job array's resources and setup.
+    #[command(flatten)]
+    pub sbatch: SbatchArgs,
+    /// Only the tasks not yet done (resubmitting after failures or time-outs).
+    #[arg(long)]
+    pub unfinished: bool,
+    /// Submit with sbatch and print the job id.
+    #[arg(long)]
+    pub submit: bool,
+}
+
+/// What a Slurm job array asks for (`sweep slurm`, `calibrate --slurm`).
+#[derive(Debug, Clone, Args)]
+pub struct SbatchArgs {
     /// At most M array tasks at once (`--array=…%M`) [default: no limit].
     #[arg(long, value_name = "M")]
     pub max_parallel: Option<usize>,
@@ -94,15 +108,31 @@ pub struct SlurmArgs {
     /// A line run before each task (e.g. "module load gcc"); repeatable.
     #[arg(long, value_name = "LINE")]
     pub setup: Vec<String>,
-    /// Only the tasks not yet done (resubmitting after failures or time-outs).
-    #[arg(long)]
-    pub unfinished: bool,
     /// The softshear executable the jobs run [default: this one].
     #[arg(long)]
     pub exe: Option<PathBuf>,
-    /// Submit with sbatch and print the job id.
-    #[arg(long)]
-    pub submit: bool,
+}
+
+impl SbatchArgs {
+    /// The job array's options (`unfinished_only`: only the tasks not yet
+    /// done).
+    pub fn options(&self, unfinished_only: bool) -> std::io::Result<SbatchOptions> {
+        let exe = match &self.exe {
+            Some(p) => std::path::absolute(p)?,
+            None => std::env::current_exe()?,
+        };
+        Ok(SbatchOptions {
+            exe,
+            max_parallel: self.max_parallel,
+            time: self.time.clone(),
+            cpus_per_task: self.cpus_per_task.max(1),
+            mem: self.mem.clone(),
+            partition: self.partition.clone(),
+            account: self.account.clone(),
+            unfinished_only,
+            setup: self.setup.clone(),
+        })
+    }
 }
 
 /// Runs a sweep subcommand.
@@ -280,21 +310,7 @@ fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
 }
 
 fn slurm(a: &SlurmArgs) -> CliResult {
-    let exe = match &a.exe {
-        Some(p) => std::path::absolute(p)?,
-        None => std::env::current_exe()?,
-    };
-    let opt = SbatchOptions {
-        exe,
-        max_parallel: a.max_parallel,
-        time: a.time.clone(),
-        cpus_per_task: a.cpus_per_task.max(1),
-        mem: a.mem.clone(),
-        partition: a.partition.clone(),
-        account: a.account.clone(),
-        unfinished_only: a.unfinished,
-        setup: a.setup.clone(),
-    };
+    let opt = a.sbatch.options(a.unfinished)?;
     let (script, tasks) = write_sbatch(&a.dir, &opt)?;
     if tasks.is_empty() {
         say!("every task is done: nothing to submit");
