@@ -20,14 +20,17 @@
 //! any moment continues with the same evaluations when started again.
 
 mod evaluate;
+mod evaluation;
+#[cfg(feature = "figures")]
+mod figures;
 mod output;
 mod search;
 mod spec;
 
-pub use evaluate::{
-    Evaluation, Launcher, PACKING_COLUMNS, Progress, best, calibrate, distance, evaluation_dir,
-    surrogate,
-};
+pub use evaluate::{Launcher, Progress, calibrate, evaluation_dir};
+pub use evaluation::{Evaluation, PACKING_COLUMNS, best, distance, surrogate};
+#[cfg(feature = "figures")]
+pub use figures::{calibration_figures, importance};
 pub use output::{best_config, write_results, write_table};
 pub use search::{Observation, Surrogate, expected_improvement, propose};
 pub use spec::{CalibrationSpec, Knob, Scale, TargetQuantity};

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde_json::{Map, Value};
 
-use super::evaluate::{Evaluation, PACKING_COLUMNS, best, surrogate};
+use super::evaluation::{Evaluation, PACKING_COLUMNS, best};
 use super::spec::CalibrationSpec;
 use crate::store::write_atomic;
 use crate::sweep::{RunNumbers, value_text};
@@ -117,8 +117,8 @@ pub fn write_results(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -
     write_summary(spec, dir, evals, b)?;
     #[cfg(feature = "figures")]
     {
-        let s = surrogate(evals);
-        let figs = crate::figures::calibration_figures(spec, evals, s.as_ref(), Some(b));
+        let s = super::evaluation::surrogate(evals);
+        let figs = super::figures::calibration_figures(spec, evals, s.as_ref(), Some(b));
         crate::figures::write_figures(&figs, &dir.join("figures"))?;
     }
     Ok(())

@@ -20,7 +20,6 @@
 //! system font or font library is needed.
 
 mod build;
-mod calibration;
 mod render;
 mod sweep;
 #[cfg(test)]
@@ -32,11 +31,11 @@ use crate::analysis::RunAnalysis;
 use crate::store::{remove_temporaries_in, write_atomic};
 use crate::{Error, Result};
 
+pub(crate) use build::{C, panel};
 pub use build::{
     fig1_stress, fig2_pfn, fig3_conditional, fig4_params_vs_alpha, fig5_params_vs_gamma, fig6_an,
     fig7_ft, force_network,
 };
-pub use calibration::{calibration_figures, importance};
 pub use render::{render_png, render_svg};
 pub use sweep::sweep_axis;
 

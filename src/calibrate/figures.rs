@@ -1,9 +1,8 @@
 //! The figures of a calibration: the distance of every evaluation, and the
 //! surrogate's mean over the two knobs that move it most.
 
-use super::build::{C, panel};
-use super::{Axis, Figure, Legend, Series, Style};
-use crate::calibrate::{CalibrationSpec, Evaluation, Scale, Surrogate};
+use super::{CalibrationSpec, Evaluation, Scale, Surrogate};
+use crate::figures::{Axis, C, Figure, Legend, Series, Style, panel};
 
 /// Grid points per side of the surrogate map.
 const GRID: usize = 24;
