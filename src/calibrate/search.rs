@@ -155,11 +155,13 @@ pub fn propose(
     let mut believed: Vec<Observation> = obs.to_vec();
     let mut out = Vec::with_capacity(count);
     for e in first..first + count {
+        // One fit per point serves the proposal and the believer.
+        let surrogate = Surrogate::fit(&believed);
         let x = if e < initial {
             design[e].clone()
         } else {
-            match Surrogate::fit(&believed) {
-                Some(s) => maximise_ei(spec, &s, &believed, e),
+            match &surrogate {
+                Some(s) => maximise_ei(spec, s, &believed, e),
                 None => {
                     let mut rng = ChaCha8Rng::seed_from_u64(spec.design_seed ^ (e as u64 + 1));
                     latin_hypercube(spec, 1, &mut rng).remove(0)
@@ -167,7 +169,7 @@ pub fn propose(
             }
         };
         // The kriging believer: the point at its predicted distance.
-        let distance = Surrogate::fit(&believed).map_or(f64::NAN, |s| s.predict(&x).0.exp());
+        let distance = surrogate.map_or(f64::NAN, |s| s.predict(&x).0.exp());
         believed.push(Observation {
             x: x.clone(),
             distance,
