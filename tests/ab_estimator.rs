@@ -14,6 +14,7 @@ use softshear::{
     AnalysisOptions, RunAnalysis, RunConfig, STEP_SCATTER_GAMMA, Silent, StateContacts,
     analyse_run, run,
 };
+use test_support::scratch;
 
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
@@ -25,8 +26,7 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 fn stored_run() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("softshear-ab-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
+        let d = scratch("stored-run");
         let mut c = RunConfig::default();
         c.packing.n = 2000;
         c.packing.seed = 3;

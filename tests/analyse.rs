@@ -8,12 +8,12 @@ use softshear::contact_data::{ContactDataOptions, analyse_contact_data};
 use softshear::export::{ExportFormat, export_run};
 use softshear::store::RunDir;
 use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
+use test_support::scratch;
 
 fn stored_run() -> PathBuf {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("softshear-analyse-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
+        let d = scratch("stored-run");
         let mut c = RunConfig::default();
         c.packing.n = 600;
         c.packing.seed = 4;
@@ -92,7 +92,9 @@ fn a_csv_written_by_pandas_runs_through_the_command() {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        eprintln!("SKIPPED: python3 with pandas is not available (python3 -m pip install pandas)");
+        test_support::outside_tool_missing(
+            "python3 with pandas is not available (python3 -m pip install pandas)",
+        );
         return;
     }
     let py = Command::new("python3")

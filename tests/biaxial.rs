@@ -5,17 +5,10 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use common::brute_force_residual;
 use softshear::store::RunDir;
 use softshear::{RunConfig, ShearProtocol, Silent, run};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-biaxial-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use test_support::scratch;
 
 fn config(lateral_stress: Option<f64>) -> RunConfig {
     let mut c = RunConfig::default();
@@ -46,7 +39,7 @@ fn assert_lateral_stress(store: &RunDir, n: usize, target: f64) {
 #[test]
 fn every_state_holds_its_lateral_stress_within_the_tolerance() {
     let config = config(None);
-    let dir = tmp("confined");
+    let dir = scratch("confined");
     let n = run(&config, &dir, &mut Silent).unwrap();
     assert_eq!(n, config.shear.steps() + 1);
     let store = RunDir::new(&dir);
@@ -94,7 +87,7 @@ fn every_state_holds_its_lateral_stress_within_the_tolerance() {
 #[test]
 fn a_given_lateral_stress_is_reached_from_the_first_step() {
     // Half the pressure the compression reached: the first step unloads x.
-    let probe = tmp("probe");
+    let probe = scratch("probe");
     let mut c = config(None);
     c.shear.gamma_max = 0.0;
     run(&c, &probe, &mut Silent).unwrap();
@@ -108,7 +101,7 @@ fn a_given_lateral_stress_is_reached_from_the_first_step() {
     std::fs::remove_dir_all(&probe).unwrap();
     let mut config = config(Some(0.5 * p0));
     config.shear.gamma_max = 0.003;
-    let dir = tmp("given");
+    let dir = scratch("given");
     let n = run(&config, &dir, &mut Silent).unwrap();
     let store = RunDir::new(&dir);
     assert_lateral_stress(&store, n, 0.5 * p0);
@@ -154,7 +147,7 @@ fn compression_to_a_target_pressure_then_biaxial_at_that_pressure() {
             .unwrap()
             .contains("target_pressure")
     );
-    let dir = tmp("pressure");
+    let dir = scratch("pressure");
     let n = run(&config, &dir, &mut Silent).unwrap();
     let store = RunDir::new(&dir);
     let s0 = store.load_state(0).unwrap();

@@ -3,19 +3,14 @@
 //! specs, and a real 300-disk calibration of two knobs end to end, killed
 //! and resumed.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use softshear::calibrate::{CalibrationSpec, Knob, Observation, Scale, Surrogate, propose};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-calibrate-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use test_support::scratch;
 
 fn two_knobs(budget: usize, batch: usize) -> CalibrationSpec {
     CalibrationSpec {
@@ -129,7 +124,7 @@ fn a_resumed_search_proposes_the_same_points_bit_for_bit() {
 }
 
 fn spec_error(name: &str, text: &str) -> String {
-    let dir = tmp(name);
+    let dir = scratch(name);
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("spec.toml");
     std::fs::write(&path, text).unwrap();
@@ -244,7 +239,7 @@ fn calibrate(spec: &Path, out: &Path) -> std::process::Child {
 
 #[test]
 fn a_real_calibration_of_two_knobs_killed_and_resumed_gives_the_uninterrupted_result() {
-    let root = tmp("e2e");
+    let root = scratch("e2e");
     std::fs::create_dir_all(&root).unwrap();
     let spec = root.join("spec.toml");
     std::fs::write(&spec, E2E).unwrap();

@@ -1,19 +1,13 @@
 //! The `softshear` command: config files and flags, help texts, exit codes.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use softshear::RunConfig;
+use test_support::scratch_dir;
 
 fn exe() -> Command {
     Command::new(env!("CARGO_BIN_EXE_softshear"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn ok(out: Output) -> String {
@@ -49,7 +43,7 @@ fn states(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn config_json_fed_back_reproduces_the_run_bit_for_bit() {
-    let d = tmp("feedback");
+    let d = scratch_dir("feedback");
     let a = d.join("a");
     ok(exe()
         .args(["run", "-n", "300", "--gamma-max", "0.0015", "--mu", "0.3"])
@@ -77,7 +71,7 @@ fn config_json_fed_back_reproduces_the_run_bit_for_bit() {
 
 #[test]
 fn flags_override_the_file_and_the_rest_of_the_file_holds() {
-    let d = tmp("override");
+    let d = scratch_dir("override");
     let file = d.join("run.toml");
     std::fs::write(
         &file,
@@ -106,7 +100,7 @@ fn flags_override_the_file_and_the_rest_of_the_file_holds() {
 
 #[test]
 fn unknown_keys_and_wrong_types_in_a_config_file_are_named() {
-    let d = tmp("badconfig");
+    let d = scratch_dir("badconfig");
     let file = d.join("run.toml");
     std::fs::write(&file, "[contact]\nmu = 0.3\nfriction = 2\n").unwrap();
     let e = failed(exe().args(["run", "--config"]).arg(&file).output().unwrap());
@@ -193,7 +187,7 @@ fn help_lists_every_option_with_its_default() {
 
 #[test]
 fn no_flags_give_the_default_configuration() {
-    let d = tmp("defaults");
+    let d = scratch_dir("defaults");
     let out = d.join("run");
     // γ_max = 0: the compressed state only; every other field default but n.
     ok(exe()
@@ -241,7 +235,7 @@ fn no_flags_give_the_default_configuration() {
 
 #[test]
 fn the_protocol_knobs_and_the_preset_reach_the_configuration() {
-    let d = tmp("knobs");
+    let d = scratch_dir("knobs");
     let out = d.join("run");
     // -n after the preset wins: flags override the preset.
     ok(exe()
@@ -281,7 +275,7 @@ fn the_protocol_knobs_and_the_preset_reach_the_configuration() {
 
 #[test]
 fn the_contact_law_flags_reach_the_configuration() {
-    let d = tmp("laws");
+    let d = scratch_dir("laws");
     let out = d.join("run");
     ok(exe()
         .args(["run", "-n", "150", "--gamma-max", "0"])
@@ -317,7 +311,7 @@ fn the_contact_law_flags_reach_the_configuration() {
 
 #[test]
 fn the_predictor_flags_reach_the_configuration() {
-    let d = tmp("predictor");
+    let d = scratch_dir("predictor");
     let out = d.join("run");
     let run = |extra: &[&str], dir: &std::path::Path| {
         exe()
@@ -372,7 +366,7 @@ fn the_predictor_flags_reach_the_configuration() {
 /// takes the flag too.
 #[test]
 fn the_protocol_flag_reaches_the_configuration_and_the_output_directory() {
-    let d = tmp("protocol");
+    let d = scratch_dir("protocol");
     let run = |extra: &[&str]| {
         exe()
             .current_dir(&d)
@@ -420,7 +414,7 @@ fn the_protocol_flag_reaches_the_configuration_and_the_output_directory() {
 
 #[test]
 fn a_second_process_on_a_locked_run_directory_is_refused() {
-    let d = tmp("locked");
+    let d = scratch_dir("locked");
     let out = d.join("run");
     let lock = softshear::store::RunDir::new(&out).lock().unwrap();
     let e = failed(
@@ -441,7 +435,7 @@ fn a_second_process_on_a_locked_run_directory_is_refused() {
 
 #[test]
 fn an_impossible_number_of_disks_is_a_clear_error_before_any_work() {
-    let d = tmp("huge");
+    let d = scratch_dir("huge");
     for n in ["10000000000", "3000000000"] {
         let out = exe()
             .args(["run", "-n", n, "-o"])
@@ -458,10 +452,10 @@ fn an_impossible_number_of_disks_is_a_clear_error_before_any_work() {
 #[test]
 fn a_full_standard_output_is_an_error_not_a_panic() {
     if !Path::new("/dev/full").exists() {
-        eprintln!("skipped: no /dev/full on this system");
+        test_support::outside_tool_missing("no /dev/full on this system");
         return;
     }
-    let d = tmp("devfull");
+    let d = scratch_dir("devfull");
     let full = std::fs::OpenOptions::new()
         .write(true)
         .open("/dev/full")
@@ -482,7 +476,7 @@ fn a_full_standard_output_is_an_error_not_a_panic() {
 
 #[test]
 fn sweep_command_end_to_end() {
-    let d = tmp("sweepcmd");
+    let d = scratch_dir("sweepcmd");
     let spec = d.join("spec.toml");
     std::fs::write(
         &spec,

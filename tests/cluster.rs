@@ -10,6 +10,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use softshear::sweep::{SweepPlan, TaskDir, TaskStatus};
+use test_support::scratch_dir;
 
 /// 4 tasks: 2 values of μ × 2 seeds, 300 disks, γ ≤ 0.002.
 const SPEC: &str = "seeds = [1, 2]\n\n[base]\npacking.n = 300\nshear.gamma_max = 0.002\n\n\
@@ -17,13 +18,6 @@ const SPEC: &str = "seeds = [1, 2]\n\n[base]\npacking.n = 300\nshear.gamma_max =
 
 fn exe() -> Command {
     Command::new(env!("CARGO_BIN_EXE_softshear"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-cluster-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn on_path(program: &str) -> bool {
@@ -84,13 +78,13 @@ fn all_done(dir: &Path) -> bool {
 #[test]
 fn slurm_job_array_merges_to_the_local_sweep_bit_for_bit() {
     if std::env::var_os("SLURM_CONF").is_none() || !on_path("sbatch") {
-        eprintln!(
-            "skipped: no Slurm cluster (SLURM_CONF unset or sbatch not on PATH); \
-             `.ci/run` starts a one-node cluster for this test"
+        test_support::outside_tool_missing(
+            "no Slurm cluster (SLURM_CONF unset or sbatch not on PATH); \
+             `.ci/run` starts a one-node cluster for this test",
         );
         return;
     }
-    let d = tmp("slurm");
+    let d = scratch_dir("slurm");
     let cluster = plan(&d.join("cluster"));
     let out = run_ok(
         exe()
@@ -164,12 +158,12 @@ fn plan_and_run_locally(dir: &Path) -> PathBuf {
 #[test]
 fn mpirun_ranks_take_disjoint_tasks_covering_the_sweep() {
     if !on_path("mpirun") {
-        eprintln!(
-            "skipped: mpirun not on PATH (Debian: apt-get install openmpi-bin; `.ci/run` installs it)"
+        test_support::outside_tool_missing(
+            "mpirun not on PATH (Debian: apt-get install openmpi-bin; `.ci/run` installs it)",
         );
         return;
     }
-    let d = tmp("mpi");
+    let d = scratch_dir("mpi");
     let sweep = plan(&d);
     run_ok(
         Command::new("mpirun")
@@ -196,13 +190,13 @@ fn mpirun_ranks_take_disjoint_tasks_covering_the_sweep() {
 #[test]
 fn a_sweep_directory_with_spaces_and_shell_characters_gives_a_working_job_array() {
     if std::env::var_os("SLURM_CONF").is_none() || !on_path("sbatch") {
-        eprintln!(
-            "skipped: no Slurm cluster (SLURM_CONF unset or sbatch not on PATH); \
-             `.ci/run` starts a one-node cluster for this test"
+        test_support::outside_tool_missing(
+            "no Slurm cluster (SLURM_CONF unset or sbatch not on PATH); \
+             `.ci/run` starts a one-node cluster for this test",
         );
         return;
     }
-    let d = tmp("odd-names");
+    let d = scratch_dir("odd-names");
     let odd = d.join("my sweep $HOME;`id` 'q' \"dq\" #1 %a & (x)");
     std::fs::create_dir_all(&odd).unwrap();
     let spec = odd.join("spec.toml");

@@ -4,18 +4,11 @@
 //! their JSON and identity, sweeps can name `contact.law`, and a
 //! compression can leave the rolling resistance out.
 
-use std::path::PathBuf;
-
 use softshear::dem_core::{ContactLaw, Vector};
 use softshear::store::RunDir;
 use softshear::sweep::SweepSpec;
 use softshear::{RunConfig, Silent, run};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-laws-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use test_support::scratch;
 
 #[test]
 fn a_hertz_mindlin_run_is_in_force_balance_in_every_state() {
@@ -25,7 +18,7 @@ fn a_hertz_mindlin_run_is_in_force_balance_in_every_state() {
     config.packing.seed = 3;
     config.shear.gamma_max = 0.006;
     config.shear.dgamma = 1e-3;
-    let dir = tmp("hertz");
+    let dir = scratch("hertz");
     let n = run(&config, &dir, &mut Silent).unwrap();
     assert_eq!(n, config.shear.steps() + 1);
     let store = RunDir::new(&dir);
@@ -135,7 +128,7 @@ fn states_of_a_hertz_mindlin_run_with_a_predictor_read_back_whole() {
     config.packing.n = 120;
     config.shear.gamma_max = 0.002;
     config.shear.predictor = Some(softshear::predictor::Predictor::default());
-    let dir = tmp("tails");
+    let dir = scratch("tails");
     let n = run(&config, &dir, &mut Silent).unwrap();
     let store = RunDir::new(&dir);
     for k in 0..n {
@@ -170,7 +163,7 @@ fn a_run_with_rolling_resistance_balances_its_rolling_torques_and_reads_back_who
     config.packing.seed = 5;
     config.shear.gamma_max = 0.004;
     config.shear.dgamma = 1e-3;
-    let dir = tmp("rolling");
+    let dir = scratch("rolling");
     let n = run(&config, &dir, &mut Silent).unwrap();
     let store = RunDir::new(&dir);
     let s = store.load_state(n - 1).unwrap();
@@ -240,7 +233,10 @@ fn a_compression_without_rolling_resistance_switches_it_on_for_the_shear() {
     let e = pointless.validate().unwrap_err().to_string();
     assert!(e.contains("compression.rolling"), "{e}");
 
-    let (dir, plain_dir) = (tmp("compress-without-rolling"), tmp("compress-plain"));
+    let (dir, plain_dir) = (
+        scratch("compress-without-rolling"),
+        scratch("compress-plain"),
+    );
     let n = run(&config, &dir, &mut Silent).unwrap();
     run(&plain, &plain_dir, &mut Silent).unwrap();
     let (store, plain_store) = (RunDir::new(&dir), RunDir::new(&plain_dir));
@@ -280,7 +276,7 @@ fn a_failed_compression_with_rolling_resistance_names_the_way_around_it() {
     };
     fire.max_iterations = 20;
     let hint = "--compress-without-rolling";
-    let dir = tmp("rolling-hint");
+    let dir = scratch("rolling-hint");
     let e = run(&config, &dir, &mut Silent).unwrap_err().to_string();
     assert!(e.contains("compression step") && e.contains(hint), "{e}");
     config.contact.rolling = None;

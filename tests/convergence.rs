@@ -7,12 +7,7 @@ use dem_relax::StopReason;
 use softshear::store::RunDir;
 use softshear::tables::{CriterionCounts, summary};
 use softshear::{AnalysisOptions, Error, OnUnjam, RunConfig, Silent, analyse_run, run};
-
-fn fresh(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("softshear-conv-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use test_support::scratch;
 
 #[test]
 fn states_at_the_force_floor_are_flagged_unjammed_and_left_out_of_every_fit() {
@@ -25,7 +20,7 @@ fn states_at_the_force_floor_are_flagged_unjammed_and_left_out_of_every_fit() {
     c.shear.gamma_max = 0.01;
     c.shear.dgamma = 1e-3;
     c.shear.on_unjam = OnUnjam::Continue;
-    let dir = fresh("floor");
+    let dir = scratch("floor");
     run(&c, &dir, &mut Silent).unwrap();
     let last = RunDir::new(&dir).load_state(c.shear.steps()).unwrap();
     let log = &last.shear_log;
@@ -87,7 +82,7 @@ fn a_compression_that_cannot_reach_its_target_fails_within_max_steps() {
     c.compression.target_overlap = 1e-6;
     c.compression.max_steps = 10;
     c.shear.gamma_max = 0.001;
-    let dir = fresh("maxsteps");
+    let dir = scratch("maxsteps");
     match run(&c, &dir, &mut Silent) {
         Err(Error::Compression { step, message }) => {
             assert_eq!(step, 10);

@@ -2,6 +2,7 @@
 
 use softshear::ensemble::{MeanError, pool};
 use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
+use test_support::scratch;
 
 fn tiny(seed: u64, gamma_max: f64) -> softshear::RunAnalysis {
     let mut c = RunConfig::default();
@@ -9,11 +10,7 @@ fn tiny(seed: u64, gamma_max: f64) -> softshear::RunAnalysis {
     c.packing.seed = seed;
     c.shear.gamma_max = gamma_max;
     c.shear.dgamma = 1e-3;
-    let dir = std::env::temp_dir().join(format!(
-        "softshear-ens-{}-{seed}-{gamma_max}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = scratch(&format!("{seed}-{gamma_max}"));
     run(&c, &dir, &mut Silent).unwrap();
     let a = analyse_run(&dir, &AnalysisOptions::default()).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();

@@ -12,12 +12,12 @@ use softshear::dem_core::{Dashpots, System};
 use softshear::export::{ExportFormat, export_run};
 use softshear::store::RunDir;
 use softshear::{RunConfig, Silent, run};
+use test_support::scratch;
 
 fn stored_run() -> PathBuf {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
-        let d = std::env::temp_dir().join(format!("softshear-export-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
+        let d = scratch("stored-run");
         let mut c = RunConfig::default();
         c.packing.n = 300;
         c.packing.seed = 5;
@@ -53,11 +53,11 @@ fn python(script: &str, modules: &[&str]) -> Option<String> {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        eprintln!(
-            "SKIPPED: python3 with {} is not available (python3 -m pip install {})",
+        test_support::outside_tool_missing(&format!(
+            "python3 with {} is not available (python3 -m pip install {})",
             modules.join(", "),
             modules.join(" ")
-        );
+        ));
         return None;
     }
     let out = Command::new("python3")

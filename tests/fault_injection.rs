@@ -15,6 +15,7 @@ use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+use test_support::scratch;
 
 const EXE: &str = env!("CARGO_BIN_EXE_softshear");
 const ARGS: [&str; 8] = [
@@ -27,12 +28,6 @@ const ARGS: [&str; 8] = [
     "0.002",
     "-o",
 ];
-
-fn fresh(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("softshear-fault-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
 
 fn command(dir: &Path, threads: usize) -> Command {
     let mut c = Command::new(EXE);
@@ -67,7 +62,7 @@ fn biaxial(dir: &Path, threads: usize) -> Command {
 
 /// Every file under `dir` but the lock, by relative path.
 fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    common::dir_contents(dir, |rel| rel == Path::new("run.lock"))
+    test_support::dir_contents(dir, |rel| rel == Path::new("run.lock"))
 }
 
 /// The kind of a written file: the configuration, the compression
@@ -119,7 +114,7 @@ fn assert_same(dir: &Path, reference: &BTreeMap<PathBuf, Vec<u8>>, what: &str) {
 fn sigkill_at_any_moment_then_resume_gives_the_uninterrupted_output() {
     // The reference, with the list of its atomic writes, in the directory
     // every later run uses (the report names its directory).
-    let dir = fresh("kill");
+    let dir = scratch("kill");
     let writes_log = dir.with_extension("writes");
     let _ = std::fs::remove_file(&writes_log);
     let start = Instant::now();
@@ -238,7 +233,7 @@ fn kill_around_states(
     make: &dyn Fn(&Path, usize) -> Command,
     pick: &dyn Fn(usize, usize) -> bool,
 ) -> PathBuf {
-    let dir = fresh(name);
+    let dir = scratch(name);
     let writes_log = dir.with_extension("writes");
     let _ = std::fs::remove_file(&writes_log);
     let status = make(&dir, 2)
@@ -283,7 +278,7 @@ fn kill_around_states(
 #[test]
 fn sigkill_around_every_state_of_a_predicted_run_then_resume_gives_its_output() {
     let dir = kill_around_states("kill-predicted", &predicted, &|_, _| true);
-    let plain = fresh("kill-plain");
+    let plain = scratch("kill-plain");
     assert!(command(&plain, 2).status().unwrap().success());
     let last = |d: &Path| std::fs::read(d.join("states/state_0004.bin")).unwrap();
     assert_ne!(last(&dir), last(&plain), "the predictor changed nothing");

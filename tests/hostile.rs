@@ -11,16 +11,10 @@ use softshear::export::{ExportFormat, export_run};
 use softshear::store::{LockHolder, RunDir};
 use softshear::sweep::{SweepPlan, plan_sweep, run_task};
 use softshear::{RunConfig, Silent, run};
+use test_support::scratch_dir;
 
 fn exe() -> Command {
     Command::new(env!("CARGO_BIN_EXE_softshear"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-hostile-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn ok(out: Output) -> String {
@@ -56,7 +50,7 @@ fn small() -> RunConfig {
 fn stored_run() -> PathBuf {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
-        let d = tmp("stored");
+        let d = scratch_dir("stored");
         assert_eq!(run(&small(), &d, &mut Silent).unwrap(), 3);
         d
     })
@@ -65,7 +59,7 @@ fn stored_run() -> PathBuf {
 
 /// A copy of the stored run's files (not its analysis) in `name`.
 fn copy_run(name: &str) -> PathBuf {
-    let d = tmp(name);
+    let d = scratch_dir(name);
     for rel in [
         "config.json",
         "compression.bin",
@@ -83,7 +77,7 @@ const ONE_TASK: &str = "seeds = [1]\n[base]\npacking.n = 250\nshear.gamma_max = 
 
 #[test]
 fn a_task_dir_edited_into_sweep_json_is_refused_and_nothing_is_written_outside() {
-    let d = tmp("taskdir");
+    let d = scratch_dir("taskdir");
     std::fs::write(d.join("spec.toml"), ONE_TASK).unwrap();
     let sweep = d.join("sweep");
     plan_sweep(d.join("spec.toml"), &sweep).unwrap();
@@ -113,7 +107,7 @@ fn a_task_dir_edited_into_sweep_json_is_refused_and_nothing_is_written_outside()
 
 #[test]
 fn an_analysis_takes_the_runs_lock_and_refuses_a_run_in_progress() {
-    let d = tmp("analyse-only");
+    let d = scratch_dir("analyse-only");
     let out = d.join("run");
     let mut child = exe()
         .args([
@@ -169,7 +163,7 @@ fn an_analysis_takes_the_runs_lock_and_refuses_a_run_in_progress() {
 #[test]
 fn an_export_refuses_a_state_of_another_run() {
     let d = copy_run("export-foreign");
-    let other = tmp("export-other");
+    let other = scratch_dir("export-other");
     let mut c = small();
     c.packing.seed = 6;
     c.shear.gamma_max = 0.001;
@@ -193,7 +187,7 @@ fn an_export_refuses_a_state_of_another_run() {
 
 #[test]
 fn an_export_of_a_missing_directory_a_non_run_or_a_compressing_run_is_an_error() {
-    let d = tmp("export-nothing");
+    let d = scratch_dir("export-nothing");
     let missing = d.join("missing");
     let not_a_run = d.join("not-a-run");
     std::fs::create_dir_all(&not_a_run).unwrap();
@@ -250,7 +244,7 @@ fn absurd_state_ranges_are_errors_and_repeated_states_are_written_once() {
 
 #[test]
 fn a_task_another_process_holds_is_left_to_it_not_failed() {
-    let d = tmp("two-sweeps");
+    let d = scratch_dir("two-sweeps");
     std::fs::write(
         d.join("spec.toml"),
         ONE_TASK.replace("seeds = [1]", "seeds = [1, 2, 3]"),
@@ -299,7 +293,7 @@ fn a_task_another_process_holds_is_left_to_it_not_failed() {
 
 #[test]
 fn flags_override_the_file_before_the_merged_configuration_is_validated() {
-    let d = tmp("merged");
+    let d = scratch_dir("merged");
     let file = d.join("run.toml");
     std::fs::write(&file, "[packing]\nn = 200\n[shear]\ndgamma = 0.05\n").unwrap();
     // Valid with the flag (two strain steps), though not alone.
@@ -327,7 +321,7 @@ fn flags_override_the_file_before_the_merged_configuration_is_validated() {
 
 #[test]
 fn a_configuration_with_a_byte_order_mark_or_without_extension_is_read() {
-    let d = tmp("config-files");
+    let d = scratch_dir("config-files");
     let json = std::fs::read_to_string(stored_run().join("config.json")).unwrap();
     let bom = d.join("config.json");
     std::fs::write(&bom, format!("\u{feff}{json}")).unwrap();
@@ -341,7 +335,7 @@ fn a_configuration_with_a_byte_order_mark_or_without_extension_is_read() {
 }
 
 fn spec_error(text: &str) -> String {
-    let d = tmp("spec");
+    let d = scratch_dir("spec");
     std::fs::write(d.join("spec.toml"), text).unwrap();
     plan_sweep(d.join("spec.toml"), d.join("out"))
         .unwrap_err()
@@ -359,7 +353,7 @@ fn repeated_or_nan_axis_values_are_refused() {
 }
 
 fn analyse_error(name: &str, text: &str) -> String {
-    let d = tmp(name);
+    let d = scratch_dir(name);
     let csv = d.join("contacts.csv");
     std::fs::write(&csv, text).unwrap();
     failed(exe().arg("analyse").arg(&csv).output().unwrap())

@@ -13,6 +13,7 @@ use softshear::store::audit::IntegrityEvent;
 use softshear::store::{LockState, SnapshotHeader};
 use softshear::store::{RunDir, Snapshot};
 use softshear::{Error, Observer, RunConfig, ShearProtocol, Silent, run};
+use test_support::scratch;
 
 /// Every shear protocol.
 const PROTOCOLS: [ShearProtocol; 3] = [
@@ -30,16 +31,9 @@ fn small(protocol: ShearProtocol) -> RunConfig {
     c
 }
 
-fn fresh(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("softshear-integrity-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
 /// Every file under `dir` but the lock and the quarantine, by relative path.
 fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    common::dir_contents(dir, |rel| {
+    test_support::dir_contents(dir, |rel| {
         rel == Path::new("run.lock") || rel.starts_with("quarantine")
     })
 }
@@ -60,7 +54,7 @@ fn reference(protocol: ShearProtocol) -> &'static BTreeMap<PathBuf, Vec<u8>> {
     static REF: [Files; 3] = [Files::new(), Files::new(), Files::new()];
     let at = PROTOCOLS.iter().position(|&p| p == protocol).unwrap();
     REF[at].get_or_init(|| {
-        let dir = fresh(&format!("reference-{}", protocol.name()));
+        let dir = scratch(&format!("reference-{}", protocol.name()));
         assert_eq!(run(&small(protocol), &dir, &mut Silent).unwrap(), 5);
         let c = contents(&dir);
         std::fs::remove_dir_all(&dir).unwrap();
@@ -69,7 +63,7 @@ fn reference(protocol: ShearProtocol) -> &'static BTreeMap<PathBuf, Vec<u8>> {
 }
 
 fn copy_reference(protocol: ShearProtocol, name: &str) -> PathBuf {
-    let dir = fresh(&format!("{name}-{}", protocol.name()));
+    let dir = scratch(&format!("{name}-{}", protocol.name()));
     for (rel, bytes) in reference(protocol) {
         let p = dir.join(rel);
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
@@ -229,7 +223,7 @@ fn gaps_are_recomputed_and_an_analysis_refuses_them() {
 fn a_state_of_another_configuration_is_quarantined_and_analyses_refuse_it() {
     for protocol in PROTOCOLS {
         let dir = copy_reference(protocol, "foreign");
-        let other_dir = fresh("foreign-other");
+        let other_dir = scratch("foreign-other");
         let mut other = small(protocol);
         other.packing.seed = 4;
         run(&other, &other_dir, &mut Silent).unwrap();
@@ -282,7 +276,7 @@ fn a_deleted_config_does_not_let_another_configuration_continue_the_states() {
 
 #[test]
 fn a_second_process_is_locked_out_naming_the_holder() {
-    let dir = fresh("lock");
+    let dir = scratch("lock");
     let store = RunDir::new(&dir);
     assert_eq!(store.lock_state(), LockState::Free);
     let held = store.lock().unwrap();
@@ -527,7 +521,7 @@ mod fuzz {
 
 /// A file outside the run directory that no command may write.
 fn victim(name: &str) -> PathBuf {
-    let p = fresh(&format!("victim-{name}")).with_extension("txt");
+    let p = scratch(&format!("victim-{name}")).with_extension("txt");
     std::fs::write(&p, b"precious").unwrap();
     p
 }
@@ -535,7 +529,7 @@ fn victim(name: &str) -> PathBuf {
 #[test]
 fn a_run_lock_that_is_a_symbolic_or_hard_link_is_refused_and_its_target_untouched() {
     for name in ["symlink", "hardlink"] {
-        let dir = fresh(&format!("locklink-{name}"));
+        let dir = scratch(&format!("locklink-{name}"));
         std::fs::create_dir_all(&dir).unwrap();
         let target = victim(&format!("lock-{name}"));
         let lock = dir.join("run.lock");

@@ -8,9 +8,10 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use common::{files, run_on};
+use test_support::scratch;
 
 use softshear::predictor::Predictor;
 use softshear::store::{RunDir, ShearRecord, Snapshot};
@@ -18,12 +19,6 @@ use softshear::{Control, Observer, RunConfig, ShearProtocol, Silent, run};
 
 /// Every shear protocol.
 const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-predictor-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn predicted(protocol: ShearProtocol) -> RunConfig {
     let mut c = RunConfig::default();
@@ -84,7 +79,7 @@ fn a_predicted_run_resumed_equals_the_uninterrupted_run_on_any_threads() {
 
 fn predicted_run_resumed(protocol: ShearProtocol) {
     let config = predicted(protocol);
-    let tmp = |name: &str| tmp(&format!("{name}-{}", protocol.name()));
+    let tmp = |name: &str| scratch(&format!("{name}-{}", protocol.name()));
     let whole = tmp("whole");
     assert_eq!(run_on(2, &config, &whole, &mut Silent), 6);
     // Stopped after state 1 (the first predicted step, 2, then reads
@@ -132,7 +127,7 @@ fn a_predictor_of_scale_zero_is_the_run_without_predictor() {
 fn scale_zero(protocol: ShearProtocol) {
     // Scale 0 only adds an evaluation at the affinely mapped state, which
     // the relaxation's first evaluation repeats without changing a bit.
-    let tmp = |name: &str| tmp(&format!("{name}-{}", protocol.name()));
+    let tmp = |name: &str| scratch(&format!("{name}-{}", protocol.name()));
     let mut zero = predicted(protocol);
     zero.shear.predictor = Some(Predictor {
         scale: 0.0,
@@ -140,7 +135,7 @@ fn scale_zero(protocol: ShearProtocol) {
     });
     let mut off = zero;
     off.shear.predictor = None;
-    let (a, b) = (tmp("scale-zero"), tmp("scale-off"));
+    let (a, b) = (scratch("scale-zero"), scratch("scale-off"));
     run_on(2, &zero, &a, &mut Silent);
     run_on(2, &off, &b, &mut Silent);
     assert_eq!(states(&a), states(&b));
@@ -167,7 +162,7 @@ fn snapshots_carry_the_predictor_after_the_old_layout() {
 
 fn snapshots_carry_the_predictor(protocol: ShearProtocol) {
     let config = predicted(protocol);
-    let dir = tmp(&format!("snapshot-{}", protocol.name()));
+    let dir = scratch(&format!("snapshot-{}", protocol.name()));
     let mut stop = StopAfter(3);
     run_on(2, &config, &dir, &mut stop);
     let path = RunDir::new(&dir).state_path(2);
@@ -229,7 +224,7 @@ fn configuration_files_name_the_predictor_only_when_set() {
     let text = serde_json::to_string(&with).unwrap();
     assert_eq!(serde_json::from_str::<RunConfig>(&text).unwrap(), with);
 
-    let dir = tmp("files");
+    let dir = scratch("files");
     std::fs::create_dir_all(&dir).unwrap();
     let read = |name: &str, body: &str| {
         let path = dir.join(name);

@@ -3,23 +3,16 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-
 use common::brute_force_residual;
 use softshear::dem_box::strain_from_aspect;
 use softshear::dem_core::{ContactParams, Dashpots, System};
 use softshear::dem_relax::{DampedDynamics, DampedParams, Fire, FireParams};
 use softshear::store::{RunDir, ShearRecord};
 use softshear::{Control, Observer, RunConfig, ShearProtocol, Silent, run};
+use test_support::scratch;
 
 /// Every shear protocol.
 const PROTOCOLS: [ShearProtocol; 2] = [ShearProtocol::PureShear, ShearProtocol::SimpleShear];
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn small_config(n: usize, seed: u64, protocol: ShearProtocol) -> RunConfig {
     let mut c = RunConfig::default();
@@ -29,35 +22,6 @@ fn small_config(n: usize, seed: u64, protocol: ShearProtocol) -> RunConfig {
     c.shear.gamma_max = 0.02;
     c.shear.dgamma = 1e-3;
     c
-}
-
-/// Runs `config` into a fresh directory on a 2-thread pool.
-fn run_in(config: &RunConfig, dir: &Path, obs: &mut dyn Observer) -> usize {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
-    pool.install(|| run(config, dir, obs)).unwrap()
-}
-
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    for sub in ["", "states"] {
-        let d = dir.join(sub);
-        let mut names: Vec<_> = std::fs::read_dir(&d)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.is_file())
-            .collect();
-        names.sort();
-        for p in names {
-            out.push((
-                p.strip_prefix(dir).unwrap().display().to_string(),
-                std::fs::read(&p).unwrap(),
-            ));
-        }
-    }
-    out
 }
 
 #[test]
@@ -81,8 +45,8 @@ fn full_run(protocol: ShearProtocol) {
         config.shear.gamma_max *= 2.0;
         config.shear.dgamma *= 2.0;
     }
-    let dir = tmp(&format!("full-{}", protocol.name()));
-    let n = run_in(&config, &dir, &mut Silent);
+    let dir = scratch(&format!("full-{}", protocol.name()));
+    let n = common::run_on(2, &config, &dir, &mut Silent);
     assert_eq!(n, config.shear.steps() + 1);
     let store = RunDir::new(&dir);
     assert_eq!(store.stored_states().unwrap(), (0..n).collect::<Vec<_>>());
@@ -218,11 +182,12 @@ fn interrupt_and_resume_equals_an_uninterrupted_run() {
 fn interrupt_and_resume(protocol: ShearProtocol) {
     let mut config = small_config(250, 11, protocol);
     config.shear.gamma_max = 0.006;
-    let whole = tmp(&format!("whole-{}", protocol.name()));
-    run_in(&config, &whole, &mut Silent);
-    let parts = tmp(&format!("parts-{}", protocol.name()));
+    let whole = scratch(&format!("whole-{}", protocol.name()));
+    common::run_on(2, &config, &whole, &mut Silent);
+    let parts = scratch(&format!("parts-{}", protocol.name()));
     // Stop during compression, twice, then during shear, then finish.
-    let stopped = run_in(
+    let stopped = common::run_on(
+        2,
         &config,
         &parts,
         &mut StopAfter {
@@ -233,7 +198,8 @@ fn interrupt_and_resume(protocol: ShearProtocol) {
         },
     );
     assert_eq!(stopped, 0);
-    run_in(
+    common::run_on(
+        2,
         &config,
         &parts,
         &mut StopAfter {
@@ -243,7 +209,8 @@ fn interrupt_and_resume(protocol: ShearProtocol) {
             seen_s: 0,
         },
     );
-    let k = run_in(
+    let k = common::run_on(
+        2,
         &config,
         &parts,
         &mut StopAfter {
@@ -260,8 +227,8 @@ fn interrupt_and_resume(protocol: ShearProtocol) {
         .build()
         .unwrap();
     one.install(|| run(&config, &parts, &mut Silent)).unwrap();
-    let a = files(&whole);
-    let b = files(&parts);
+    let a = common::files(&whole);
+    let b = common::files(&parts);
     assert_eq!(
         a.iter().map(|f| &f.0).collect::<Vec<_>>(),
         b.iter().map(|f| &f.0).collect::<Vec<_>>()
@@ -282,8 +249,9 @@ fn resuming_with_another_configuration_is_refused() {
 
 fn resuming_with_another_configuration(protocol: ShearProtocol) {
     let config = small_config(60, 1, protocol);
-    let dir = tmp(&format!("mismatch-{}", protocol.name()));
-    run_in(
+    let dir = scratch(&format!("mismatch-{}", protocol.name()));
+    common::run_on(
+        2,
         &config,
         &dir,
         &mut StopAfter {
@@ -325,8 +293,8 @@ fn fire_reaches_the_criterion_confirmed_independently() {
 fn fire_reaches_the_criterion(protocol: ShearProtocol) {
     let mut config = small_config(300, 3, protocol);
     config.shear.gamma_max = 0.002;
-    let dir = tmp(&format!("fire-{}", protocol.name()));
-    run_in(&config, &dir, &mut Silent);
+    let dir = scratch(&format!("fire-{}", protocol.name()));
+    common::run_on(2, &config, &dir, &mut Silent);
     let store = RunDir::new(&dir);
     for k in store.stored_states().unwrap() {
         let s = store.load_state(k).unwrap();
@@ -410,8 +378,8 @@ fn frictionless(protocol: ShearProtocol) {
     config.contact.mu = 0.0;
     config.shear.dgamma = 1e-4;
     config.shear.gamma_max = 5e-4;
-    let dir = tmp(&format!("frictionless-{}", protocol.name()));
-    assert_eq!(run_in(&config, &dir, &mut Silent), 6);
+    let dir = scratch(&format!("frictionless-{}", protocol.name()));
+    assert_eq!(common::run_on(2, &config, &dir, &mut Silent), 6);
     let store = RunDir::new(&dir);
     let name = protocol.name();
     // [σ_xx, σ_xy, σ_yx, σ_yy] and p of every state, by hand.

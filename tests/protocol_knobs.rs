@@ -2,10 +2,11 @@
 //! the springs at a strain step) and the unjamming guard, on small runs;
 //! the spring loading and extending a run for every shear protocol.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use softshear::store::RunDir;
 use softshear::{OnUnjam, RunConfig, ShearProtocol, Silent, SpringLoading, analyse_run, run};
+use test_support::scratch;
 
 /// Every shear protocol.
 const PROTOCOLS: [ShearProtocol; 3] = [
@@ -13,12 +14,6 @@ const PROTOCOLS: [ShearProtocol; 3] = [
     ShearProtocol::SimpleShear,
     ShearProtocol::BIAXIAL,
 ];
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-knobs-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn small_config() -> RunConfig {
     let mut c = RunConfig::default();
@@ -62,7 +57,7 @@ fn compression_friction_equal_to_the_shear_friction_changes_nothing() {
         },
         ..base
     };
-    let (a, b) = (tmp("mu-none"), tmp("mu-same"));
+    let (a, b) = (scratch("mu-none"), scratch("mu-same"));
     run_in(&base, &a);
     run_in(&explicit, &b);
     assert_eq!(states(&a), states(&b));
@@ -72,7 +67,7 @@ fn compression_friction_equal_to_the_shear_friction_changes_nothing() {
 fn frictionless_compression_shears_from_unloaded_springs_with_friction_on() {
     let mut c = small_config();
     c.compression.mu = Some(0.0);
-    let dir = tmp("mu-zero");
+    let dir = scratch("mu-zero");
     run_in(&c, &dir);
     let store = RunDir::new(&dir);
     let s0 = store.load_state(0).unwrap();
@@ -87,7 +82,7 @@ fn frictionless_compression_shears_from_unloaded_springs_with_friction_on() {
     let s1 = store.load_state(1).unwrap();
     assert!(s1.history.iter().any(|h| h.xi != 0.0));
     // And the shear differs from a run compressed with friction.
-    let with = tmp("mu-with");
+    let with = scratch("mu-with");
     run_in(&small_config(), &with);
     assert_ne!(states(&dir)[1], states(&with)[1]);
 }
@@ -106,8 +101,8 @@ fn relaxation_only_loading(protocol: ShearProtocol) {
     relaxed.shear.spring_loading = SpringLoading::RelaxationOnly;
     let name = protocol.name();
     let (a, b) = (
-        tmp(&format!("affine-{name}")),
-        tmp(&format!("relax-only-{name}")),
+        scratch(&format!("affine-{name}")),
+        scratch(&format!("relax-only-{name}")),
     );
     run_in(&affine, &a);
     run_in(&relaxed, &b);
@@ -139,7 +134,7 @@ fn fragile() -> RunConfig {
 #[test]
 fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
     let c = fragile();
-    let dir = tmp("unjam-stop");
+    let dir = scratch("unjam-stop");
     let stored = run_in(&c, &dir);
     let total = c.shear.steps() + 1;
     assert!(
@@ -171,7 +166,7 @@ fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
     // stops its fits at the first unjammed state.
     let mut go_on = c;
     go_on.shear.on_unjam = OnUnjam::Continue;
-    let dir2 = tmp("unjam-continue");
+    let dir2 = scratch("unjam-continue");
     assert_eq!(run_in(&go_on, &dir2), total);
     let a2 = analyse_run(&dir2, &Default::default()).unwrap();
     assert_eq!(a2.unjammed_at, a.unjammed_at);
@@ -198,8 +193,8 @@ fn extends(protocol: ShearProtocol) {
     long.shear.gamma_max = 0.006;
     let name = protocol.name();
     let (a, b) = (
-        tmp(&format!("extend-{name}")),
-        tmp(&format!("at-once-{name}")),
+        scratch(&format!("extend-{name}")),
+        scratch(&format!("at-once-{name}")),
     );
     assert_eq!(run_in(&short, &a), 5);
     assert_eq!(run_in(&long, &a), 7);

@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run, tables};
+use test_support::scratch;
 
 /// FNV-1a of the run's states (in order) and tables (by name).
 const PINNED: u64 = 0x02d7_5756_b4da_3eb3;
@@ -30,8 +31,7 @@ fn sorted_files(dir: &Path) -> Vec<std::path::PathBuf> {
 
 #[test]
 fn a_small_run_reproduces_its_pinned_hash() {
-    let dir = std::env::temp_dir().join(format!("softshear-regression-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = scratch("pinned");
     let mut c = RunConfig::default();
     c.packing.n = 1000;
     c.packing.seed = 7;

@@ -7,7 +7,6 @@
 mod common;
 
 use std::collections::HashMap;
-use std::path::PathBuf;
 
 use common::{brute_force_residual, files, run_on};
 use softshear::dem_box::{AffineMap, Cell};
@@ -17,12 +16,7 @@ use softshear::dem_relax::{Fire, StopReason};
 use softshear::predictor::step_map;
 use softshear::store::{RunDir, ShearRecord};
 use softshear::{Control, Observer, OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, Silent};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-simple-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use test_support::scratch;
 
 fn simple(mut c: RunConfig) -> RunConfig {
     c.shear.protocol = ShearProtocol::SimpleShear;
@@ -236,7 +230,7 @@ fn a_whole_run_through_a_lees_edwards_flip_keeps_the_contact_history() {
     config.shear.on_unjam = OnUnjam::Continue;
     let total = config.shear.steps() + 1;
     assert_eq!(total, 36);
-    let dir = tmp("flip");
+    let dir = scratch("flip");
     assert_eq!(run_on(2, &config, &dir, &mut Silent), total);
     let store = RunDir::new(&dir);
     let log = store.load_state(total - 1).unwrap().shear_log;
@@ -365,7 +359,7 @@ fn a_whole_run_through_a_lees_edwards_flip_keeps_the_contact_history() {
     }
 
     // Interrupted after the flip, resumed on one thread: the same run.
-    let parts = tmp("flip-parts");
+    let parts = scratch("flip-parts");
     assert_eq!(run_on(2, &config, &parts, &mut StopAfter(k + 1)), k + 1);
     assert_eq!(run_on(1, &config, &parts, &mut Silent), total);
     let (a, b) = (files(&dir), files(&parts));
@@ -396,7 +390,7 @@ fn the_analysis_measures_orientations_in_the_protocols_frame() {
         config.shear.protocol = protocol;
         config.shear.gamma_max = 0.002;
         config.shear.dgamma = 1e-3;
-        let dir = tmp(&format!("frame-{}", protocol.name()));
+        let dir = scratch(&format!("frame-{}", protocol.name()));
         assert_eq!(run_on(2, &config, &dir, &mut Silent), 3);
         let analysis = softshear::analyse_run(&dir, &Default::default()).unwrap();
         assert_eq!(analysis.protocol, protocol);
@@ -471,7 +465,7 @@ fn configuration_files_name_the_protocol_only_when_not_pure_shear() {
         .unwrap(),
         plain
     );
-    let dir = tmp("config-files");
+    let dir = scratch("config-files");
     std::fs::create_dir_all(&dir).unwrap();
     let read = |name: &str, body: &str| {
         let path = dir.join(name);

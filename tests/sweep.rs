@@ -12,6 +12,7 @@ use softshear::sweep::{
     plan_sweep, run_local, run_task,
 };
 use softshear::{Error, RunConfig, ShearProtocol, Silent};
+use test_support::scratch_dir;
 
 /// Every shear protocol.
 const PROTOCOLS: [ShearProtocol; 3] = [
@@ -19,13 +20,6 @@ const PROTOCOLS: [ShearProtocol; 3] = [
     ShearProtocol::SimpleShear,
     ShearProtocol::BIAXIAL,
 ];
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("softshear-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -48,7 +42,7 @@ fn small_spec(protocol: ShearProtocol) -> String {
 }
 
 fn spec_error(text: &str) -> String {
-    let d = tmp("bad");
+    let d = scratch_dir("bad");
     let spec = write(&d, "spec.toml", text);
     let e = plan_sweep(&spec, d.join("out")).unwrap_err().to_string();
     assert!(e.contains("spec.toml"), "the error names the file: {e}");
@@ -129,7 +123,7 @@ fn bad_specs_name_the_file_and_the_field() {
 
 #[test]
 fn a_directory_of_another_sweep_is_refused_untouched() {
-    let d = tmp("refuse");
+    let d = scratch_dir("refuse");
     let spec = write(&d, "a.toml", SMALL);
     let out = d.join("sweep");
     let plan = plan_sweep(&spec, &out).unwrap();
@@ -153,7 +147,7 @@ fn a_directory_of_another_sweep_is_refused_untouched() {
 
 #[test]
 fn bad_task_indices_and_foreign_task_directories_are_errors() {
-    let d = tmp("tasks");
+    let d = scratch_dir("tasks");
     let spec = write(&d, "a.toml", SMALL);
     let out = d.join("sweep");
     let plan = plan_sweep(&spec, &out).unwrap();
@@ -203,7 +197,7 @@ fn bad_task_indices_and_foreign_task_directories_are_errors() {
 
 #[test]
 fn a_task_held_by_a_live_process_is_not_run_and_a_stale_lock_is_taken_over() {
-    let d = tmp("locks");
+    let d = scratch_dir("locks");
     let spec = write(&d, "a.toml", SMALL);
     let out = d.join("sweep");
     let plan = plan_sweep(&spec, &out).unwrap();
@@ -288,7 +282,7 @@ fn local_sweep_merges_into_seed_to_seed_errors_and_resumes() {
 }
 
 fn local_sweep(protocol: ShearProtocol) {
-    let d = tmp(&format!("local-{}", protocol.name()));
+    let d = scratch_dir(&format!("local-{}", protocol.name()));
     let spec = write(&d, "a.toml", &small_spec(protocol));
     let out = d.join("sweep");
     let plan = plan_sweep(&spec, &out).unwrap();
@@ -394,7 +388,7 @@ fn local_sweep(protocol: ShearProtocol) {
 
 #[test]
 fn a_task_that_unjams_is_done_with_the_states_before_it() {
-    let d = tmp("unjam");
+    let d = scratch_dir("unjam");
     // Compressed barely past jamming: pure shear unjams it within a few
     // steps (tests/protocol_knobs.rs checks the run itself).
     let spec = write(
@@ -432,7 +426,7 @@ fn the_protocol_is_a_field_a_sweep_can_name() {
         e.contains("axes[0].values[1]") && e.contains("triaxial"),
         "{e}"
     );
-    let d = tmp("protocol-axis");
+    let d = scratch_dir("protocol-axis");
     let out = d.join("sweep");
     let plan = plan_sweep(write(&d, "p.toml", spec), &out).unwrap();
     let protocols: Vec<ShearProtocol> =

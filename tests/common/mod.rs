@@ -5,38 +5,10 @@
 // Each test file uses some of the helpers.
 #![allow(dead_code)]
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use softshear::dem_core::{ContactGeometry, System, contact_force};
 use softshear::{Observer, RunConfig, run};
-
-/// Every file under `dir`, by path relative to it, except those whose
-/// relative path `skip` says to leave out.
-pub fn dir_contents(dir: &Path, skip: impl Fn(&Path) -> bool) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(
-        root: &Path,
-        dir: &Path,
-        skip: &dyn Fn(&Path) -> bool,
-        out: &mut BTreeMap<PathBuf, Vec<u8>>,
-    ) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(root).unwrap().to_path_buf();
-            if skip(&rel) {
-                continue;
-            }
-            if p.is_dir() {
-                walk(root, &p, skip, out);
-            } else {
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &skip, &mut out);
-    out
-}
 
 /// Independent residual: brute-force O(N²) pair search with the exact
 /// minimum image, the stored springs, and the contact law at rest.

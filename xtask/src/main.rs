@@ -1,7 +1,9 @@
 //! Repository automation: `cargo xtask <task>`.
 //!
-//! - `ci`: what `.ci/run` runs (fmt, clippy -D warnings, docs with warnings
-//!   denied, the test suite).
+//! - `ci`: every step of the continuous integration (fmt, clippy with
+//!   warnings denied with and without default features, the rust-version
+//!   build, docs with warnings denied, the test suite, the Python package,
+//!   the portable build); `.ci/run` starts the services and calls it.
 //! - `paper [args…]`: the paper-size run (20 000 disks) in release mode into
 //!   `out/paper`, then its analysis and report; prints the wall time.
 //! - `reproduction`: the paper run, then `docs/reproduction.md` from its
@@ -12,6 +14,7 @@
 //!   table, the paper protocol's shear steps); `cargo bench --bench scaling`
 //!   takes about an hour on a 2-core machine the first time (its caches).
 
+mod ci;
 mod reproduction;
 mod sensitivity;
 
@@ -26,26 +29,6 @@ fn cargo(args: &[&str], env: &[(&str, &str)]) -> bool {
         cmd.env(k, v);
     }
     cmd.status().map(|s| s.success()).unwrap_or(false)
-}
-
-fn ci() -> bool {
-    cargo(&["fmt", "--all", "--check"], &[])
-        && cargo(
-            &[
-                "clippy",
-                "--workspace",
-                "--all-targets",
-                "--",
-                "-D",
-                "warnings",
-            ],
-            &[],
-        )
-        && cargo(
-            &["doc", "--workspace", "--no-deps"],
-            &[("RUSTDOCFLAGS", "-D warnings")],
-        )
-        && cargo(&["test", "--workspace"], &[])
 }
 
 /// Builds, then runs the paper-size job into `out/paper`; returns the run's
@@ -91,7 +74,7 @@ fn bench() -> bool {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let ok = match args.first().map(String::as_str) {
-        Some("ci") => ci(),
+        Some("ci") => ci::ci(),
         Some("paper") => paper(&args[1..]),
         Some("reproduction") => reproduction::reproduction(),
         Some("sensitivity") => sensitivity::sensitivity(),

@@ -30,8 +30,7 @@ fn reads_the_lammps_packing() {
 #[test]
 fn round_trip_is_exact() {
     let d = read_data_file(data("pack2k.data")).unwrap();
-    let dir = std::env::temp_dir().join(format!("softshear-lammps-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = test_support::scratch_dir("round-trip");
     let path = dir.join("out.data");
     write_data_file(&path, &d.cell, &d.particles, Some(&d.ids)).unwrap();
     let e = read_data_file(&path).unwrap();

@@ -10,6 +10,7 @@ use dem_box::Cell;
 use dem_core::lammps::{format_data, parse_data};
 use dem_core::{ContactParams, Dashpots, Image, Particles, System, Vector};
 use proptest::prelude::*;
+use test_support::fuzz::{Header, Mutator, Numbers};
 
 /// Fuzz cases per seed file (two seed files).
 const CASES: u32 = 128;
@@ -87,112 +88,18 @@ const WILD: &[&str] = &[
     "1e15",
 ];
 
-/// One edit of a file's bytes.
-#[derive(Debug, Clone)]
-enum Edit {
-    FlipBit { at: usize, bit: u8 },
-    InsertByte { at: usize, byte: u8 },
-    DeleteByte { at: usize },
-    DuplicateLine { line: usize },
-    DeleteLine { line: usize },
-    SwapLines { a: usize, b: usize },
-    ReplaceNumber { nth: usize, with: usize },
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        1 => (any::<usize>(), 0..8u8).prop_map(|(at, bit)| Edit::FlipBit { at, bit }),
-        1 => (any::<usize>(), any::<u8>()).prop_map(|(at, byte)| Edit::InsertByte { at, byte }),
-        1 => any::<usize>().prop_map(|at| Edit::DeleteByte { at }),
-        1 => any::<usize>().prop_map(|line| Edit::DuplicateLine { line }),
-        1 => any::<usize>().prop_map(|line| Edit::DeleteLine { line }),
-        1 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::SwapLines { a, b }),
-        3 => (any::<usize>(), 0..WILD.len())
-            .prop_map(|(nth, with)| Edit::ReplaceNumber { nth, with }),
-    ]
-}
-
-/// Applies `edit` to `bytes`; the header (first few lines) is where most
-/// of the structure is, so line and number edits pick from the first
-/// twenty lines half of the time.
-fn apply(bytes: &mut Vec<u8>, edit: &Edit) {
-    let pick = |k: usize, len: usize| {
-        if len == 0 {
-            0
-        } else if k.is_multiple_of(2) {
-            (k / 2) % len.min(20)
-        } else {
-            (k / 2) % len
-        }
-    };
-    match *edit {
-        Edit::FlipBit { at, bit } => {
-            if !bytes.is_empty() {
-                let at = at % bytes.len();
-                bytes[at] ^= 1 << bit;
-            }
-        }
-        Edit::InsertByte { at, byte } => {
-            let at = at % (bytes.len() + 1);
-            bytes.insert(at, byte);
-        }
-        Edit::DeleteByte { at } => {
-            if !bytes.is_empty() {
-                let at = at % bytes.len();
-                bytes.remove(at);
-            }
-        }
-        Edit::DuplicateLine { line } | Edit::DeleteLine { line } => {
-            let mut lines: Vec<Vec<u8>> =
-                bytes.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect();
-            let k = pick(line, lines.len());
-            if matches!(edit, Edit::DuplicateLine { .. }) {
-                let l = lines[k].clone();
-                lines.insert(k, l);
-            } else {
-                lines.remove(k);
-            }
-            *bytes = lines.join(&b'\n');
-        }
-        Edit::SwapLines { a, b } => {
-            let mut lines: Vec<Vec<u8>> =
-                bytes.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect();
-            let (a, b) = (pick(a, lines.len()), pick(b, lines.len()));
-            lines.swap(a, b);
-            *bytes = lines.join(&b'\n');
-        }
-        Edit::ReplaceNumber { nth, with } => {
-            // Tokens that parse as numbers, by byte range.
-            let text = String::from_utf8_lossy(bytes).into_owned();
-            let mut spans = Vec::new();
-            let mut start = None;
-            for (i, c) in text.char_indices().chain([(text.len(), ' ')]) {
-                match (c.is_whitespace(), start) {
-                    (false, None) => start = Some(i),
-                    (true, Some(s)) => {
-                        if text[s..i].parse::<f64>().is_ok() {
-                            spans.push(s..i);
-                        }
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-            if !spans.is_empty() {
-                // Half of the time one of the first 30 numbers (the header).
-                let k = if nth.is_multiple_of(2) {
-                    (nth / 2) % spans.len().min(30)
-                } else {
-                    (nth / 2) % spans.len()
-                };
-                let span = spans[k].clone();
-                let mut t = text;
-                t.replace_range(span, WILD[with]);
-                *bytes = t.into_bytes();
-            }
-        }
-    }
-}
+/// The edits: any byte inserted, numbers delimited by whitespace, half of
+/// the line and number edits in the header (its first 20 lines and 30
+/// numbers hold most of the structure).
+const MUTATOR: Mutator = Mutator {
+    wild: WILD,
+    insert: &[],
+    numbers: Numbers::Whitespace,
+    header: Some(Header {
+        lines: 20,
+        numbers: 30,
+    }),
+};
 
 /// Parses `bytes` and checks what was accepted. A panic anywhere is a
 /// failure of the reader (or of the constructors it feeds).
@@ -243,11 +150,9 @@ proptest! {
 
     /// 1–4 random edits of a file LAMMPS wrote.
     #[test]
-    fn edited_lammps_files_never_panic(edits in prop::collection::vec(edit(), 1..5)) {
+    fn edited_lammps_files_never_panic(edits in MUTATOR.edits()) {
         let mut bytes = lammps_written(40).into_bytes();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
+        MUTATOR.apply_all(&mut bytes, &edits);
         if let Err(why) = check(&bytes) {
             return Err(TestCaseError::fail(format!("{why} after {edits:?}")));
         }
@@ -255,11 +160,9 @@ proptest! {
 
     /// 1–4 random edits of a file softshear wrote (tilted box, image flags).
     #[test]
-    fn edited_softshear_files_never_panic(edits in prop::collection::vec(edit(), 1..5)) {
+    fn edited_softshear_files_never_panic(edits in MUTATOR.edits()) {
         let mut bytes = softshear_written().into_bytes();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
+        MUTATOR.apply_all(&mut bytes, &edits);
         if let Err(why) = check(&bytes) {
             return Err(TestCaseError::fail(format!("{why} after {edits:?}")));
         }

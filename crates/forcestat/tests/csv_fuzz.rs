@@ -9,6 +9,7 @@ use forcestat::anisotropy::fourier_anisotropies;
 use forcestat::csv::{read_csv_with, write_csv};
 use forcestat::sample::ContactSet;
 use proptest::prelude::*;
+use test_support::fuzz::{Mutator, Numbers};
 
 /// Fuzz cases per seed file (two seed files).
 const CASES: u32 = 128;
@@ -64,97 +65,15 @@ const WILD: &[&str] = &[
     "0x10",
 ];
 
-/// One edit of a file's bytes.
-#[derive(Debug, Clone)]
-enum Edit {
-    FlipBit { at: usize, bit: u8 },
-    InsertByte { at: usize, byte: u8 },
-    DeleteByte { at: usize },
-    DuplicateLine { line: usize },
-    DeleteLine { line: usize },
-    SwapLines { a: usize, b: usize },
-    ReplaceNumber { nth: usize, with: usize },
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        1 => (any::<usize>(), 0..8u8).prop_map(|(at, bit)| Edit::FlipBit { at, bit }),
-        1 => (any::<usize>(), prop_oneof![Just(b','), Just(b';'), Just(b'"'), Just(b'\n'), Just(b'#'), any::<u8>()])
-            .prop_map(|(at, byte)| Edit::InsertByte { at, byte }),
-        1 => any::<usize>().prop_map(|at| Edit::DeleteByte { at }),
-        1 => any::<usize>().prop_map(|line| Edit::DuplicateLine { line }),
-        1 => any::<usize>().prop_map(|line| Edit::DeleteLine { line }),
-        1 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::SwapLines { a, b }),
-        3 => (any::<usize>(), 0..WILD.len())
-            .prop_map(|(nth, with)| Edit::ReplaceNumber { nth, with }),
-    ]
-}
-
-fn apply(bytes: &mut Vec<u8>, edit: &Edit) {
-    let split = |bytes: &[u8]| -> Vec<Vec<u8>> {
-        bytes.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect()
-    };
-    match *edit {
-        Edit::FlipBit { at, bit } => {
-            if !bytes.is_empty() {
-                let at = at % bytes.len();
-                bytes[at] ^= 1 << bit;
-            }
-        }
-        Edit::InsertByte { at, byte } => {
-            let at = at % (bytes.len() + 1);
-            bytes.insert(at, byte);
-        }
-        Edit::DeleteByte { at } => {
-            if !bytes.is_empty() {
-                let at = at % bytes.len();
-                bytes.remove(at);
-            }
-        }
-        Edit::DuplicateLine { line } | Edit::DeleteLine { line } => {
-            let mut lines = split(bytes);
-            let k = line % lines.len();
-            if matches!(edit, Edit::DuplicateLine { .. }) {
-                let l = lines[k].clone();
-                lines.insert(k, l);
-            } else {
-                lines.remove(k);
-            }
-            *bytes = lines.join(&b'\n');
-        }
-        Edit::SwapLines { a, b } => {
-            let mut lines = split(bytes);
-            let n = lines.len();
-            lines.swap(a % n, b % n);
-            *bytes = lines.join(&b'\n');
-        }
-        Edit::ReplaceNumber { nth, with } => {
-            let text = String::from_utf8_lossy(bytes).into_owned();
-            // Numeric fields: maximal runs of number characters that parse.
-            let is_num = |c: char| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E');
-            let mut spans = Vec::new();
-            let mut start = None;
-            for (i, c) in text.char_indices().chain([(text.len(), ' ')]) {
-                match (is_num(c), start) {
-                    (true, None) => start = Some(i),
-                    (false, Some(s)) => {
-                        if text[s..i].parse::<f64>().is_ok() {
-                            spans.push(s..i);
-                        }
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-            if !spans.is_empty() {
-                let span = spans[nth % spans.len()].clone();
-                let mut t = text;
-                t.replace_range(span, WILD[with]);
-                *bytes = t.into_bytes();
-            }
-        }
-    }
-}
+/// The edits: separators, quotes, newlines and comment marks inserted as
+/// often as any other byte, numbers as runs of number characters (fields
+/// may be quoted or `;`-separated).
+const MUTATOR: Mutator = Mutator {
+    wild: WILD,
+    insert: b",;\"\n#",
+    numbers: Numbers::NumericRuns,
+    header: None,
+};
 
 /// Reads `bytes` and checks what was accepted.
 fn check(bytes: &[u8]) -> Result<(), String> {
@@ -221,11 +140,9 @@ proptest! {
 
     /// 1–4 random edits of a file forcestat wrote.
     #[test]
-    fn edited_forcestat_files_never_panic(edits in prop::collection::vec(edit(), 1..5)) {
+    fn edited_forcestat_files_never_panic(edits in MUTATOR.edits()) {
         let mut bytes = forcestat_written();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
+        MUTATOR.apply_all(&mut bytes, &edits);
         if let Err(why) = check(&bytes) {
             return Err(TestCaseError::fail(format!("{why} after {edits:?}")));
         }
@@ -233,11 +150,9 @@ proptest! {
 
     /// 1–4 random edits of a spreadsheet export.
     #[test]
-    fn edited_spreadsheet_files_never_panic(edits in prop::collection::vec(edit(), 1..5)) {
+    fn edited_spreadsheet_files_never_panic(edits in MUTATOR.edits()) {
         let mut bytes = spreadsheet_written();
-        for e in &edits {
-            apply(&mut bytes, e);
-        }
+        MUTATOR.apply_all(&mut bytes, &edits);
         if let Err(why) = check(&bytes) {
             return Err(TestCaseError::fail(format!("{why} after {edits:?}")));
         }
