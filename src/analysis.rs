@@ -447,11 +447,7 @@ impl StateContacts {
 /// assert!((set.f_n()[0] - 0.1).abs() < 1e-12); // k_n δ with δ = 0.1
 /// ```
 pub fn contact_set(records: &[dem_core::observables::ContactRecord]) -> Result<ContactSet> {
-    let f_n: Vec<f64> = records.iter().map(|c| c.fn_).collect();
-    let f_t: Vec<f64> = records.iter().map(|c| c.ft).collect();
-    let alpha: Vec<f64> = records.iter().map(|c| c.alpha).collect();
-    let branch: Vec<[f64; 2]> = records.iter().map(|c| [c.branch.x, c.branch.y]).collect();
-    Ok(ContactSet::from_slices(&f_n, &f_t, &alpha)?.with_branch_vectors(&branch)?)
+    Ok(ContactSet::from_records(records)?)
 }
 
 /// Analyses one snapshot (a series estimator, [`JointEstimator::SharedShape`],

@@ -21,30 +21,9 @@
 //! level of its overlaps, where a relative residual means nothing, and is
 //! counted unjammed ([`crate::store::ShearRecord::criterion`]).
 
-/// Smallest pressure of a jammed state, as a fraction of the compressed
-/// state's.
-pub const JAMMED_PRESSURE_FRACTION: f64 = 1e-3;
-
-/// Smallest coordination number without rattlers of a jammed state.
-pub const JAMMED_MIN_COORDINATION: f64 = 3.0;
-
-/// Whether a state of pressure `pressure` and coordination without rattlers
-/// `z_without_rattlers` is jammed, for a compressed state of pressure `p0`.
-///
-/// ```
-/// use softshear::jamming::is_jammed;
-/// assert!(is_jammed(8e-4, 1e-3, 3.4));
-/// assert!(!is_jammed(1e-12, 1e-3, 3.4)); // pressure collapsed
-/// assert!(!is_jammed(8e-4, 1e-3, 2.9)); // hypostatic
-/// assert!(is_jammed(8e-4, 1e-3, f64::NAN)); // coordination unknown
-/// ```
-/// A NaN coordination (contact data without the disks, `softshear analyse`)
-/// leaves the pressure alone to decide.
-pub fn is_jammed(pressure: f64, p0: f64, z_without_rattlers: f64) -> bool {
-    pressure > 0.0
-        && pressure >= JAMMED_PRESSURE_FRACTION * p0
-        && (z_without_rattlers.is_nan() || z_without_rattlers >= JAMMED_MIN_COORDINATION)
-}
+// The test of a state itself lives beside the state's summary in dem-core
+// (`StateSummary::is_jammed`); this module adds what a stored run knows.
+pub use dem_core::observables::{JAMMED_MIN_COORDINATION, JAMMED_PRESSURE_FRACTION, is_jammed};
 
 /// Whether a stored state is jammed: [`is_jammed`], and its relaxation met
 /// the relative criterion (`criterion` is `None` for contact data that do

@@ -44,6 +44,11 @@
 //! assert!((cell.to_fractional(r) - DVec2::splat(0.5)).length() < 1e-15);
 //! ```
 
+/// The README's code blocks, compiled as doctests (`cargo test --doc`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 mod cell;
 mod deform;
 mod error;

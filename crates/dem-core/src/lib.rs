@@ -111,6 +111,11 @@
 //! parent, whose file only declares and re-exports them (or, in `forces`,
 //! composes them).
 
+/// The README's code blocks, compiled as doctests (`cargo test --doc`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 mod contact_law;
 mod dynamics;
 mod error;

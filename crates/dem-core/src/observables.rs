@@ -131,6 +131,13 @@ pub struct Coordination {
 }
 
 /// Summary of one state.
+///
+/// The means count every touching pair, however small its overlap. A state
+/// that has unjammed (its pressure collapsed by decades after a relaxation,
+/// the network no longer rigid) keeps overlaps at the rounding level of the
+/// positions, so ⟨δ⟩, Z and the force statistics of such a state look
+/// plausible while they mean nothing: test [`StateSummary::is_jammed`]
+/// before using them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StateSummary {
     /// Stress and invariants.
@@ -145,6 +152,58 @@ pub struct StateSummary {
     pub mean_normal_force: Real,
     /// Fraction of sliding contacts.
     pub sliding_fraction: Real,
+}
+
+/// Smallest pressure of a jammed state, as a fraction of a reference
+/// state's (the compressed state before shear): a relaxed unjammed packing
+/// keeps only rounding-level pressure, many decades below it.
+pub const JAMMED_PRESSURE_FRACTION: Real = 1e-3;
+
+/// Smallest coordination number without rattlers of a jammed state: d + 1
+/// = 3, the isostatic bound of frictional disks (2 N_c constraints ≥ 3 N
+/// degrees of freedom).
+pub const JAMMED_MIN_COORDINATION: Real = 3.0;
+
+/// Whether a state of pressure `pressure` and coordination without rattlers
+/// `z_without_rattlers` is jammed, against a reference state of pressure
+/// `p0`: p > 0, p ≥ [`JAMMED_PRESSURE_FRACTION`] · p₀ and Z ≥
+/// [`JAMMED_MIN_COORDINATION`]. A NaN coordination (contact data without
+/// the disks) leaves the pressure alone to decide.
+///
+/// ```
+/// use dem_core::observables::is_jammed;
+/// assert!(is_jammed(8e-4, 1e-3, 3.4));
+/// assert!(!is_jammed(1e-12, 1e-3, 3.4)); // pressure collapsed
+/// assert!(!is_jammed(8e-4, 1e-3, 2.9)); // hypostatic
+/// assert!(is_jammed(8e-4, 1e-3, f64::NAN)); // coordination unknown
+/// ```
+pub fn is_jammed(pressure: Real, p0: Real, z_without_rattlers: Real) -> bool {
+    pressure > 0.0
+        && pressure >= JAMMED_PRESSURE_FRACTION * p0
+        && (z_without_rattlers.is_nan() || z_without_rattlers >= JAMMED_MIN_COORDINATION)
+}
+
+impl StateSummary {
+    /// Whether this state is jammed ([`is_jammed`]) against a reference
+    /// state of pressure `p0` (for a sheared packing, its compressed state;
+    /// for the compressed state itself, `p0 = 0` tests p > 0 and Z ≥ 3).
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Particles, System, Vector};
+    /// // Two touching disks: a pressure, but Z = 1 without rattlers is far below 3.
+    /// let p = Particles::new(vec![Vector::new(5.0, 5.0), Vector::new(6.9, 5.0)], vec![1.0, 1.0]).unwrap();
+    /// let s = System::new(Cell::square(20.0).unwrap(), p, ContactParams::default(), 0.3).unwrap().summary();
+    /// assert!(s.stress.pressure > 0.0 && s.mean_overlap > 0.09);
+    /// assert!(!s.is_jammed(0.0));
+    /// ```
+    pub fn is_jammed(&self, p0: Real) -> bool {
+        is_jammed(
+            self.stress.pressure,
+            p0,
+            self.coordination.z_without_rattlers,
+        )
+    }
 }
 
 impl System {
@@ -222,7 +281,8 @@ impl System {
         self.particles().disk_area() / self.cell().area()
     }
 
-    /// Everything above for one state.
+    /// Everything above for one state. Its means count rounding-level
+    /// overlaps too: see [`StateSummary`] and [`StateSummary::is_jammed`].
     pub fn summary(&self) -> StateSummary {
         let contacts = self.contacts();
         let nc = contacts.len();

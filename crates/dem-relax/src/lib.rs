@@ -23,6 +23,11 @@
 //! E. Bitzek et al., PRL 97, 170201 (2006); J. Guénolé et al., Comput.
 //! Mater. Sci. 175, 109584 (2020).
 
+/// The README's code blocks, compiled as doctests (`cargo test --doc`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 #[cfg(feature = "argmin")]
 mod argmin_solver;
 mod criterion;

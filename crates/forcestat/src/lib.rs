@@ -81,9 +81,16 @@
 //! assert!((joint.params.mean() - 1.0).abs() < 1e-8); // first-moment constraint
 //! ```
 
+/// The README's code blocks, compiled as doctests (`cargo test --doc`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 pub mod anisotropy;
 pub mod bessel;
 pub mod csv;
+#[cfg(feature = "dem-core")]
+mod dem_bridge;
 mod error;
 pub mod fit_bin;
 pub mod fit_joint;

@@ -14,6 +14,11 @@
 //! left by a killed writer are recognised by their `.tmp` extension and
 //! removed by [`remove_temporaries`].
 
+/// The README's code blocks, compiled as doctests (`cargo test --doc`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
