@@ -29,68 +29,41 @@ pub use dem_core;
 pub use dem_relax;
 pub use forcestat;
 
+// The layers, from the bottom up; each uses only those before it
+// (docs/ARCHITECTURE.md): the simulation of one run, its store, the
+// protocol that runs it into the store, the analysis of the stored states,
+// their presentation, and the orchestration of many runs.
 mod analysis;
-pub mod calibrate;
 #[cfg(feature = "cli")]
 pub mod cli;
-mod config;
-pub mod contact_data;
-pub mod ensemble;
 mod error;
-pub mod export;
+mod orchestration;
+mod presentation;
+mod protocol;
+mod simulation;
+pub mod store;
+
+pub use analysis::pipeline::{
+    AnalysisOptions, CrossStateFits, FitFailures, JointInput, RunAnalysis, STEP_SCATTER_GAMMA,
+    SelectedStates, StateAnalysis, StateContacts, analyse_contacts, analyse_contacts_keeping_input,
+    analyse_run, analyse_series, analyse_state, contact_set,
+};
+pub use analysis::{contact_data, ensemble, export, paper, tables};
+pub use error::{Error, Result};
+pub use orchestration::{calibrate, sweep};
+pub use presentation::results::{analyse_and_write, write_results};
 // The figures' plotting model and renderer. Not part of the API (hidden
 // from the docs, no semver promise): public only so that the repository's
 // benches draw their figures with the report's code (`benches/scaling.rs`).
 #[cfg(feature = "figures")]
 #[doc(hidden)]
-pub mod figures;
-pub mod jamming;
-mod packing;
-pub mod paper;
-pub mod predictor;
-mod protocol;
+pub use presentation::figures;
 #[cfg(feature = "figures")]
-pub mod report;
-pub mod store;
-pub mod stress_control;
-pub mod sweep;
-pub mod tables;
-
-pub use analysis::{
-    AnalysisOptions, CrossStateFits, FitFailures, JointInput, RunAnalysis, STEP_SCATTER_GAMMA,
-    SelectedStates, StateAnalysis, StateContacts, analyse_contacts, analyse_contacts_keeping_input,
-    analyse_run, analyse_series, analyse_state, contact_set,
-};
-pub use config::{
+pub use presentation::report;
+pub use protocol::{Control, Observer, Silent, is_complete, run};
+pub use simulation::config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
     ShearProtocol, SpringLoading,
 };
-pub use error::{Error, Result};
-pub use packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
-pub use protocol::{Control, Observer, Silent, is_complete, run};
-
-/// Writes what an analysed run produces into `run_dir`: the tables
-/// (`analysis/`), and with the default feature `figures` also the figures
-/// (`figures/`) and `report.md` ([`report::write_report`]).
-pub fn write_results(run_dir: &std::path::Path, analysis: &RunAnalysis) -> Result<()> {
-    #[cfg(feature = "figures")]
-    report::write_report(run_dir, analysis)?;
-    #[cfg(not(feature = "figures"))]
-    tables::write_tables(analysis, &run_dir.join("analysis"))?;
-    Ok(())
-}
-
-/// Analyses the run in `run_dir` ([`analyse_run`]) and writes its results
-/// ([`write_results`]) holding the run's lock from the first state read
-/// to the last file written, as `softshear run --analyse-only` does: a
-/// directory another process runs or analyses is refused
-/// ([`Error::Locked`]).
-pub fn analyse_and_write(
-    run_dir: &std::path::Path,
-    options: &AnalysisOptions,
-) -> Result<RunAnalysis> {
-    let _lock = store::RunDir::new(run_dir).lock()?;
-    let analysis = analyse_run(run_dir, options)?;
-    write_results(run_dir, &analysis)?;
-    Ok(analysis)
-}
+pub use simulation::packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
+pub use simulation::{jamming, predictor, stress_control};

@@ -12,15 +12,16 @@
 use dem_core::System;
 use dem_relax::{DampedDynamics, Fire, RelaxReport};
 
-use crate::jamming::is_jammed_state;
-use crate::predictor::{NonAffineField, Predictor, step_map};
+use crate::error::{Error, Result};
+use crate::simulation::config::{
+    CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, SpringLoading,
+};
+use crate::simulation::jamming::is_jammed_state;
+use crate::simulation::packing::random_packing;
+use crate::simulation::predictor::{NonAffineField, Predictor, step_map};
+use crate::simulation::stress_control::{AxisTarget, hold_x_stress};
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
-use crate::stress_control::{AxisTarget, hold_x_stress};
-use crate::{
-    CompressionParams, Error, OnUnjam, RelaxerChoice, Result, RunConfig, ShearProtocol,
-    SpringLoading, random_packing,
-};
 
 /// The most trials of the biaxial servo per state.
 const SERVO_TRIALS: usize = 50;

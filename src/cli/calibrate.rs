@@ -6,8 +6,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::sweep::SbatchArgs;
-use crate::calibrate::{CalibrationSpec, Launcher, Progress, calibrate};
-use crate::sweep::LocalOptions;
+use crate::orchestration::calibrate::{CalibrationSpec, Launcher, Progress, calibrate};
+use crate::orchestration::sweep::LocalOptions;
 
 type CliResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -98,7 +98,13 @@ pub fn execute(a: &CalibrateArgs) -> CliResult {
                 .knobs
                 .iter()
                 .zip(&e.values)
-                .map(|(k, v)| format!("{} = {}", k.field, crate::sweep::value_text(v)))
+                .map(|(k, v)| {
+                    format!(
+                        "{} = {}",
+                        k.field,
+                        crate::orchestration::sweep::value_text(v)
+                    )
+                })
                 .collect();
             line(format!(
                 "evaluation {}: {} → D = {:.4} ± {:.4}",
@@ -116,7 +122,7 @@ pub fn execute(a: &CalibrateArgs) -> CliResult {
         }
     })?;
     bar.finish();
-    let b = crate::calibrate::best(&evals);
+    let b = crate::orchestration::calibrate::best(&evals);
     say!(
         "{} evaluations in {:.0} s; best: evaluation {} (D = {:.4}): {}",
         evals.len(),

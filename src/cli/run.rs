@@ -7,9 +7,9 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, Args, ValueEnum};
 
 use super::progress::Bars;
-use crate::dem_relax::{DampedParams, FireInertia, FireParams};
-use crate::predictor::Predictor;
-use crate::{OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, SpringLoading};
+use crate::simulation::config::{OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, SpringLoading};
+use crate::simulation::predictor::Predictor;
+use dem_relax::{DampedParams, FireInertia, FireParams};
 
 /// Which relaxer brings every step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -61,11 +61,11 @@ pub enum LawKind {
     HertzMindlin,
 }
 
-impl From<LawKind> for crate::dem_core::ContactLaw {
+impl From<LawKind> for dem_core::ContactLaw {
     fn from(k: LawKind) -> Self {
         match k {
-            LawKind::Linear => crate::dem_core::ContactLaw::Linear,
-            LawKind::HertzMindlin => crate::dem_core::ContactLaw::HertzMindlin,
+            LawKind::Linear => dem_core::ContactLaw::Linear,
+            LawKind::HertzMindlin => dem_core::ContactLaw::HertzMindlin,
         }
     }
 }
@@ -82,7 +82,7 @@ pub enum InertiaKind {
 
 /// The value of `--rolling`: `off`, or `KR_RATIO,MU_R`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RollingFlag(pub Option<crate::dem_core::RollingResistance>);
+pub struct RollingFlag(pub Option<dem_core::RollingResistance>);
 
 impl std::str::FromStr for RollingFlag {
     type Err = String;
@@ -104,7 +104,7 @@ impl std::str::FromStr for RollingFlag {
         let bad = || format!("`{s}`: expected `off` or KR_RATIO,MU_R (two numbers)");
         let (kr, mu) = s.split_once(',').ok_or_else(bad)?;
         let number = |x: &str| x.trim().parse::<f64>().map_err(|_| bad());
-        Ok(RollingFlag(Some(crate::dem_core::RollingResistance {
+        Ok(RollingFlag(Some(dem_core::RollingResistance {
             kr_ratio: number(kr)?,
             mu_r: number(mu)?,
         })))
@@ -257,7 +257,7 @@ pub struct RunArgs {
     /// maximum likelihood, every parameter free), `fixed-delta=<δ>` or
     /// `shared-shape` (ν and δ shared by every state of the run). The free
     /// MLE is reported beside any other.
-    #[arg(long, default_value_t = crate::AnalysisOptions::default().ab_estimator)]
+    #[arg(long, default_value_t = crate::analysis::pipeline::AnalysisOptions::default().ab_estimator)]
     pub ab_estimator: forcestat::fit_joint::JointEstimator,
 }
 
@@ -272,7 +272,7 @@ fn given(m: &ArgMatches, id: &str) -> bool {
 impl RunArgs {
     /// The configuration: the file (or the defaults), `--paper`, then every
     /// flag given in `m` (the matches these arguments were parsed from).
-    pub fn config(&self, m: &ArgMatches) -> crate::Result<RunConfig> {
+    pub fn config(&self, m: &ArgMatches) -> crate::error::Result<RunConfig> {
         let mut c = match &self.config {
             // Validated with the flags applied, below.
             Some(path) => RunConfig::parse_file(path)?,
@@ -342,7 +342,7 @@ impl RunArgs {
         }
         if let Some(r) = self.predictor_max_displacement {
             let Some(p) = &mut c.shear.predictor else {
-                return Err(crate::Error::Config {
+                return Err(crate::error::Error::Config {
                     field: "predictor_max_displacement",
                     value: r.to_string(),
                     reason: "needs a predictor (--predictor SCALE)".into(),
@@ -445,7 +445,7 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
             start.elapsed().as_secs_f64()
         );
     }
-    let options = crate::AnalysisOptions {
+    let options = crate::analysis::pipeline::AnalysisOptions {
         ab_estimator: args.ab_estimator,
         ..Default::default()
     };
@@ -455,10 +455,10 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
 fn analyse(
     pool: &rayon::ThreadPool,
     out: &Path,
-    options: &crate::AnalysisOptions,
+    options: &crate::analysis::pipeline::AnalysisOptions,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let t = std::time::Instant::now();
-    let analysis = pool.install(|| crate::analyse_run(out, options))?;
+    let analysis = pool.install(|| crate::analysis::pipeline::analyse_run(out, options))?;
     if let Some(gamma) = analysis.unjammed_at {
         say!(
             "the packing unjammed at γ = {gamma} (p < 1e-3 p₀ or Z without rattlers < 3): \
@@ -466,7 +466,7 @@ fn analyse(
             analysis.states.iter().take_while(|s| s.jammed).count()
         );
     }
-    let written = crate::report::write_report(out, &analysis)?;
+    let written = crate::presentation::report::write_report(out, &analysis)?;
     say!(
         "analysis: {} tables in {} ({:.1} s)",
         written.tables.len(),

@@ -26,7 +26,8 @@
 use std::path::{Path, PathBuf};
 
 use super::{RunDir, Snapshot, SnapshotHeader, Stage, remove_temporaries_in};
-use crate::{Error, Result, RunConfig};
+use crate::error::{Error, Result};
+use crate::simulation::config::RunConfig;
 
 /// Something a run found in its directory and repaired.
 #[derive(Debug, Clone, PartialEq, Eq)]

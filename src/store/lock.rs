@@ -17,7 +17,7 @@ use fs4::TryLockError;
 use serde::{Deserialize, Serialize};
 
 use super::RunDir;
-use crate::{Error, Result};
+use crate::error::{Error, Result};
 
 /// Who holds a run directory: written into its `run.lock`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

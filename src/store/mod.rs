@@ -23,7 +23,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::{Error, Result, RunConfig};
+use crate::error::{Error, Result};
+use crate::simulation::config::RunConfig;
 
 pub mod audit;
 mod fault;
@@ -276,8 +277,8 @@ impl RunDir {
                 // that a difference there names both values.
                 let mut a = serde_json::to_value(old).expect("config serialises");
                 let mut b = serde_json::to_value(config).expect("config serialises");
-                crate::config::spell_out_unset(&mut a);
-                crate::config::spell_out_unset(&mut b);
+                crate::simulation::config::spell_out_unset(&mut a);
+                crate::simulation::config::spell_out_unset(&mut b);
                 return Err(Error::ConfigMismatch {
                     dir: self.root.clone(),
                     what: first_difference(&a, &b, ""),

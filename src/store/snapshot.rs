@@ -72,8 +72,9 @@ use dem_relax::RelaxReport;
 use serde::{Deserialize, Serialize};
 
 use super::{CompressionState, ShearRecord};
-use crate::predictor::Predictor;
-use crate::{Error, Result, RunConfig, ShearProtocol};
+use crate::error::{Error, Result};
+use crate::simulation::config::{RunConfig, ShearProtocol};
+use crate::simulation::predictor::Predictor;
 
 /// Version of the snapshot format; bumped on incompatible changes
 /// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`];
@@ -616,10 +617,10 @@ mod stored_config {
     use dem_core::{ContactLaw, ContactParams};
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-    use crate::{
-        CompressionParams, OnUnjam, PackingParams, RelaxerChoice, RunConfig, ShearParams,
-        SpringLoading,
+    use crate::simulation::config::{
+        CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearParams, SpringLoading,
     };
+    use crate::simulation::packing::PackingParams;
 
     #[derive(Serialize, Deserialize)]
     struct StoredShear {
@@ -790,7 +791,7 @@ mod stored_config {
             relaxer,
             compression: compression.without_extensions(),
             shear: ShearParams {
-                protocol: crate::ShearProtocol::PureShear,
+                protocol: crate::simulation::config::ShearProtocol::PureShear,
                 gamma_max,
                 dgamma,
                 spring_loading,

@@ -1,0 +1,182 @@
+//! What a calibration writes: `calibration.csv` after every round; at the
+//! end the best point (`best.json`, and `best.toml` a ready configuration)
+//! and, with the `figures` feature, its figures.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::{Map, Value};
+
+use super::evaluation::{Evaluation, PACKING_COLUMNS, best};
+use super::spec::CalibrationSpec;
+use crate::error::{Error, Result};
+use crate::orchestration::sweep::{RunNumbers, value_text};
+use crate::store::write_atomic;
+
+/// `DIR/calibration.csv`: one row per evaluation (index, the knobs'
+/// values, distance ± error, seeds, task time, every quantity ± error,
+/// then the packing's characteristics ± error).
+pub fn write_table(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> Result<()> {
+    let mut header: Vec<String> = vec!["evaluation".into()];
+    header.extend(spec.knobs.iter().map(|k| k.field.clone()));
+    header.extend(
+        ["distance", "distance_err", "seeds", "task_time_s"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    for c in RunNumbers::COLUMNS.iter().chain(&PACKING_COLUMNS) {
+        header.push(c.to_string());
+        header.push(format!("{c}_err"));
+    }
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let csv_err = |e: csv::Error| Error::io(dir.join("calibration.csv"), std::io::Error::other(e));
+    w.write_record(&header).map_err(csv_err)?;
+    for e in evals {
+        let mut row: Vec<String> = vec![e.index.to_string()];
+        row.extend(e.values.iter().map(value_text));
+        row.extend([
+            format!("{:?}", e.distance),
+            format!("{:?}", e.distance_err),
+            e.seeds.to_string(),
+            format!("{:.1}", e.task_time_s),
+        ]);
+        for q in e.quantities.iter().chain(&e.packing) {
+            row.push(format!("{:?}", q.mean));
+            row.push(format!("{:?}", q.error));
+        }
+        w.write_record(&row).map_err(csv_err)?;
+    }
+    let bytes = w.into_inner().map_err(|e| {
+        Error::io(
+            dir.join("calibration.csv"),
+            std::io::Error::other(e.to_string()),
+        )
+    })?;
+    write_atomic(&dir.join("calibration.csv"), &bytes)
+}
+
+/// The best point's configuration (the first seed's packing).
+pub fn best_config(
+    spec: &CalibrationSpec,
+    b: &Evaluation,
+) -> Result<crate::simulation::config::RunConfig> {
+    let sweep = spec.round_sweep(std::slice::from_ref(&b.x));
+    let point = sweep
+        .expand(Path::new("calibration.json"))?
+        .into_iter()
+        .next()
+        .expect("a sweep of one point has a task");
+    Ok(point.config)
+}
+
+/// Writes the table, `best.json`, `best.toml`, `calibration.md` and the
+/// figures.
+pub fn write_results(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> Result<()> {
+    write_table(spec, dir, evals)?;
+    let Some(b) = best(evals) else {
+        return Err(Error::Calibration {
+            dir: dir.to_path_buf(),
+            message: "no evaluation has a distance: every one lacks a target quantity".into(),
+        });
+    };
+    let config = best_config(spec, b)?;
+    let mut knobs = Map::new();
+    for (k, v) in spec.knobs.iter().zip(&b.values) {
+        knobs.insert(k.field.clone(), v.clone());
+    }
+    let mut quantities = Map::new();
+    for (c, q) in RunNumbers::COLUMNS.iter().zip(&b.quantities) {
+        quantities.insert(
+            (*c).into(),
+            serde_json::json!({ "mean": finite(q.mean), "error": finite(q.error) }),
+        );
+    }
+    let json = serde_json::json!({
+        "evaluation": b.index,
+        "knobs": knobs,
+        "distance": finite(b.distance),
+        "distance_err": finite(b.distance_err),
+        "seeds": b.seeds,
+        "quantities": quantities,
+        "evaluations": evals.len(),
+        "task_time_s": evals.iter().map(|e| e.task_time_s).sum::<f64>(),
+    });
+    write_atomic(
+        &dir.join("best.json"),
+        serde_json::to_string_pretty(&json)
+            .expect("json serialises")
+            .as_bytes(),
+    )?;
+    let toml = toml::to_string(&config).map_err(|e| Error::Calibration {
+        dir: dir.to_path_buf(),
+        message: format!("the best configuration cannot be written as TOML: {e}"),
+    })?;
+    let header = format!(
+        "# The best point of the calibration in this directory (evaluation {}, distance \
+         {:.4} ± {:.4}): softshear run --config best.toml --out RUN\n",
+        b.index, b.distance, b.distance_err
+    );
+    write_atomic(&dir.join("best.toml"), format!("{header}{toml}").as_bytes())?;
+    write_summary(spec, dir, evals, b)?;
+    #[cfg(feature = "figures")]
+    {
+        let s = super::evaluation::surrogate(evals);
+        let figs = super::figures::calibration_figures(spec, evals, s.as_ref(), Some(b));
+        crate::presentation::figures::write_figures(&figs, &dir.join("figures"))?;
+    }
+    Ok(())
+}
+
+fn finite(v: f64) -> Value {
+    if v.is_finite() {
+        Value::from(v)
+    } else {
+        Value::Null
+    }
+}
+
+/// `calibration.md`: the best point and its quantities against the target.
+fn write_summary(
+    spec: &CalibrationSpec,
+    dir: &Path,
+    evals: &[Evaluation],
+    b: &Evaluation,
+) -> Result<()> {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Calibration\n");
+    let _ = writeln!(
+        s,
+        "{} evaluations ({} seeds each, {} in the initial design), {:.0} s of task time.\n",
+        evals.len(),
+        spec.seeds.len(),
+        spec.initial_design().min(evals.len()),
+        evals.iter().map(|e| e.task_time_s).sum::<f64>()
+    );
+    let _ = writeln!(
+        s,
+        "Best (by the surrogate's mean at the evaluated points): evaluation {}, distance \
+         {:.4} ± {:.4}.\n",
+        b.index, b.distance, b.distance_err
+    );
+    let _ = writeln!(s, "| knob | value |\n|---|---|");
+    for (k, v) in spec.knobs.iter().zip(&b.values) {
+        let _ = writeln!(s, "| `{}` | {} |", k.field, value_text(v));
+    }
+    let _ = writeln!(
+        s,
+        "\n| quantity | target | tolerance | best point |\n|---|---|---|---|"
+    );
+    for t in spec.targets() {
+        let k = RunNumbers::COLUMNS
+            .iter()
+            .position(|c| *c == t.quantity)
+            .expect("checked");
+        let q = b.quantities[k];
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.4} ± {:.4} |",
+            t.quantity, t.value, t.tolerance, q.mean, q.error
+        );
+    }
+    write_atomic(&dir.join("calibration.md"), s.as_bytes())
+}
