@@ -22,7 +22,7 @@ use softshear::RelaxerChoice;
 use softshear::dem_box::Cell;
 use softshear::dem_core::{Dashpots, System, Vector};
 use softshear::dem_relax::Fire;
-use softshear::predictor::{NonAffineField, step_map};
+use softshear::predictor::NonAffineField;
 use softshear::store::{RunDir, Snapshot};
 
 /// A way to start step k+1.
@@ -109,7 +109,7 @@ fn field(
     k: usize,
 ) -> Result<NonAffineField, Box<dyn std::error::Error>> {
     let mut cell = a.cell.clone();
-    let map = step_map(&b.config, k, &mut cell)?;
+    let map = b.config.shear.step_map(k, &mut cell)?;
     Ok(NonAffineField::between(
         &a.particles,
         &map,
@@ -174,7 +174,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         for (i, v) in variants.iter().enumerate() {
             let mut sys = b.system()?;
-            sys.deform(|cell| step_map(&config, k + 1, cell))?;
+            sys.deform(|cell| config.shear.step_map(k + 1, cell))?;
             match *v {
                 Variant::Scaled { scale, max } => {
                     if max.is_none_or(|m| last.max_displacement() <= m) {

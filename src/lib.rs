@@ -63,7 +63,8 @@ pub use presentation::report;
 pub use protocol::{Control, Observer, Silent, is_complete, run};
 pub use simulation::config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
-    ShearProtocol, SpringLoading,
+    SpringLoading,
 };
 pub use simulation::packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
+pub use simulation::shear::{ShearProtocol, state_strain};
 pub use simulation::{jamming, predictor, stress_control};

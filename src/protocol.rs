@@ -14,11 +14,12 @@ use dem_relax::{DampedDynamics, Fire, RelaxReport};
 
 use crate::error::{Error, Result};
 use crate::simulation::config::{
-    CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, SpringLoading,
+    CompressionParams, OnUnjam, RelaxerChoice, RunConfig, SpringLoading,
 };
 use crate::simulation::jamming::is_jammed_state;
 use crate::simulation::packing::random_packing;
-use crate::simulation::predictor::{NonAffineField, Predictor, step_map};
+use crate::simulation::predictor::{NonAffineField, Predictor};
+use crate::simulation::shear::{ShearProtocol, state_strain};
 use crate::simulation::stress_control::{AxisTarget, hold_x_stress};
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
@@ -211,8 +212,8 @@ pub(crate) fn run_locked(
     while !is_complete(config, &snap) {
         step += 1;
         let mut sys = snap.system()?;
-        let gamma = step as f64 * config.shear.dgamma;
-        sys.deform(|c| step_map(config, step, c))?;
+        let gamma = state_strain(step, config.shear.dgamma);
+        sys.deform(|c| config.shear.step_map(step, c))?;
         if config.shear.spring_loading == SpringLoading::RelaxationOnly {
             sys.rereference_springs();
         }
@@ -285,7 +286,7 @@ fn predict(
     sys: &mut System,
 ) -> Result<()> {
     let mut cell = prev.cell.clone();
-    let map = step_map(config, step - 1, &mut cell)?;
+    let map = config.shear.step_map(step - 1, &mut cell)?;
     let field = NonAffineField::between(&prev.particles, &map, &last.particles, &last.cell)?;
     if predictor
         .max_displacement

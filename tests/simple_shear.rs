@@ -13,7 +13,6 @@ use softshear::dem_box::{AffineMap, Cell};
 use softshear::dem_core::observables::ContactRecord;
 use softshear::dem_core::{ContactParams, Dashpots, Particles, System, Vector};
 use softshear::dem_relax::{Fire, StopReason};
-use softshear::predictor::step_map;
 use softshear::store::{RunDir, ShearRecord};
 use softshear::{Control, Observer, OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, Silent};
 use test_support::scratch;
@@ -50,7 +49,9 @@ fn the_affine_step_of_one_contact_loads_its_spring_as_by_hand() {
         let mut xi = 0.0;
         let mut branch = l;
         for step in 1..=2 {
-            let map = sys.deform(|cell| step_map(&config, step, cell)).unwrap();
+            let map = sys
+                .deform(|cell| config.shear.step_map(step, cell))
+                .unwrap();
             // The protocol's map is simple shear along x by Δγ, no flip in
             // a cell this wide.
             assert_eq!(map.gradient.to_cols_array(), [1.0, 0.0, dg, 1.0]);
@@ -283,7 +284,7 @@ fn a_whole_run_through_a_lees_edwards_flip_keeps_the_contact_history() {
 
     // The step: (1) flips, (2) does not, (3) flips without relabelling.
     let mut flipped = sys_before.clone();
-    let map = flipped.deform(|c| step_map(&config, k, c)).unwrap();
+    let map = flipped.deform(|c| config.shear.step_map(k, c)).unwrap();
     let flip = map.flip.expect("state k's step flips the cell");
     assert_eq!(flip.shift, 1);
     let dg = config.shear.dgamma;
@@ -345,7 +346,7 @@ fn a_whole_run_through_a_lees_edwards_flip_keeps_the_contact_history() {
         unreachable!("the default relaxer is FIRE")
     };
     let mut flipped = sys_before.clone();
-    flipped.deform(|c| step_map(&config, k, c)).unwrap();
+    flipped.deform(|c| config.shear.step_map(k, c)).unwrap();
     Fire { params }.relax(&mut flipped).unwrap();
     assert!(flipped.particles().positions() == after.particles.positions());
     assert!(flipped.history() == after.history);

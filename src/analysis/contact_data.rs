@@ -28,7 +28,7 @@ use crate::analysis::pipeline::{
     AnalysisOptions, RunAnalysis, StateContacts, analyse_contacts_keeping_input, analyse_series,
 };
 use crate::error::{Error, Result};
-use crate::simulation::config::ShearProtocol;
+use crate::simulation::shear::ShearProtocol;
 
 /// What contact data leave open.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -40,7 +40,7 @@ use dem_core::observables::Stress;
 use dem_relax::StopReason;
 
 use crate::error::{Error, Result};
-use crate::simulation::config::ShearProtocol;
+use crate::simulation::shear::ShearProtocol;
 use crate::store::{RunDir, ShearRecord, Snapshot};
 
 /// Options of the per-state analysis.

@@ -18,9 +18,9 @@ pub struct Summary {
     /// pure-shear summaries are those of before simple shear existed).
     #[serde(
         default,
-        skip_serializing_if = "crate::simulation::config::ShearProtocol::is_pure_shear"
+        skip_serializing_if = "crate::simulation::shear::ShearProtocol::is_pure_shear"
     )]
-    pub protocol: crate::simulation::config::ShearProtocol,
+    pub protocol: crate::simulation::shear::ShearProtocol,
     /// Number of analysed states.
     pub states: usize,
     /// Mean number of contacts per state.

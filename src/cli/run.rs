@@ -7,8 +7,9 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, Args, ValueEnum};
 
 use super::progress::Bars;
-use crate::simulation::config::{OnUnjam, RelaxerChoice, RunConfig, ShearProtocol, SpringLoading};
+use crate::simulation::config::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
 use crate::simulation::predictor::Predictor;
+use crate::simulation::shear::ShearProtocol;
 use dem_relax::{DampedParams, FireInertia, FireParams};
 
 /// Which relaxer brings every step to force balance.

@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::presentation::figures;
 use crate::presentation::figures::Figure;
 pub use crate::presentation::figures::FigureFiles;
-use crate::simulation::config::ShearProtocol;
+use crate::simulation::shear::ShearProtocol;
 use crate::store::write_atomic;
 
 /// What [`write_report`] wrote.

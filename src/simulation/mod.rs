@@ -1,13 +1,15 @@
 //! The simulation layer: what one run computes, with no file of its own
-//! but its configuration's. The configuration ([`config`]), the seeded
-//! packing ([`packing`]), the optional predictor of a shear step
-//! ([`predictor`]), the lateral stress control of the biaxial test
-//! ([`stress_control`]) and the jamming criterion ([`jamming`]). The
-//! modules stand in this order from the bottom up: each uses only those
-//! before it.
+//! but its configuration's. From the bottom up (each module uses only
+//! those before it): the shear protocol's home ([`shear`]: how the cell is
+//! sheared, the strain of a state, the map of a step), the seeded packing
+//! ([`packing`]), the jamming criterion ([`jamming`]), the optional
+//! predictor of a shear step ([`predictor`]), the configuration
+//! ([`config`]) and the lateral stress control of the biaxial test
+//! ([`stress_control`]).
 
 pub(crate) mod config;
 pub mod jamming;
 pub(crate) mod packing;
 pub mod predictor;
+pub(crate) mod shear;
 pub mod stress_control;

@@ -14,7 +14,7 @@
 //! x_i ← F_{k+1} x_i(k) + s u_na,i(k),  θ_i ← θ_i(k) + s Δθ_na,i(k),
 //!
 //! with F_k the affine map of step k (the deformation from the cell of
-//! state k−1 to that of state k, [`step_map`]) and
+//! state k−1 to that of state k, [`ShearProtocol::step_map`](crate::ShearProtocol::step_map)) and
 //! s = [`Predictor::scale`] · Δγ_{k+1}/Δγ_k (the protocol's steps are equal,
 //! so s is the scale). The affine map turns no disk (dem-core maps the
 //! positions only), so all of θ(k) − θ(k−1) counts as non-affine: for pure
@@ -23,7 +23,7 @@
 //! step), which the relaxation has to make and the predictor predicts
 //! with the rest.
 //!
-//! Nothing else depends on the protocol: F_k is [`step_map`]'s, pure
+//! Nothing else depends on the protocol: F_k is [`ShearProtocol::step_map`](crate::ShearProtocol::step_map)'s, pure
 //! shear's or simple shear's, and a Lees–Edwards flip between the states
 //! changes the cell's basis but not its lattice, so the minimum image of
 //! x_i(k) − F_k x_i(k−1) in the cell of state k is the same.
@@ -85,12 +85,11 @@
 //! stress: every variant measured lowers τ/p after a predicted step, the
 //! exact next field does not (`docs/predictor.md`).
 
-use dem_box::{AffineMap, Cell, CellError, aspect_from_strain};
+use dem_box::{AffineMap, Cell};
 use dem_core::{CoreError, Dashpots, Particles, Real, System, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::simulation::config::{RunConfig, ShearProtocol};
 
 /// The predictor of a shear step's relaxation ([`crate::ShearParams::predictor`]).
 ///
@@ -116,29 +115,6 @@ impl Default for Predictor {
         Predictor {
             scale: 1.0,
             max_displacement: None,
-        }
-    }
-}
-
-/// The affine map of shear step `step` of `config` from the cell of state
-/// `step − 1`: for pure shear at constant area to the aspect ratio of
-/// γ = step · Δγ, for simple shear the tilt by Δγ L_y (with the
-/// Lees–Edwards flip, if any, that [`Cell::simple_shear`] reports), for
-/// the biaxial test the axial step L_y ∝ 1 − step · Δγ only (its servo then
-/// adjusts L_x). The protocol deforms with it, and the predictor maps
-/// state k−1 with it (not under biaxial loading, which rejects predictors).
-pub fn step_map(config: &RunConfig, step: usize, cell: &mut Cell) -> Result<AffineMap, CellError> {
-    match config.shear.protocol {
-        ShearProtocol::PureShear => {
-            let gamma = step as f64 * config.shear.dgamma;
-            cell.pure_shear_to_aspect(aspect_from_strain(gamma))
-        }
-        ShearProtocol::SimpleShear => cell.simple_shear(config.shear.dgamma),
-        // The axial step only: the servo then adjusts L_x.
-        ShearProtocol::Biaxial { .. } => {
-            let d = config.shear.dgamma;
-            let lambda = (1.0 - step as f64 * d) / (1.0 - (step as f64 - 1.0) * d);
-            cell.stretch_axes(1.0, lambda)
         }
     }
 }

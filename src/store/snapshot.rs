@@ -73,8 +73,9 @@ use serde::{Deserialize, Serialize};
 
 use super::{CompressionState, ShearRecord};
 use crate::error::{Error, Result};
-use crate::simulation::config::{RunConfig, ShearProtocol};
+use crate::simulation::config::RunConfig;
 use crate::simulation::predictor::Predictor;
+use crate::simulation::shear::ShearProtocol;
 
 /// Version of the snapshot format; bumped on incompatible changes
 /// (2: FIRE's parameters carry its inertia, [`dem_relax::FireInertia`];
@@ -791,7 +792,7 @@ mod stored_config {
             relaxer,
             compression: compression.without_extensions(),
             shear: ShearParams {
-                protocol: crate::simulation::config::ShearProtocol::PureShear,
+                protocol: crate::simulation::shear::ShearProtocol::PureShear,
                 gamma_max,
                 dgamma,
                 spring_loading,
