@@ -34,8 +34,6 @@ pub use forcestat;
 // protocol that runs it into the store, the analysis of the stored states,
 // their presentation, and the orchestration of many runs.
 mod analysis;
-#[cfg(feature = "cli")]
-pub mod cli;
 mod error;
 mod orchestration;
 mod presentation;
@@ -60,7 +58,7 @@ pub use presentation::results::{analyse_and_write, write_results};
 pub use presentation::figures;
 #[cfg(feature = "figures")]
 pub use presentation::report;
-pub use protocol::{Control, Observer, Silent, is_complete, run};
+pub use protocol::{Control, Observer, Silent, check_before_run, is_complete, run, run_locked};
 pub use simulation::config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
     SpringLoading,

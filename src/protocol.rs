@@ -142,8 +142,10 @@ pub fn run(
 }
 
 /// What [`run`] checks before it touches the directory: the configuration
-/// and the memory its packing needs.
-pub(crate) fn check_before_run(config: &RunConfig) -> Result<()> {
+/// and the memory its packing needs. A caller that locks the directory
+/// itself (as `softshear run` does, to hold the lock through the analysis)
+/// calls it before [`run_locked`].
+pub fn check_before_run(config: &RunConfig) -> Result<()> {
     config.validate()?;
     config.packing.check_memory()
 }
@@ -160,12 +162,12 @@ pub fn is_complete(config: &RunConfig, last: &Snapshot) -> bool {
             && last.shear_log.last().is_some_and(|r| !r.jammed))
 }
 
-/// [`run`] into a directory this process has locked.
-pub(crate) fn run_locked(
-    config: &RunConfig,
-    store: &RunDir,
-    obs: &mut dyn Observer,
-) -> Result<usize> {
+/// [`run`] into a directory this process has locked
+/// ([`RunDir::lock`](crate::store::RunDir::lock), held by the caller for
+/// as long as the directory must not change under it); validates the
+/// configuration again, but leaves the memory check to
+/// [`check_before_run`].
+pub fn run_locked(config: &RunConfig, store: &RunDir, obs: &mut dyn Observer) -> Result<usize> {
     config.validate()?;
     store.claim(config)?;
     let total = config.shear.steps() + 1;

@@ -1,7 +1,8 @@
 //! The `softshear` command (feature `cli`): `softshear run` is the main
-//! job, `softshear sweep …` plans, runs, schedules and merges sweeps.
-//! `examples/pure_shear.rs` is [`pure_shear_main`], the same options as
-//! `softshear run`.
+//! job, `softshear sweep …` plans, runs, schedules and merges sweeps. The
+//! binary's own module, outside the library's API: `src/bin/softshear/`
+//! calls [`main`], and `examples/pure_shear.rs` compiles this module too
+//! and calls [`pure_shear_main`], the same options as `softshear run`.
 
 /// `println!` that never panics: a failed write to standard output (a
 /// full disk, a closed pipe) is remembered and reported when the command
@@ -26,11 +27,8 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 pub use analyse::AnalyseArgs;
 pub use calibrate::CalibrateArgs;
 pub use export::ExportArgs;
-pub use progress::Bars;
-pub use run::{
-    InertiaKind, LawKind, PredictorFlag, ProtocolKind, RelaxerKind, RollingFlag, RunArgs,
-};
-pub use sweep::{SbatchArgs, SlurmArgs, SweepCommand};
+pub use run::{ProtocolKind, RunArgs};
+pub use sweep::SweepCommand;
 
 /// Quasi-static DEM of sheared soft frictional disks, and the statistics of
 /// their contact forces.
@@ -110,7 +108,9 @@ fn exit(result: Result<(), Box<dyn std::error::Error>>) -> ExitCode {
     }
 }
 
-/// `softshear` with the process's arguments.
+/// `softshear` with the process's arguments (the binary's entry; the
+/// example compiles it unused).
+#[allow(dead_code)]
 pub fn main() -> ExitCode {
     let matches = Cli::command().get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
@@ -131,7 +131,9 @@ pub fn main() -> ExitCode {
     })
 }
 
-/// `softshear run` as a program of its own (`examples/pure_shear.rs`).
+/// `softshear run` as a program of its own (`examples/pure_shear.rs`; the
+/// binary compiles it unused).
+#[allow(dead_code)]
 pub fn pure_shear_main() -> ExitCode {
     let matches = PureShear::command().get_matches();
     let args = match PureShear::from_arg_matches(&matches) {

@@ -7,10 +7,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use dem_relax::StopReason;
 
-use crate::protocol::{Control, Observer};
-use crate::simulation::config::CompressionParams;
-use crate::store::audit::IntegrityEvent;
-use crate::store::{CompressionRecord, ShearRecord};
+use softshear::CompressionParams;
+use softshear::store::audit::IntegrityEvent;
+use softshear::store::{CompressionRecord, ShearRecord};
+use softshear::{Control, Observer};
 
 /// Progress bars of the compression and the shear.
 #[derive(Default)]

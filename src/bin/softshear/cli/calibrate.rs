@@ -6,8 +6,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::sweep::SbatchArgs;
-use crate::orchestration::calibrate::{CalibrationSpec, Launcher, Progress, calibrate};
-use crate::orchestration::sweep::LocalOptions;
+use softshear::calibrate::{CalibrationSpec, Launcher, Progress, calibrate};
+use softshear::sweep::LocalOptions;
 
 type CliResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -98,13 +98,7 @@ pub fn execute(a: &CalibrateArgs) -> CliResult {
                 .knobs
                 .iter()
                 .zip(&e.values)
-                .map(|(k, v)| {
-                    format!(
-                        "{} = {}",
-                        k.field,
-                        crate::orchestration::sweep::value_text(v)
-                    )
-                })
+                .map(|(k, v)| format!("{} = {}", k.field, softshear::sweep::value_text(v)))
                 .collect();
             line(format!(
                 "evaluation {}: {} → D = {:.4} ± {:.4}",
@@ -122,7 +116,7 @@ pub fn execute(a: &CalibrateArgs) -> CliResult {
         }
     })?;
     bar.finish();
-    let b = crate::orchestration::calibrate::best(&evals);
+    let b = softshear::calibrate::best(&evals);
     say!(
         "{} evaluations in {:.0} s; best: evaluation {} (D = {:.4}): {}",
         evals.len(),

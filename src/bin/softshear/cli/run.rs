@@ -7,10 +7,10 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, Args, ValueEnum};
 
 use super::progress::Bars;
-use crate::simulation::config::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
-use crate::simulation::predictor::Predictor;
-use crate::simulation::shear::ShearProtocol;
 use dem_relax::{DampedParams, FireInertia, FireParams};
+use softshear::ShearProtocol;
+use softshear::predictor::Predictor;
+use softshear::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
 
 /// Which relaxer brings every step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -52,7 +52,7 @@ pub enum Preset {
     PaperMatch,
 }
 
-/// The contact law ([`crate::dem_core::ContactLaw`]).
+/// The contact law ([`softshear::dem_core::ContactLaw`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LawKind {
     /// Linear springs: f_n = k_n δ, f_t = −k_t ξ.
@@ -258,7 +258,7 @@ pub struct RunArgs {
     /// maximum likelihood, every parameter free), `fixed-delta=<δ>` or
     /// `shared-shape` (ν and δ shared by every state of the run). The free
     /// MLE is reported beside any other.
-    #[arg(long, default_value_t = crate::analysis::pipeline::AnalysisOptions::default().ab_estimator)]
+    #[arg(long, default_value_t = softshear::AnalysisOptions::default().ab_estimator)]
     pub ab_estimator: forcestat::fit_joint::JointEstimator,
 }
 
@@ -273,7 +273,7 @@ fn given(m: &ArgMatches, id: &str) -> bool {
 impl RunArgs {
     /// The configuration: the file (or the defaults), `--paper`, then every
     /// flag given in `m` (the matches these arguments were parsed from).
-    pub fn config(&self, m: &ArgMatches) -> crate::error::Result<RunConfig> {
+    pub fn config(&self, m: &ArgMatches) -> softshear::Result<RunConfig> {
         let mut c = match &self.config {
             // Validated with the flags applied, below.
             Some(path) => RunConfig::parse_file(path)?,
@@ -343,7 +343,7 @@ impl RunArgs {
         }
         if let Some(r) = self.predictor_max_displacement {
             let Some(p) = &mut c.shear.predictor else {
-                return Err(crate::error::Error::Config {
+                return Err(softshear::Error::Config {
                     field: "predictor_max_displacement",
                     value: r.to_string(),
                     reason: "needs a predictor (--predictor SCALE)".into(),
@@ -416,11 +416,11 @@ impl RunArgs {
 pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error::Error>> {
     let mut config = args.config(m)?;
     let out = args.out_dir(&config);
-    let store = crate::store::RunDir::new(&out);
+    let store = softshear::store::RunDir::new(&out);
     if args.analyse_only {
         config = RunConfig::from_file(store.config_path())?;
     } else {
-        crate::protocol::check_before_run(&config)?;
+        softshear::check_before_run(&config)?;
     }
     // The run executes on a pool thread, so that parallel loops split or
     // run inline without waking threads from outside the pool.
@@ -438,7 +438,7 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
     let start = std::time::Instant::now();
     if !args.analyse_only {
         let mut bars = Bars::default();
-        let n = pool.install(|| crate::protocol::run_locked(&config, &store, &mut bars))?;
+        let n = pool.install(|| softshear::run_locked(&config, &store, &mut bars))?;
         bars.finish();
         say!(
             "{n} states in {} ({:.1} s)",
@@ -446,7 +446,7 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
             start.elapsed().as_secs_f64()
         );
     }
-    let options = crate::analysis::pipeline::AnalysisOptions {
+    let options = softshear::AnalysisOptions {
         ab_estimator: args.ab_estimator,
         ..Default::default()
     };
@@ -456,10 +456,10 @@ pub fn execute(args: &RunArgs, m: &ArgMatches) -> Result<(), Box<dyn std::error:
 fn analyse(
     pool: &rayon::ThreadPool,
     out: &Path,
-    options: &crate::analysis::pipeline::AnalysisOptions,
+    options: &softshear::AnalysisOptions,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let t = std::time::Instant::now();
-    let analysis = pool.install(|| crate::analysis::pipeline::analyse_run(out, options))?;
+    let analysis = pool.install(|| softshear::analyse_run(out, options))?;
     if let Some(gamma) = analysis.unjammed_at {
         say!(
             "the packing unjammed at γ = {gamma} (p < 1e-3 p₀ or Z without rattlers < 3): \
@@ -467,7 +467,7 @@ fn analyse(
             analysis.states.iter().take_while(|s| s.jammed).count()
         );
     }
-    let written = crate::presentation::report::write_report(out, &analysis)?;
+    let written = softshear::report::write_report(out, &analysis)?;
     say!(
         "analysis: {} tables in {} ({:.1} s)",
         written.tables.len(),

@@ -6,7 +6,7 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::progress::Bars;
-use crate::orchestration::sweep::{
+use softshear::sweep::{
     LocalOptions, SbatchOptions, SweepPlan, TaskDir, TaskOutcome, TaskStatus, assignment,
     merge_sweep, plan_sweep, run_local, run_task, submit, threads_per_job, value_text,
     write_sbatch,
@@ -141,8 +141,8 @@ pub fn execute(cmd: &SweepCommand) -> CliResult {
         SweepCommand::Plan { spec, out } => {
             let plan = plan_sweep(spec, out)?;
             let order = match plan.spec.mode {
-                crate::orchestration::sweep::Combine::Grid => "axes as nested loops",
-                crate::orchestration::sweep::Combine::Zip => "the axes' k-th values form point k",
+                softshear::sweep::Combine::Grid => "axes as nested loops",
+                softshear::sweep::Combine::Zip => "the axes' k-th values form point k",
             };
             say!(
                 "{}: {} tasks ({} points × {} seeds), task order: {order}, seeds innermost",
@@ -169,11 +169,11 @@ pub fn execute(cmd: &SweepCommand) -> CliResult {
             if !s.missing.is_empty() {
                 say!(
                     "missing tasks: {} (failed: {})",
-                    crate::orchestration::sweep::array_ranges(&s.missing),
+                    softshear::sweep::array_ranges(&s.missing),
                     if s.failed.is_empty() {
                         "none".into()
                     } else {
-                        crate::orchestration::sweep::array_ranges(&s.failed)
+                        softshear::sweep::array_ranges(&s.failed)
                     }
                 );
             }
@@ -208,7 +208,7 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
                 r.numbers.fits.m,
                 r.numbers.fits.gamma0
             ),
-            Err(crate::error::Error::Locked { holder, .. }) => {
+            Err(softshear::Error::Locked { holder, .. }) => {
                 say!("task {i}: left to {holder}, which runs it");
                 others.push(i);
             }
@@ -224,11 +224,7 @@ fn run(dir: &std::path::Path, task: Option<usize>, threads: usize) -> CliResult 
     if failed.is_empty() {
         Ok(())
     } else {
-        Err(format!(
-            "tasks failed: {}",
-            crate::orchestration::sweep::array_ranges(&failed)
-        )
-        .into())
+        Err(format!("tasks failed: {}", softshear::sweep::array_ranges(&failed)).into())
     }
 }
 
@@ -241,7 +237,7 @@ fn left_to_others(tasks: &[usize]) -> String {
     format!(
         "; {} left to another process that runs them (tasks {})",
         tasks.len(),
-        crate::orchestration::sweep::array_ranges(tasks)
+        softshear::sweep::array_ranges(tasks)
     )
 }
 
@@ -284,7 +280,7 @@ fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
                 r.wall_time_s
             ),
             Ok(TaskOutcome::Skipped(_)) => format!("task {i}: finished before, skipped"),
-            Err(crate::error::Error::Locked { holder, .. }) => {
+            Err(softshear::Error::Locked { holder, .. }) => {
                 format!("task {i}: left to {holder}, which runs it")
             }
             Err(e) => format!("task {i}: error: {e}"),
@@ -309,11 +305,7 @@ fn local(dir: &std::path::Path, jobs: usize, threads: usize) -> CliResult {
         Ok(())
     } else {
         let idx: Vec<usize> = report.failed.iter().map(|f| f.0).collect();
-        Err(format!(
-            "tasks failed: {}",
-            crate::orchestration::sweep::array_ranges(&idx)
-        )
-        .into())
+        Err(format!("tasks failed: {}", softshear::sweep::array_ranges(&idx)).into())
     }
 }
 
@@ -327,7 +319,7 @@ fn slurm(a: &SlurmArgs) -> CliResult {
     say!(
         "{}: job array over tasks {}",
         script.display(),
-        crate::orchestration::sweep::array_ranges(&tasks)
+        softshear::sweep::array_ranges(&tasks)
     );
     if a.submit {
         let id = submit(&script)?;

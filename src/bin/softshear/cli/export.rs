@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use crate::analysis::export::{ExportFormat, export_ranges};
+use softshear::export::{ExportFormat, export_ranges};
 
 /// The options of `softshear export`.
 #[derive(Debug, Clone, Args)]

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::ProtocolKind;
-use crate::analysis::contact_data::{ContactDataOptions, analyse_contact_data};
+use softshear::contact_data::{ContactDataOptions, analyse_contact_data};
 
 /// The options of `softshear analyse`.
 #[derive(Debug, Clone, Args)]
@@ -14,7 +14,7 @@ pub struct AnalyseArgs {
     /// see `softshear::contact_data` for the columns).
     pub input: PathBuf,
     /// Angular bins of the per-bin fits.
-    #[arg(long, default_value_t = crate::analysis::pipeline::AnalysisOptions::default().angular_bins)]
+    #[arg(long, default_value_t = softshear::AnalysisOptions::default().angular_bins)]
     pub bins: usize,
     /// Area of the sample, for absolute stresses [default: 1].
     #[arg(long)]
@@ -33,13 +33,13 @@ pub struct AnalyseArgs {
     /// The joint fit's estimator (docs/ab-estimators.md): `binned-lsq`,
     /// `mle`, `fixed-delta=<δ>` or `shared-shape` (ν and δ shared by the
     /// states of a directory of files).
-    #[arg(long, default_value_t = crate::analysis::pipeline::AnalysisOptions::default().ab_estimator)]
+    #[arg(long, default_value_t = softshear::AnalysisOptions::default().ab_estimator)]
     pub ab_estimator: forcestat::fit_joint::JointEstimator,
 }
 
 /// Runs `softshear analyse`.
 pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let options = crate::analysis::pipeline::AnalysisOptions {
+    let options = softshear::AnalysisOptions {
         angular_bins: args.bins,
         ab_estimator: args.ab_estimator,
         ..Default::default()
@@ -55,7 +55,7 @@ pub fn execute(args: &AnalyseArgs) -> Result<(), Box<dyn std::error::Error>> {
         name.push(".analysis");
         args.input.with_file_name(name)
     });
-    let files = crate::presentation::report::write_report(&out, &analysis)?;
+    let files = softshear::report::write_report(&out, &analysis)?;
     say!(
         "{} states analysed: {} tables, {} figures, {}",
         analysis.states.len(),

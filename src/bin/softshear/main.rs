@@ -1,6 +1,8 @@
 //! The `softshear` command: `softshear run`, `softshear sweep …`
 //! (`softshear --help` lists everything).
 
+mod cli;
+
 fn main() -> std::process::ExitCode {
-    softshear::cli::main()
+    cli::main()
 }
