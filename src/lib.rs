@@ -50,14 +50,8 @@ pub use analysis::{contact_data, ensemble, export, paper, tables};
 pub use error::{Error, Result};
 pub use orchestration::{calibrate, sweep};
 pub use presentation::results::{analyse_and_write, write_results};
-// The figures' plotting model and renderer. Not part of the API (hidden
-// from the docs, no semver promise): public only so that the repository's
-// benches draw their figures with the report's code (`benches/scaling.rs`).
 #[cfg(feature = "figures")]
-#[doc(hidden)]
-pub use presentation::figures;
-#[cfg(feature = "figures")]
-pub use presentation::report;
+pub use presentation::{figures, report};
 pub use protocol::{Control, Observer, Silent, check_before_run, is_complete, run, run_locked};
 pub use simulation::config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,

@@ -10,6 +10,12 @@
 //! Keeping the data apart from the drawing lets tests check what a figure
 //! shows without parsing images.
 //!
+//! The model and the renderer are public (feature `figures`), so a program
+//! of its own draws its figures as the report does: build a [`Figure`] of
+//! [`Panel`]s with [`Axis`], [`Series`] and [`Style`], then
+//! [`render_svg`], [`render_png`] or [`write_figures`]
+//! (`benches/scaling.rs` draws its log-log figure so).
+//!
 //! Orientations are those of the analysis: α′ measured from the compression
 //! axis (y) under pure shear, from each state's major principal stress axis
 //! under simple shear, so α′ = 0 is the compression direction and α′ = 90°

@@ -74,7 +74,6 @@ struct PureShear {
 static STDOUT_FAILURE: std::sync::Mutex<Option<std::io::Error>> = std::sync::Mutex::new(None);
 
 /// Writes one line to standard output; see `say!`.
-#[doc(hidden)]
 pub fn say_line(args: std::fmt::Arguments<'_>) {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
