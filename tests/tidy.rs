@@ -132,7 +132,8 @@ fn violations(file: &Path, root: &Path) -> Vec<String> {
             }
         }
         if rel.extension().is_some_and(|e| e == "rs") {
-            let base = if line.contains("include_") {
+            // `include_*!` and `#[path]` are relative to the file itself.
+            let base = if line.contains("include_") || line.contains("#[path") {
                 here
             } else {
                 package.as_path()

@@ -71,7 +71,7 @@ use dem_core::{ContactHistory, Particles, System};
 use dem_relax::RelaxReport;
 use serde::{Deserialize, Serialize};
 
-use super::{CompressionState, ShearRecord};
+use super::records::{CompressionState, ShearRecord};
 use crate::error::{Error, Result};
 use crate::simulation::config::RunConfig;
 use crate::simulation::predictor::Predictor;

@@ -1,7 +1,9 @@
 //! The figures of a calibration: the distance of every evaluation, and the
 //! surrogate's mean over the two knobs that move it most.
 
-use super::{CalibrationSpec, Evaluation, Scale, Surrogate};
+use super::evaluation::Evaluation;
+use super::search::Surrogate;
+use super::spec::{CalibrationSpec, Scale};
 use crate::presentation::figures::{Axis, C, Figure, Legend, Series, Style, panel};
 
 /// Grid points per side of the surrogate map.

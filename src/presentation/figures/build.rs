@@ -3,7 +3,7 @@
 use forcestat::fourier_fit::HarmonicFit;
 use forcestat::tanh_fit::TanhFit;
 
-use super::{Axis, Figure, Legend, Panel, PanelKind, Rgb, Series, Style};
+use super::model::{Axis, Figure, Legend, Panel, PanelKind, Rgb, Series, Style};
 use crate::analysis::pipeline::{RunAnalysis, StateAnalysis};
 use crate::error::Result;
 use crate::store::Snapshot;

@@ -10,7 +10,7 @@ use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-use super::{Figure, Legend, Panel, PanelKind, Rgb, Style};
+use super::model::{Figure, Legend, Panel, PanelKind, Rgb, Style};
 use crate::error::{Error, Result};
 
 /// DejaVu Sans (Bitstream Vera licence), for text in PNGs.

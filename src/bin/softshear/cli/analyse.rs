@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::ProtocolKind;
+use super::run::ProtocolKind;
 use softshear::contact_data::{ContactDataOptions, analyse_contact_data};
 
 /// The options of `softshear analyse`.

@@ -27,7 +27,7 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 pub use analyse::AnalyseArgs;
 pub use calibrate::CalibrateArgs;
 pub use export::ExportArgs;
-pub use run::{ProtocolKind, RunArgs};
+pub use run::RunArgs;
 pub use sweep::SweepCommand;
 
 /// Quasi-static DEM of sheared soft frictional disks, and the statistics of
