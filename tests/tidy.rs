@@ -15,7 +15,10 @@
 //!   `bit-identity:` in a comment;
 //! - one path per public item: no crate root both declares a module public
 //!   and re-exports items from it (a module is either a namespace users
-//!   name, or private behind the root's re-exports).
+//!   name, or private behind the root's re-exports);
+//! - docs/ARCHITECTURE.md names every module: each module a crate's
+//!   `lib.rs` declares, and every module of the root package's tree (the
+//!   library's and the `softshear` binary's), appears in a code span of it.
 
 use std::path::{Component, Path, PathBuf};
 
@@ -322,4 +325,102 @@ fn the_one_path_check_catches_a_doubled_module() {
     let doubled = "pub mod a;\nmod b;\npub use a::X;\npub use b::Y;\n";
     assert_eq!(doubly_public_modules(doubled), ["a"]);
     assert!(doubly_public_modules("mod a;\npub use a::X;\npub mod c;\n").is_empty());
+}
+
+/// The file modules `text` declares (`mod m;`, any visibility and
+/// attributes), test modules left out.
+fn declared_modules(text: &str) -> Vec<String> {
+    text.lines()
+        .filter_map(|l| {
+            let l = l.trim();
+            let rest = l
+                .strip_prefix("pub ")
+                .or_else(|| l.strip_prefix("pub(crate) "))
+                .or_else(|| l.strip_prefix("pub(super) "))
+                .unwrap_or(l);
+            let name = rest.strip_prefix("mod ")?.strip_suffix(';')?.trim();
+            (name != "tests" && name.chars().all(|c| c == '_' || c.is_ascii_alphanumeric()))
+                .then(|| name.to_string())
+        })
+        .collect()
+}
+
+/// Every module of the tree rooted at `file` (whose children live in
+/// `dir`), as (declaring file, module name), following `mod m;` into
+/// `m.rs` or `m/mod.rs`.
+fn module_tree(file: &Path, dir: &Path, out: &mut Vec<(PathBuf, String)>) {
+    let text = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    for m in declared_modules(&text) {
+        let flat = dir.join(format!("{m}.rs"));
+        let nested = dir.join(&m).join("mod.rs");
+        out.push((file.to_path_buf(), m.clone()));
+        if flat.exists() {
+            module_tree(&flat, &dir.join(&m), out);
+        } else if nested.exists() {
+            module_tree(&nested, &dir.join(&m), out);
+        }
+    }
+}
+
+/// The identifiers inside the code spans of a Markdown text (fence lines
+/// dropped, so that the spans pair up).
+fn code_span_words(markdown: &str) -> std::collections::BTreeSet<String> {
+    let text: String = markdown
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("```"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    text.split('`')
+        .skip(1)
+        .step_by(2)
+        .flat_map(|span| span.split(|c: char| !(c == '_' || c.is_ascii_alphanumeric())))
+        .filter(|w| !w.is_empty())
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn architecture_names_every_module() {
+    let root = repo_root();
+    let doc = std::fs::read_to_string(root.join("docs/ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let named = code_span_words(&doc);
+    let mut modules = Vec::new();
+    module_tree(&root.join("src/lib.rs"), &root.join("src"), &mut modules);
+    let bin = root.join("src/bin/softshear");
+    module_tree(&bin.join("main.rs"), &bin, &mut modules);
+    let mut libs = vec![root.join("python/src/lib.rs")];
+    for e in std::fs::read_dir(root.join("crates")).expect("crates/") {
+        libs.push(e.expect("crates/ entry").path().join("src/lib.rs"));
+    }
+    for lib in libs {
+        let text =
+            std::fs::read_to_string(&lib).unwrap_or_else(|e| panic!("{}: {e}", lib.display()));
+        modules.extend(
+            declared_modules(&text)
+                .into_iter()
+                .map(|m| (lib.clone(), m)),
+        );
+    }
+    assert!(
+        modules.iter().any(|(_, m)| m == "simulation"),
+        "the tree was read"
+    );
+    let missing: Vec<String> = modules
+        .iter()
+        .filter(|(_, m)| !named.contains(m))
+        .map(|(f, m)| format!("{}: {m}", f.strip_prefix(&root).unwrap_or(f).display()))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "modules docs/ARCHITECTURE.md does not name: {missing:?}"
+    );
+}
+
+#[test]
+fn the_module_check_reads_declarations_and_spans() {
+    let decl = "#[cfg(feature = \"x\")]\npub mod a;\nmod b;\npub(crate) mod c;\n#[cfg(test)]\nmod tests;\nmod inline {}\n";
+    assert_eq!(declared_modules(decl), ["a", "b", "c"]);
+    let words = code_span_words("the `store::audit` and\n```\nx `y`\n```\n`fit_joint`, not b");
+    assert!(words.contains("audit") && words.contains("store") && words.contains("fit_joint"));
+    assert!(!words.contains("not") && !words.contains("b"));
 }
