@@ -389,7 +389,7 @@ fn compress_to_target(
         &config.compression,
     );
     while !snap.compression.done {
-        check_step_budget(config, &snap)?;
+        check_step_budget(&config.compression, &snap)?;
         let record = compression_step(config, &mut snap)?;
         snap.save(&store.compression_path())?;
         store.write_logs(&snap)?;
@@ -434,8 +434,7 @@ fn compression_start(
 }
 
 /// [`Error::Compression`] once `max_steps` steps were tried.
-fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
-    let c = &config.compression;
+fn check_step_budget(c: &CompressionParams, snap: &Snapshot) -> Result<()> {
     if snap.compression.steps < c.max_steps {
         return Ok(());
     }
@@ -449,7 +448,7 @@ fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
              larger target, or raise compression.max_steps",
             c.target(),
             c.max_steps,
-            snap_measure(config, snap),
+            snap_measure(c, snap),
             snap.particles.disk_area() / snap.cell.area(),
         ),
     })
@@ -458,8 +457,7 @@ fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
 /// The relative step dφ/φ to try from `sys`: the adaptive step, and once
 /// jammed at most the linear extrapolation of ⟨δ⟩(φ) (or p(φ)) to the
 /// target.
-fn relative_step(config: &RunConfig, state: &CompressionState, sys: &System) -> f64 {
-    let c = &config.compression;
+fn relative_step(c: &CompressionParams, state: &CompressionState, sys: &System) -> f64 {
     let phi0 = sys.packing_fraction();
     let mut rel = state.next_step;
     // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
@@ -486,7 +484,7 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     let mut sys = snap.system()?;
     let sys_rolls = sys.params().rolling.is_some();
     let phi0 = sys.packing_fraction();
-    let rel = relative_step(config, &state, &sys);
+    let rel = relative_step(c, &state, &sys);
     // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
     sys.deform(|cell| cell.scale(1.0 / (1.0 + rel).sqrt()))?;
     state.steps += 1;
@@ -540,7 +538,7 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     } else {
         let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
         if jammed {
-            state.last_jammed = Some((phi0, snap_measure(config, snap)));
+            state.last_jammed = Some((phi0, snap_measure(c, snap)));
         }
         state.done = measure >= target * (1.0 - c.overlap_tolerance);
         state.next_step = if jammed {
@@ -577,13 +575,11 @@ fn shear_state_zero(config: &RunConfig, mut snap: Snapshot) -> Result<Snapshot> 
 
 /// The compression's measure (⟨δ⟩ or p) of the last accepted state of
 /// `snap`'s log (0 before any).
-fn snap_measure(config: &RunConfig, snap: &Snapshot) -> f64 {
+fn snap_measure(c: &CompressionParams, snap: &Snapshot) -> f64 {
     snap.compression
         .log
         .iter()
         .rev()
         .find(|r| r.accepted)
-        .map_or(0.0, |r| {
-            config.compression.measure(r.mean_overlap, r.pressure)
-        })
+        .map_or(0.0, |r| c.measure(r.mean_overlap, r.pressure))
 }
