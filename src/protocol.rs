@@ -12,15 +12,17 @@
 use dem_core::System;
 use dem_relax::{DampedDynamics, Fire, RelaxReport};
 
-use crate::jamming::is_jammed_state;
-use crate::predictor::{NonAffineField, Predictor, step_map};
+use crate::error::{Error, Result};
+use crate::simulation::config::{
+    CompressionParams, OnUnjam, RelaxerChoice, RunConfig, SpringLoading,
+};
+use crate::simulation::jamming::is_jammed_state;
+use crate::simulation::packing::random_packing;
+use crate::simulation::predictor::{NonAffineField, Predictor};
+use crate::simulation::shear::{ShearProtocol, state_strain};
+use crate::simulation::stress_control::{AxisTarget, hold_x_stress};
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
-use crate::stress_control::{AxisTarget, hold_x_stress};
-use crate::{
-    CompressionParams, Error, OnUnjam, RelaxerChoice, Result, RunConfig, ShearProtocol,
-    SpringLoading, random_packing,
-};
 
 /// The most trials of the biaxial servo per state.
 const SERVO_TRIALS: usize = 50;
@@ -140,8 +142,10 @@ pub fn run(
 }
 
 /// What [`run`] checks before it touches the directory: the configuration
-/// and the memory its packing needs.
-pub(crate) fn check_before_run(config: &RunConfig) -> Result<()> {
+/// and the memory its packing needs. A caller that locks the directory
+/// itself (as `softshear run` does, to hold the lock through the analysis)
+/// calls it before [`run_locked`].
+pub fn check_before_run(config: &RunConfig) -> Result<()> {
     config.validate()?;
     config.packing.check_memory()
 }
@@ -158,12 +162,12 @@ pub fn is_complete(config: &RunConfig, last: &Snapshot) -> bool {
             && last.shear_log.last().is_some_and(|r| !r.jammed))
 }
 
-/// [`run`] into a directory this process has locked.
-pub(crate) fn run_locked(
-    config: &RunConfig,
-    store: &RunDir,
-    obs: &mut dyn Observer,
-) -> Result<usize> {
+/// [`run`] into a directory this process has locked
+/// ([`RunDir::lock`](crate::store::RunDir::lock), held by the caller for
+/// as long as the directory must not change under it); validates the
+/// configuration again, but leaves the memory check to
+/// [`check_before_run`].
+pub fn run_locked(config: &RunConfig, store: &RunDir, obs: &mut dyn Observer) -> Result<usize> {
     config.validate()?;
     store.claim(config)?;
     let total = config.shear.steps() + 1;
@@ -210,8 +214,8 @@ pub(crate) fn run_locked(
     while !is_complete(config, &snap) {
         step += 1;
         let mut sys = snap.system()?;
-        let gamma = step as f64 * config.shear.dgamma;
-        sys.deform(|c| step_map(config, step, c))?;
+        let gamma = state_strain(step, config.shear.dgamma);
+        sys.deform(|c| config.shear.step_map(step, c))?;
         if config.shear.spring_loading == SpringLoading::RelaxationOnly {
             sys.rereference_springs();
         }
@@ -284,7 +288,7 @@ fn predict(
     sys: &mut System,
 ) -> Result<()> {
     let mut cell = prev.cell.clone();
-    let map = step_map(config, step - 1, &mut cell)?;
+    let map = config.shear.step_map(step - 1, &mut cell)?;
     let field = NonAffineField::between(&prev.particles, &map, &last.particles, &last.cell)?;
     if predictor
         .max_displacement
@@ -385,7 +389,7 @@ fn compress_to_target(
         &config.compression,
     );
     while !snap.compression.done {
-        check_step_budget(config, &snap)?;
+        check_step_budget(&config.compression, &snap)?;
         let record = compression_step(config, &mut snap)?;
         snap.save(&store.compression_path())?;
         store.write_logs(&snap)?;
@@ -430,8 +434,7 @@ fn compression_start(
 }
 
 /// [`Error::Compression`] once `max_steps` steps were tried.
-fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
-    let c = &config.compression;
+fn check_step_budget(c: &CompressionParams, snap: &Snapshot) -> Result<()> {
     if snap.compression.steps < c.max_steps {
         return Ok(());
     }
@@ -445,7 +448,7 @@ fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
              larger target, or raise compression.max_steps",
             c.target(),
             c.max_steps,
-            snap_measure(config, snap),
+            snap_measure(c, snap),
             snap.particles.disk_area() / snap.cell.area(),
         ),
     })
@@ -454,8 +457,7 @@ fn check_step_budget(config: &RunConfig, snap: &Snapshot) -> Result<()> {
 /// The relative step dφ/φ to try from `sys`: the adaptive step, and once
 /// jammed at most the linear extrapolation of ⟨δ⟩(φ) (or p(φ)) to the
 /// target.
-fn relative_step(config: &RunConfig, state: &CompressionState, sys: &System) -> f64 {
-    let c = &config.compression;
+fn relative_step(c: &CompressionParams, state: &CompressionState, sys: &System) -> f64 {
     let phi0 = sys.packing_fraction();
     let mut rel = state.next_step;
     // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
@@ -482,7 +484,7 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     let mut sys = snap.system()?;
     let sys_rolls = sys.params().rolling.is_some();
     let phi0 = sys.packing_fraction();
-    let rel = relative_step(config, &state, &sys);
+    let rel = relative_step(c, &state, &sys);
     // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
     sys.deform(|cell| cell.scale(1.0 / (1.0 + rel).sqrt()))?;
     state.steps += 1;
@@ -536,7 +538,7 @@ fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<Compressi
     } else {
         let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
         if jammed {
-            state.last_jammed = Some((phi0, snap_measure(config, snap)));
+            state.last_jammed = Some((phi0, snap_measure(c, snap)));
         }
         state.done = measure >= target * (1.0 - c.overlap_tolerance);
         state.next_step = if jammed {
@@ -573,13 +575,11 @@ fn shear_state_zero(config: &RunConfig, mut snap: Snapshot) -> Result<Snapshot> 
 
 /// The compression's measure (⟨δ⟩ or p) of the last accepted state of
 /// `snap`'s log (0 before any).
-fn snap_measure(config: &RunConfig, snap: &Snapshot) -> f64 {
+fn snap_measure(c: &CompressionParams, snap: &Snapshot) -> f64 {
     snap.compression
         .log
         .iter()
         .rev()
         .find(|r| r.accepted)
-        .map_or(0.0, |r| {
-            config.compression.measure(r.mean_overlap, r.pressure)
-        })
+        .map_or(0.0, |r| c.measure(r.mean_overlap, r.pressure))
 }
