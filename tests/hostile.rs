@@ -352,6 +352,28 @@ fn repeated_or_nan_axis_values_are_refused() {
     assert!(e.contains("values[1]") && e.contains("NaN"), "{e}");
 }
 
+#[test]
+fn zipped_axes_may_repeat_a_value_but_not_a_point() {
+    let zip = |mu: &str, overlap: &str| {
+        format!(
+            "mode = \"zip\"\n{ONE_TASK}[[axes]]\nfield = \"contact.mu\"\nvalues = [{mu}]\n\
+             [[axes]]\nfield = \"compression.target_overlap\"\nvalues = [{overlap}]\n"
+        )
+    };
+    // 0.3 twice on one axis, with different overlaps: two points.
+    let d = scratch_dir("zip-repeat");
+    std::fs::write(
+        d.join("spec.toml"),
+        zip("0.3, 0.5, 0.3", "0.01, 0.01, 0.005"),
+    )
+    .unwrap();
+    let plan = plan_sweep(d.join("spec.toml"), d.join("out")).unwrap();
+    assert_eq!(plan.tasks.len(), 3);
+    // The same on both axes at 0 and 2: one point listed twice.
+    let e = spec_error(&zip("0.3, 0.5, 0.3", "0.01, 0.01, 0.01"));
+    assert!(e.contains("points 0 and 2 are the same"), "{e}");
+}
+
 fn analyse_error(name: &str, text: &str) -> String {
     let d = scratch_dir(name);
     let csv = d.join("contacts.csv");

@@ -468,3 +468,29 @@ fn the_protocol_is_a_field_a_sweep_can_name() {
         assert_eq!(last.config.shear.protocol, PROTOCOLS[t]);
     }
 }
+
+/// Every sweep and calibration spec the repository ships plans as it is
+/// (`examples/sweeps/sensitivity.toml` zips a value that repeats on one
+/// axis, which a check for repeated points once refused).
+#[test]
+fn every_shipped_spec_expands() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let mut sweeps = 0;
+    for entry in std::fs::read_dir(root.join("sweeps")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let spec = SweepSpec::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let points = spec.expand(&p).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!points.is_empty(), "{}", p.display());
+            sweeps += 1;
+        }
+    }
+    assert!(sweeps >= 8, "{sweeps} sweep specs");
+    for entry in std::fs::read_dir(root.join("calibration")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            softshear::calibrate::CalibrationSpec::load(&p)
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        }
+    }
+}

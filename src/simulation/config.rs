@@ -375,18 +375,32 @@ impl RunConfig {
         c
     }
 
-    /// The protocol closest to the paper's numbers found by the sensitivity
-    /// study (`docs/sensitivity.md`): [`RunConfig::paper`] with the springs
-    /// loaded by the relaxation only ([`SpringLoading::RelaxationOnly`], as a
-    /// LAMMPS `fix deform remap x` protocol does) and compressed to
-    /// ⟨δ⟩ = 0.0075 instead of 0.01. At 20 000 disks (three packings) it
-    /// brings a_t/a_n from 0.29 to 0.12 (paper ≈ 0.1) and the distance from
-    /// the paper's numbers from 0.83 to 0.37; γ₀ (0.008) and a_b's saturation
-    /// (0.31) stay far from the paper's 0.005 and 0.51.
+    /// The paper's protocol as calibrated against its table
+    /// (`softshear calibrate examples/calibration/paper.toml`,
+    /// docs/calibration.md): [`RunConfig::paper`] with the springs loaded by
+    /// the relaxation only ([`SpringLoading::RelaxationOnly`], as a LAMMPS
+    /// `fix deform remap x` protocol does), compressed with friction
+    /// μ_c = 0.413 (μ = 0.5 in the shear) to ⟨δ⟩ = 0.00495: a packing close
+    /// to frictional jamming (φ₀ ≈ 0.801, Z₀ ≈ 3.5 without rattlers). At
+    /// 20 000 disks (three packings) it gives τ/p = 0.173 tanh(γ/0.0052)
+    /// (paper 0.167, 0.005), a_b = 0.61 tanh(101 γ) (paper 0.51, 124.5),
+    /// a_t/a_n = 0.13, δ = 1.93, a principal-axis rotation of 1.1°, jammed
+    /// to γ = 0.03 in every packing; the distance from the paper's numbers
+    /// is 0.16 (0.83 for [`RunConfig::paper`]).
+    ///
+    /// ```
+    /// let c = softshear::RunConfig::paper_match();
+    /// assert_eq!(c.packing.n, 20_000);
+    /// assert_eq!(c.compression.mu, Some(0.41317904280728135));
+    /// assert!((c.compression.target_overlap - 0.00495).abs() < 1e-5);
+    /// ```
     pub fn paper_match() -> RunConfig {
         let mut c = RunConfig::paper();
         c.shear.spring_loading = SpringLoading::RelaxationOnly;
-        c.compression.target_overlap = 0.0075;
+        // Evaluation 10 of the calibration, confirmed at 20 000 disks
+        // (examples/sweeps/paper_calibrated.toml, point 1).
+        c.compression.mu = Some(0.41317904280728135);
+        c.compression.target_overlap = 0.004946381086409179;
         c
     }
 

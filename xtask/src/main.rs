@@ -6,8 +6,9 @@
 //!   the portable build); `.ci/run` starts the services and calls it.
 //! - `paper [args…]`: the paper-size run (20 000 disks) in release mode into
 //!   `out/paper`, then its analysis and report; prints the wall time.
-//! - `reproduction`: the paper run, then `docs/reproduction.md` from its
-//!   report (commit, CPU, wall time) with the figures in `docs/reproduction/`.
+//! - `reproduction`: the paper run and the calibrated preset's, then
+//!   `docs/reproduction.md` and `docs/reproduction-paper-match.md` from
+//!   their reports (commit, CPU, wall time) with their figures beside them.
 //! - `sensitivity`: the sweeps of the sensitivity study (resumable), then
 //!   `docs/sensitivity.md` from their merged tables and figures.
 //! - `bench`: every benchmark but `scaling` (criterion benches, the relaxation
@@ -31,9 +32,9 @@ fn cargo(args: &[&str], env: &[(&str, &str)]) -> bool {
     cmd.status().map(|s| s.success()).unwrap_or(false)
 }
 
-/// Builds, then runs the paper-size job into `out/paper`; returns the run's
-/// wall time (the build excluded), `None` if either failed.
-fn paper_run(extra: &[String]) -> Option<f64> {
+/// Builds, then runs the paper-size job with `flags` into `out`; returns
+/// the run's wall time (the build excluded), `None` if either failed.
+fn paper_run(flags: &[&str], out: &str) -> Option<f64> {
     if !cargo(&["build", "--release", "--example", "pure_shear"], &[]) {
         return None;
     }
@@ -44,16 +45,17 @@ fn paper_run(extra: &[String]) -> Option<f64> {
         "--example",
         "pure_shear",
         "--",
-        "--paper",
         "--out",
-        "out/paper",
+        out,
     ];
-    args.extend(extra.iter().map(String::as_str));
+    args.extend_from_slice(flags);
     cargo(&args, &[]).then(|| start.elapsed().as_secs_f64())
 }
 
 fn paper(extra: &[String]) -> bool {
-    let seconds = paper_run(extra);
+    let mut flags = vec!["--paper"];
+    flags.extend(extra.iter().map(String::as_str));
+    let seconds = paper_run(&flags, "out/paper");
     if let Some(s) = seconds {
         eprintln!("paper run: {s:.1} s wall time");
     }

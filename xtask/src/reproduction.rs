@@ -1,12 +1,63 @@
-//! `cargo xtask reproduction`: the paper-size run, then `docs/reproduction.md`
-//! written from its report (with the commit, CPU and wall time of the run)
-//! and its SVG figures copied into `docs/reproduction/`.
+//! `cargo xtask reproduction`: the paper-size runs, then a page written from
+//! each report (with the commit, CPU and wall time of the run) and its SVG
+//! figures copied beside it: `--paper` into `docs/reproduction.md` and
+//! `docs/reproduction/`, the calibrated `--preset paper-match` into
+//! `docs/reproduction-paper-match.md` and `docs/reproduction-paper-match/`.
 
 use std::path::Path;
 use std::process::Command;
 
-/// Where `cargo xtask paper` runs.
-const RUN: &str = "out/paper";
+/// One reproduction page: the run's flags, where it runs, and where its
+/// page and figures go.
+struct Page {
+    /// `pure_shear` flags.
+    flags: &'static [&'static str],
+    /// The run directory.
+    run: &'static str,
+    /// The page, under docs/.
+    page: &'static str,
+    /// The figures' folder, under docs/ (the page links into it).
+    figures: &'static str,
+    /// The page's title and what the run is.
+    intro: &'static str,
+}
+
+const PAPER_INTRO: &str = "# Reproduction of Boberski, Shaebani & Wolf at the paper's size\n\n\
+    This page is the full-size result of softshear: 20 000 frictional disks \
+    (radii uniform in [0.8, 1.2] r̄, k_t/k_n = 0.5, μ = 0.5), compressed \
+    isotropically to a mean overlap ⟨δ⟩ = 0.01 r̄ and sheared quasi-statically at \
+    constant area from γ = 0 to 0.03 in steps of 5·10⁻⁴, every state relaxed with \
+    FIRE to max|F|, max|T|/R ≤ 10⁻⁸ ⟨f_n⟩: the protocol of arXiv:1409.7804 with the \
+    parameters it states (`--paper`). Which unstated choices move the numbers is \
+    in [sensitivity.md](sensitivity.md); the protocol with those choices calibrated \
+    against the paper's table is [reproduction-paper-match.md](reproduction-paper-match.md).";
+
+const PRESET_INTRO: &str = "# The paper's protocol, calibrated (`--preset paper-match`)\n\n\
+    The paper states its system but not how its packing was made or what loads \
+    the tangential springs at a strain step. This page is the run of \
+    `--preset paper-match`: the 20 000 disks of [reproduction.md](reproduction.md) \
+    (`--paper`) with the springs loaded by the relaxation only and the packing \
+    compressed with friction μ_c = 0.413 (μ = 0.5 in the shear) to ⟨δ⟩ = 0.00495, \
+    the point `softshear calibrate` found against the paper's table and three \
+    packings confirmed at this size ([calibration.md](calibration.md), \
+    [sensitivity.md](sensitivity.md)). One packing (seed 1) is shown here.";
+
+const PAGES: [Page; 2] = [
+    Page {
+        flags: &["--paper"],
+        run: "out/paper",
+        page: "reproduction.md",
+        figures: "reproduction",
+        intro: PAPER_INTRO,
+    },
+    Page {
+        flags: &["--preset", "paper-match"],
+        run: "out/paper-match",
+        page: "reproduction-paper-match.md",
+        figures: "reproduction-paper-match",
+        intro: PRESET_INTRO,
+    },
+];
 
 fn output_of(program: &str, args: &[&str]) -> String {
     Command::new(program)
@@ -46,15 +97,15 @@ fn iterations(csv: &Path, skip: usize) -> Result<(u64, usize, u64), String> {
     ))
 }
 
-fn write_doc(seconds: f64) -> Result<(), String> {
-    let run = Path::new(RUN);
+fn write_doc(page: &Page, seconds: f64) -> Result<(), String> {
+    let run = Path::new(page.run);
     let report = std::fs::read_to_string(run.join("report.md"))
-        .map_err(|e| format!("{RUN}/report.md: {e}"))?;
+        .map_err(|e| format!("{}/report.md: {e}", page.run))?;
     let body = report
         .split_once("\n## ")
         .map(|(_, rest)| format!("## {rest}"))
         .ok_or("report.md has no sections")?
-        .replace("](figures/", "](reproduction/")
+        .replace("](figures/", &format!("]({}/", page.figures))
         // docs/ keeps the SVGs only.
         .replace(".png)", ".svg)");
     let (compression, c_steps, _) = iterations(&run.join("compression.csv"), 0)?;
@@ -79,8 +130,8 @@ fn write_doc(seconds: f64) -> Result<(), String> {
         ],
     )
     .is_empty();
-    let figures = Path::new("docs/reproduction");
-    std::fs::create_dir_all(figures).map_err(|e| e.to_string())?;
+    let figures = Path::new("docs").join(page.figures);
+    std::fs::create_dir_all(&figures).map_err(|e| e.to_string())?;
     for entry in std::fs::read_dir(run.join("figures")).map_err(|e| e.to_string())? {
         let p = entry.map_err(|e| e.to_string())?.path();
         if p.extension().is_some_and(|e| e == "svg") {
@@ -88,14 +139,7 @@ fn write_doc(seconds: f64) -> Result<(), String> {
         }
     }
     let doc = format!(
-        "# Reproduction of Boberski, Shaebani & Wolf at the paper's size\n\n\
-         This page is the full-size result of softshear: 20 000 frictional disks \
-         (radii uniform in [0.8, 1.2] r̄, k_t/k_n = 0.5, μ = 0.5), compressed \
-         isotropically to a mean overlap ⟨δ⟩ = 0.01 r̄ and sheared quasi-statically at \
-         constant area from γ = 0 to 0.03 in steps of 5·10⁻⁴, every state relaxed with \
-         FIRE to max|F|, max|T|/R ≤ 10⁻⁸ ⟨f_n⟩: the protocol of arXiv:1409.7804 with the \
-         parameters it states (`--paper`). Which unstated choices move the numbers is \
-         in [sensitivity.md](sensitivity.md).\n\n\
+        "{intro}\n\n\
          The joint fit of Eq. (6), hence a_b(γ), is made by least squares on the binned \
          P(f_n, α) (`binned-lsq`), with the free maximum-likelihood fit beside it (its m, n \
          and its step scatter ratio r in the table, its a_b in Fig. 5). Of the estimators \
@@ -104,14 +148,14 @@ fn write_doc(seconds: f64) -> Result<(), String> {
          saturation matches the paper's a_b = 0.51 tanh(124.5 γ) in m; no estimator gives \
          the paper's rate n.\n\n\
          ## How it was made\n\n\
-         ```sh\ncargo xtask reproduction   # = cargo run --release --example pure_shear -- --paper --out out/paper,\n\
-         \x20                          #   then this page from out/paper/report.md\n```\n\n\
+         ```sh\ncargo xtask reproduction   # = cargo run --release --example pure_shear -- {flags} --out {run},\n\
+         \x20                          #   then this page from {run}/report.md\n```\n\n\
          - Code: commit `{commit}`{dirty}.\n\
          - CPU: {cpu}, two threads.\n\
          - Wall time of the run (packing, compression, shear, analysis, report): **{seconds:.1} s**.\n\
          - Relaxation: {compression} FIRE iterations over {c_steps} compression steps; \
          {shear} over {shear_steps} shear steps ({mean:.0} per step on average, {shear_max} at most).\n\
-         - The run is a pure function of its configuration (`out/paper/config.json`): \
+         - The run is a pure function of its configuration (`{run}/config.json`): \
          rerunning gives bit-identical states on any thread count, and an interrupted \
          run resumes to the same result.\n\n{body}",
         dirty = if dirty {
@@ -119,25 +163,30 @@ fn write_doc(seconds: f64) -> Result<(), String> {
         } else {
             ""
         },
+        intro = page.intro,
+        flags = page.flags.join(" "),
+        run = page.run,
         cpu = cpu_model(),
         mean = shear as f64 / shear_steps as f64,
     );
-    std::fs::write("docs/reproduction.md", doc).map_err(|e| e.to_string())
+    std::fs::write(Path::new("docs").join(page.page), doc).map_err(|e| e.to_string())
 }
 
-/// Runs the paper-size protocol and regenerates `docs/reproduction.md`.
+/// Runs the paper-size protocols and regenerates their pages.
 pub fn reproduction() -> bool {
-    let Some(seconds) = crate::paper_run(&[]) else {
-        return false;
-    };
-    match write_doc(seconds) {
-        Ok(()) => {
-            eprintln!("docs/reproduction.md written ({seconds:.1} s run)");
-            true
+    PAGES.iter().all(|page| {
+        let Some(seconds) = crate::paper_run(page.flags, page.run) else {
+            return false;
+        };
+        match write_doc(page, seconds) {
+            Ok(()) => {
+                eprintln!("docs/{} written ({seconds:.1} s run)", page.page);
+                true
+            }
+            Err(e) => {
+                eprintln!("docs/{}: {e}", page.page);
+                false
+            }
         }
-        Err(e) => {
-            eprintln!("docs/reproduction.md: {e}");
-            false
-        }
-    }
+    })
 }

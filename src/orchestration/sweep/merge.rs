@@ -170,10 +170,15 @@ pub fn merge_sweep(dir: impl AsRef<Path>) -> Result<MergeReport> {
                     return Err(Error::Sweep {
                         dir: dir.to_path_buf(),
                         message: format!(
-                            "{}: result.json belongs to another task ({} not {})",
+                            "{}: result.json belongs to another task (task {}, seed {}, \
+                             values {}; this task is {}, seed {}, values {})",
                             t.dir.display(),
                             r.index,
-                            t.index
+                            r.seed,
+                            serde_json::Value::from(r.values.clone()),
+                            t.index,
+                            t.seed,
+                            serde_json::Value::from(t.values.clone())
                         ),
                     });
                 }

@@ -168,10 +168,16 @@ impl SweepSpec {
             }
             field_slot(&mut base.clone(), &axis.field)
                 .map_err(|message| err(format!("{at}.field"), message))?;
-            axis.check_values(&base)
+            // On a grid a repeated value repeats whole points; zipped, a
+            // value may repeat while the other axes differ (checked below).
+            axis.check_values(&base, self.mode == Combine::Grid)
                 .map_err(|(k, message)| err(format!("{at}.values[{k}]"), message))?;
         }
         let combos = self.combinations().map_err(|m| err("axes".into(), m))?;
+        if self.mode == Combine::Zip {
+            self.check_distinct_points(combos.len())
+                .map_err(|m| err("axes".into(), m))?;
+        }
         let mut out = Vec::with_capacity(combos.len() * self.seeds.len());
         for (point, picks) in combos.iter().enumerate() {
             let mut value = base.clone();
@@ -211,6 +217,25 @@ impl SweepSpec {
         Ok(out)
     }
 
+    /// Zipped axes: no two points with the same value on every axis.
+    fn check_distinct_points(&self, points: usize) -> std::result::Result<(), String> {
+        for k in 0..points {
+            for j in 0..k {
+                if self
+                    .axes
+                    .iter()
+                    .all(|a| same_value(&a.values[j], &a.values[k]))
+                {
+                    return Err(format!(
+                        "points {j} and {k} are the same (every axis has the same value at \
+                         index {j} and {k})"
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// For every point, the index into each axis's values.
     fn combinations(&self) -> std::result::Result<Vec<Vec<usize>>, String> {
         let lens: Vec<usize> = self.axes.iter().map(|a| a.values.len()).collect();
@@ -244,19 +269,25 @@ impl SweepSpec {
     }
 }
 
-/// The slot of a dotted field path in a configuration's JSON, or why there
-/// is none (naming the fields that exist where the path went wrong).
+/// Whether two axis values are the same (numbers by value: `1` and `1.0`).
+fn same_value(a: &Value, b: &Value) -> bool {
+    a == b || matches!((a.as_f64(), b.as_f64()), (Some(x), Some(y)) if x == y)
+}
+
 impl SweepAxis {
     /// Checks the axis's values against the spelled-out base `base`:
-    /// no value twice (two identical points), and a null only where the
-    /// field may be unset (TOML's `nan` arrives as null: NaN cannot be
-    /// swept). Returns the index of the bad value and why.
-    fn check_values(&self, base: &Value) -> std::result::Result<(), (usize, String)> {
-        let same = |a: &Value, b: &Value| {
-            a == b || matches!((a.as_f64(), b.as_f64()), (Some(x), Some(y)) if x == y)
-        };
+    /// with `no_repeats`, no value twice (two identical points of a grid),
+    /// and a null only where the field may be unset (TOML's `nan` arrives
+    /// as null: NaN cannot be swept). Returns the index of the bad value
+    /// and why.
+    fn check_values(
+        &self,
+        base: &Value,
+        no_repeats: bool,
+    ) -> std::result::Result<(), (usize, String)> {
         for (k, v) in self.values.iter().enumerate() {
-            if let Some(j) = self.values[..k].iter().position(|u| same(u, v)) {
+            let repeat = self.values[..k].iter().position(|u| same_value(u, v));
+            if let Some(j) = repeat.filter(|_| no_repeats) {
                 return Err((
                     k,
                     format!("`{}` = {v} is listed twice (values[{j}] too)", self.field),
@@ -281,6 +312,8 @@ impl SweepAxis {
     }
 }
 
+/// The slot of a dotted field path in a configuration's JSON, or why there
+/// is none (naming the fields that exist where the path went wrong).
 fn field_slot<'a>(value: &'a mut Value, path: &str) -> std::result::Result<&'a mut Value, String> {
     let mut at = value;
     let mut walked = String::new();

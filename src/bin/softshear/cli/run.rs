@@ -47,8 +47,9 @@ impl From<ProtocolKind> for ShearProtocol {
 /// A named protocol ([`RunConfig`]'s constructors).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// The paper's size with the springs loaded by the relaxation only and
-    /// ⟨δ⟩ = 0.0075 ([`RunConfig::paper_match`]).
+    /// The paper's size with the calibrated preparation: the springs loaded
+    /// by the relaxation only, compressed with μ_c = 0.413 to ⟨δ⟩ = 0.00495
+    /// ([`RunConfig::paper_match`]).
     PaperMatch,
 }
 
@@ -156,10 +157,10 @@ pub struct RunArgs {
     /// The paper's size: 20 000 disks.
     #[arg(long)]
     pub paper: bool,
-    /// A named protocol: `paper-match` is `--paper` with the springs loaded
-    /// by the relaxation only and ⟨δ⟩ = 0.0075, the protocol closest to the
-    /// paper's numbers (docs/sensitivity.md). Applied after the file, before
-    /// the flags.
+    /// A named protocol: `paper-match` is `--paper` with the preparation
+    /// calibrated against the paper's table (docs/calibration.md): springs
+    /// loaded by the relaxation only, compressed with μ_c = 0.413 to
+    /// ⟨δ⟩ = 0.00495. Applied after the file, before the flags.
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
     /// How the cell is sheared at constant area: `pure-shear` (the aspect
@@ -287,6 +288,7 @@ impl RunArgs {
             c.packing.n = preset.packing.n;
             c.shear.spring_loading = preset.shear.spring_loading;
             c.compression.target_overlap = preset.compression.target_overlap;
+            c.compression.mu = preset.compression.mu;
         }
         if let Some(n) = self.n {
             c.packing.n = n;
