@@ -47,6 +47,7 @@ pub use analysis::pipeline::{
     analyse_run, analyse_series, analyse_state, contact_set,
 };
 pub use analysis::{contact_data, ensemble, export, paper, tables};
+pub use dem_core::packing::PackingParams;
 pub use error::{Error, Result};
 pub use orchestration::{calibrate, sweep};
 pub use presentation::results::{analyse_and_write, write_results};
@@ -57,6 +58,6 @@ pub use simulation::config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
     SpringLoading,
 };
-pub use simulation::packing::{BYTES_PER_DISK, MAX_DISKS, PackingParams, random_packing};
+pub use simulation::packing::{BYTES_PER_DISK, MAX_DISKS, random_packing};
 pub use simulation::shear::{ShearProtocol, state_strain};
 pub use simulation::{jamming, predictor, stress_control};

@@ -147,7 +147,7 @@ pub fn run(
 /// calls it before [`run_locked`].
 pub fn check_before_run(config: &RunConfig) -> Result<()> {
     config.validate()?;
-    config.packing.check_memory()
+    crate::simulation::packing::check_memory(&config.packing)
 }
 
 /// Whether a run whose last stored state is `last` is complete: every

@@ -5,9 +5,9 @@ use dem_relax::{DampedParams, FireParams};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::simulation::packing::PackingParams;
 use crate::simulation::predictor::Predictor;
 use crate::simulation::shear::ShearProtocol;
+use dem_core::packing::PackingParams;
 
 /// Which relaxer brings every quasi-static step to force balance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -485,7 +485,7 @@ impl RunConfig {
                 reason: reason.into(),
             })
         };
-        self.packing.validate()?;
+        crate::simulation::packing::validate(&self.packing)?;
         self.contact.validate()?;
         let c = &self.compression;
         if !(c.target_overlap > 0.0 && c.target_overlap < 0.1) {

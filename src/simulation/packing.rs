@@ -1,50 +1,14 @@
-//! Random non-overlapping packings of polydisperse disks.
+//! The starting packing of a run: dem-core's random placement
+//! ([`dem_core::packing`]) with the run's own checks (the configuration's
+//! errors, the memory the run will need).
 
 use dem_box::Cell;
-use dem_core::{Particles, Vector};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
+use dem_core::packing::{self, PackingParams};
+use dem_core::{CoreError, Particles};
 
 use crate::error::{Error, Result};
 
-/// How the initial packing is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PackingParams {
-    /// Number of disks. Default 10 000: ≈ 16 000 contacts per state,
-    /// ≈ 1 400 per 15° bin, enough for the per-bin fits; the whole protocol
-    /// takes ≈ 1.5 min on two cores.
-    pub n: usize,
-    /// Seed of the portable ChaCha8 generator.
-    pub seed: u64,
-    /// Smallest radius (in r̄). Default 0.8.
-    pub r_min: f64,
-    /// Largest radius. Default 1.2.
-    pub r_max: f64,
-    /// Packing fraction of the random placement. Default 0.4 (random
-    /// sequential placement of these disks stalls near 0.5).
-    pub packing_fraction: f64,
-}
-
-impl Default for PackingParams {
-    fn default() -> Self {
-        PackingParams {
-            n: 10_000,
-            seed: 1,
-            r_min: 0.8,
-            r_max: 1.2,
-            packing_fraction: 0.4,
-        }
-    }
-}
-
-/// Attempts per disk before random placement gives up.
-const MAX_ATTEMPTS: usize = 100_000;
-
-/// The most disks a packing may have: dem-core's neighbour list indexes
-/// disks with 31 bits.
-pub const MAX_DISKS: usize = 1 << 31;
+pub use dem_core::packing::MAX_DISKS;
 
 /// Peak memory of a run per disk, bytes, rounded up (measured: 40.9 MB for
 /// 20 000 disks, 18.8 MB for 2 000): [`random_packing`] refuses a packing
@@ -59,67 +23,66 @@ fn available_memory() -> Option<u64> {
     kib.checked_mul(1024)
 }
 
-impl PackingParams {
-    /// Checks the values: at least 2 and at most [`MAX_DISKS`] disks,
-    /// 0 < r_min ≤ r_max, 0 < φ < 0.7.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |field: &'static str, value: f64, reason: &str| Error::Config {
-            field,
+/// dem-core's packing errors as the run's: a bad parameter is a
+/// configuration error naming the field, a failed placement says how to
+/// get around it.
+fn run_error(e: CoreError) -> Error {
+    match e {
+        CoreError::InvalidParameter {
+            name,
+            value,
+            reason,
+        } => Error::Config {
+            field: name,
             value: value.to_string(),
             reason: reason.into(),
-        };
-        if self.n < 2 {
-            return Err(bad("n", self.n as f64, "need at least 2 disks"));
-        }
-        if self.n > MAX_DISKS {
-            return Err(bad(
-                "n",
-                self.n as f64,
-                &format!("at most {MAX_DISKS} disks (the neighbour list's index range)"),
-            ));
-        }
-        if !(self.r_min > 0.0 && self.r_max >= self.r_min && self.r_max.is_finite()) {
-            return Err(bad("r_max", self.r_max, "need 0 < r_min ≤ r_max"));
-        }
-        if !(self.packing_fraction > 0.0 && self.packing_fraction < 0.7) {
-            return Err(bad(
-                "packing_fraction",
-                self.packing_fraction,
-                "random placement needs 0 < φ < 0.7",
-            ));
-        }
-        Ok(())
-    }
-
-    /// Checks that this machine has the memory for a run of `n` disks:
-    /// about `n` · [`BYTES_PER_DISK`] must be available (Linux'
-    /// `MemAvailable`; not checked elsewhere). A clear error before the
-    /// work instead of an abort in its middle.
-    pub fn check_memory(&self) -> Result<()> {
-        let need = (self.n as u64).saturating_mul(BYTES_PER_DISK);
-        if let Some(available) = available_memory()
-            && need > available
-        {
-            return Err(Error::Config {
-                field: "n",
-                value: self.n.to_string(),
-                reason: format!(
-                    "a run of {} disks needs about {:.1} GB of memory, {:.1} GB are available",
-                    self.n,
-                    need as f64 / 1e9,
-                    available as f64 / 1e9
-                ),
-            });
-        }
-        Ok(())
+        },
+        CoreError::Placement {
+            index,
+            n,
+            phi,
+            attempts,
+        } => Error::Placement {
+            index,
+            n,
+            phi,
+            attempts,
+        },
+        e => e.into(),
     }
 }
 
-/// Random sequential placement without overlaps in a square periodic cell:
-/// radii uniform in [r_min, r_max], drawn first; then every disk is placed
-/// at uniformly random positions until it overlaps none placed before.
-/// Disks are finally ordered by rows of the placement grid (for memory
-/// locality); the result is a pure function of the parameters.
+/// Checks the packing section ([`PackingParams::validate`]): at least 2
+/// and at most [`MAX_DISKS`] disks, 0 < r_min ≤ r_max, 0 < φ < 0.7.
+pub fn validate(p: &PackingParams) -> Result<()> {
+    p.validate().map_err(run_error)
+}
+
+/// Checks that this machine has the memory for a run of `n` disks:
+/// about `n` · [`BYTES_PER_DISK`] must be available (Linux'
+/// `MemAvailable`; not checked elsewhere). A clear error before the
+/// work instead of an abort in its middle.
+pub fn check_memory(p: &PackingParams) -> Result<()> {
+    let need = (p.n as u64).saturating_mul(BYTES_PER_DISK);
+    if let Some(available) = available_memory()
+        && need > available
+    {
+        return Err(Error::Config {
+            field: "n",
+            value: p.n.to_string(),
+            reason: format!(
+                "a run of {} disks needs about {:.1} GB of memory, {:.1} GB are available",
+                p.n,
+                need as f64 / 1e9,
+                available as f64 / 1e9
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The run's starting packing: [`dem_core::packing::random_packing`] after
+/// the checks of [`validate`] and [`check_memory`].
 ///
 /// ```
 /// let p = softshear::PackingParams { n: 200, seed: 3, ..Default::default() };
@@ -128,69 +91,7 @@ impl PackingParams {
 /// assert!((disks.disk_area() / cell.area() - 0.4).abs() < 1e-12);
 /// ```
 pub fn random_packing(p: &PackingParams) -> Result<(Cell, Particles)> {
-    p.validate()?;
-    p.check_memory()?;
-    let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
-    let radii: Vec<f64> = (0..p.n)
-        .map(|_| {
-            if p.r_max > p.r_min {
-                rng.random_range(p.r_min..p.r_max)
-            } else {
-                p.r_min
-            }
-        })
-        .collect();
-    let area: f64 = radii
-        .iter()
-        .map(|r| std::f64::consts::PI * r * r)
-        .sum::<f64>()
-        / p.packing_fraction;
-    let l = area.sqrt();
-    let cell = Cell::square(l)?;
-    // Grid of side ≥ 2 r_max: overlapping disks are in neighbouring cells.
-    let nb = ((l / (2.0 * p.r_max)).floor() as usize).max(1);
-    let w = l / nb as f64;
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nb * nb];
-    let mut pos: Vec<Vector> = Vec::with_capacity(p.n);
-    let cell_of = |x: f64| ((x / w) as usize).min(nb - 1);
-    for (i, &r) in radii.iter().enumerate() {
-        let mut placed = false;
-        for _ in 0..MAX_ATTEMPTS {
-            let c = Vector::new(rng.random::<f64>() * l, rng.random::<f64>() * l);
-            let (gx, gy) = (cell_of(c.x), cell_of(c.y));
-            let free = (0..3).all(|dy| {
-                (0..3).all(|dx| {
-                    let b = ((gy + nb + dy - 1) % nb) * nb + (gx + nb + dx - 1) % nb;
-                    grid[b].iter().all(|&j| {
-                        let (d, _) = cell.minimum_image(c - pos[j as usize]);
-                        d.length() >= r + radii[j as usize]
-                    })
-                })
-            });
-            if free {
-                grid[gy * nb + gx].push(i as u32);
-                pos.push(c);
-                placed = true;
-                break;
-            }
-        }
-        if !placed {
-            return Err(Error::Placement {
-                index: i,
-                n: p.n,
-                phi: p.packing_fraction,
-                attempts: MAX_ATTEMPTS,
-            });
-        }
-    }
-    // Row-major order of the grid cells, then by x, for cache locality.
-    let mut order: Vec<usize> = (0..p.n).collect();
-    order.sort_by(|&a, &b| {
-        let ka = (cell_of(pos[a].y), pos[a].x);
-        let kb = (cell_of(pos[b].y), pos[b].x);
-        ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
-    });
-    let pos = order.iter().map(|&i| pos[i]).collect();
-    let radii = order.iter().map(|&i| radii[i]).collect();
-    Ok((cell, Particles::new(pos, radii)?))
+    validate(p)?;
+    check_memory(p)?;
+    packing::random_packing(p).map_err(run_error)
 }

@@ -621,7 +621,7 @@ mod stored_config {
     use crate::simulation::config::{
         CompressionParams, OnUnjam, RelaxerChoice, RunConfig, ShearParams, SpringLoading,
     };
-    use crate::simulation::packing::PackingParams;
+    use dem_core::packing::PackingParams;
 
     #[derive(Serialize, Deserialize)]
     struct StoredShear {

@@ -1,20 +1,27 @@
 //! `cargo xtask sensitivity`: runs (or resumes) the sweeps of the
-//! sensitivity study into `out/<sweep>`, merges them, and writes
+//! sensitivity study into `out/<sweep>` and the calibration against the
+//! paper into `out/<calibration>`, merges them, and writes
 //! `docs/sensitivity.md` from `xtask/src/sensitivity.md` with every
-//! `{{points:<sweep>}}` replaced by that sweep's `merged/points.md` and the
-//! sweep figures copied into `docs/sensitivity/<sweep>/`.
+//! `{{points:<sweep>}}` replaced by that sweep's `merged/points.md`, every
+//! `{{calibration:<name>}}` by the calibration's `calibration.md`, and the
+//! figures copied into `docs/sensitivity/<name>/`.
 
 use std::path::Path;
 
 use crate::cargo;
 
 /// The sweeps, in the order they run (`examples/sweeps/<name>.toml`).
-const SWEEPS: [&str; 4] = [
+const SWEEPS: [&str; 5] = [
     "sensitivity",
     "sensitivity_combined",
     "sensitivity_relaxer",
     "paper_confirm",
+    "paper_calibrated",
 ];
+
+/// The calibrations (`examples/calibration/<spec>.toml` into
+/// `out/<name>`), after the sweeps.
+const CALIBRATIONS: [(&str, &str); 1] = [("calibrate-paper", "paper")];
 
 fn softshear(args: &[&str]) -> bool {
     let mut all = vec!["run", "--release", "--bin", "softshear", "--"];
@@ -30,6 +37,25 @@ fn run_sweep(name: &str) -> bool {
         && softshear(&["sweep", "merge", &out])
 }
 
+fn run_calibration(name: &str, spec: &str) -> bool {
+    let spec = format!("examples/calibration/{spec}.toml");
+    let out = format!("out/{name}");
+    softshear(&["calibrate", &spec, "--out", &out, "-j", "2"])
+}
+
+/// Copies the SVG figures of `from` into `docs/sensitivity/<name>/`.
+fn copy_figures(from: &Path, name: &str) -> Result<(), String> {
+    let figures = Path::new("docs/sensitivity").join(name);
+    std::fs::create_dir_all(&figures).map_err(|e| e.to_string())?;
+    for entry in std::fs::read_dir(from).map_err(|e| format!("{}: {e}", from.display()))? {
+        let p = entry.map_err(|e| e.to_string())?.path();
+        if p.extension().is_some_and(|e| e == "svg") {
+            std::fs::copy(&p, figures.join(p.file_name().unwrap())).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
 fn write_doc() -> Result<(), String> {
     let template = include_str!("sensitivity.md");
     let mut doc = String::from(
@@ -41,17 +67,23 @@ fn write_doc() -> Result<(), String> {
         let table = std::fs::read_to_string(merged.join("points.md"))
             .map_err(|e| format!("{}: {e}", merged.display()))?;
         doc = doc.replace(&format!("{{{{points:{name}}}}}"), table.trim_end());
-        let figures = Path::new("docs/sensitivity").join(name);
-        std::fs::create_dir_all(&figures).map_err(|e| e.to_string())?;
-        for entry in std::fs::read_dir(merged.join("figures")).map_err(|e| e.to_string())? {
-            let p = entry.map_err(|e| e.to_string())?.path();
-            if p.extension().is_some_and(|e| e == "svg") {
-                std::fs::copy(&p, figures.join(p.file_name().unwrap()))
-                    .map_err(|e| e.to_string())?;
-            }
-        }
+        copy_figures(&merged.join("figures"), name)?;
     }
-    if let Some(at) = doc.find("{{points:") {
+    for (name, _) in CALIBRATIONS {
+        let out = Path::new("out").join(name);
+        let page = std::fs::read_to_string(out.join("calibration.md"))
+            .map_err(|e| format!("{}: {e}", out.display()))?;
+        // The page without its title, its figure links into docs/.
+        let body = page
+            .split_once('\n')
+            .map_or("", |(_, rest)| rest)
+            .trim()
+            .replace("](figures/", &format!("](sensitivity/{name}/"))
+            .replace(".png)", ".svg)");
+        doc = doc.replace(&format!("{{{{calibration:{name}}}}}"), &body);
+        copy_figures(&out.join("figures"), name)?;
+    }
+    if let Some(at) = doc.find("{{points:").or(doc.find("{{calibration:")) {
         return Err(format!("unknown placeholder at byte {at}"));
     }
     std::fs::write("docs/sensitivity.md", doc).map_err(|e| e.to_string())
@@ -59,7 +91,11 @@ fn write_doc() -> Result<(), String> {
 
 /// Runs the study's sweeps (resuming what is done) and writes the page.
 pub fn sensitivity() -> bool {
-    if !SWEEPS.iter().all(|s| run_sweep(s)) {
+    if !SWEEPS.iter().all(|s| run_sweep(s))
+        || !CALIBRATIONS
+            .iter()
+            .all(|(name, spec)| run_calibration(name, spec))
+    {
         return false;
     }
     match write_doc() {

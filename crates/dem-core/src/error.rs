@@ -66,6 +66,21 @@ pub enum CoreError {
         /// The second disk.
         j: u32,
     },
+    /// Random placement found no free spot for a disk
+    /// ([`crate::packing::random_packing`]).
+    #[error(
+        "could not place disk {index} of {n} without overlap at packing fraction {phi} after {attempts} attempts; lower the starting packing fraction"
+    )]
+    Placement {
+        /// Index of the disk that failed.
+        index: usize,
+        /// Number of disks.
+        n: usize,
+        /// Starting packing fraction.
+        phi: f64,
+        /// Attempts made.
+        attempts: usize,
+    },
     /// An entry of a contact history (e.g. a snapshot's) is invalid.
     #[error("contact history entry {index} (disks {i}, {j}): {reason}")]
     InvalidHistory {

@@ -125,6 +125,8 @@ pub mod lammps;
 mod math;
 mod neighbors;
 pub mod observables;
+#[cfg(feature = "packing")]
+pub mod packing;
 mod pair_list;
 mod particles;
 pub mod reduce;

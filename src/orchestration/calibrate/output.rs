@@ -10,6 +10,7 @@ use serde_json::{Map, Value};
 use super::evaluation::{Evaluation, PACKING_COLUMNS, best};
 use super::spec::CalibrationSpec;
 use crate::error::{Error, Result};
+use crate::orchestration::sweep::merge::mean_error;
 use crate::orchestration::sweep::{RunNumbers, value_text};
 use crate::store::write_atomic;
 
@@ -178,5 +179,53 @@ fn write_summary(
             t.quantity, t.value, t.tolerance, q.mean, q.error
         );
     }
+    write_evaluations(&mut s, spec, evals);
     write_atomic(&dir.join("calibration.md"), s.as_bytes())
+}
+
+/// The quantities of the table of every evaluation beside the targets'.
+const MAP_QUANTITIES: [&str; 2] = ["axis_rotation_deg", "jammed_to_gamma"];
+
+/// The map: every evaluation's knobs, distance, target quantities, axis
+/// rotation, last jammed state and packing before shear (seed means ± seed
+/// errors).
+fn write_evaluations(s: &mut String, spec: &CalibrationSpec, evals: &[Evaluation]) {
+    let targets: Vec<String> = spec.targets().into_iter().map(|t| t.quantity).collect();
+    let quantities: Vec<usize> = targets
+        .iter()
+        .map(String::as_str)
+        .chain(
+            MAP_QUANTITIES
+                .iter()
+                .copied()
+                .filter(|q| !targets.iter().any(|t| t == q)),
+        )
+        .filter_map(|q| RunNumbers::COLUMNS.iter().position(|c| *c == q))
+        .collect();
+    let mut header: Vec<String> = vec!["eval".into()];
+    header.extend(spec.knobs.iter().map(|k| format!("`{}`", k.field)));
+    header.push("distance".into());
+    header.extend(
+        quantities
+            .iter()
+            .map(|&k| RunNumbers::COLUMNS[k].to_string()),
+    );
+    header.extend(PACKING_COLUMNS.iter().map(|c| c.to_string()));
+    let _ = writeln!(s, "\nEvery evaluation (seed mean ± seed error):\n");
+    let _ = writeln!(s, "| {} |", header.join(" | "));
+    let _ = writeln!(s, "|{}", "---|".repeat(header.len()));
+    let some = |v: f64| v.is_finite().then_some(v);
+    for e in evals {
+        let mut row = vec![e.index.to_string()];
+        row.extend(e.values.iter().map(value_text));
+        row.push(mean_error(some(e.distance), some(e.distance_err)));
+        for &k in &quantities {
+            let q = e.quantities[k];
+            row.push(mean_error(some(q.mean), some(q.error)));
+        }
+        for q in &e.packing {
+            row.push(mean_error(some(q.mean), some(q.error)));
+        }
+        let _ = writeln!(s, "| {} |", row.join(" | "));
+    }
 }

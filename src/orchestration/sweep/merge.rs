@@ -108,6 +108,12 @@ const MARKDOWN_COLUMNS: [(&str, &str); 13] = [
 
 /// "mean ± error" with three significant digits (`–` without a value).
 fn mean_error_text(n: &PooledNumber) -> String {
+    mean_error(n.mean, n.error)
+}
+
+/// "mean ± error" with three significant digits; the mean alone without an
+/// error, `–` without a mean (also the calibration's tables).
+pub(crate) fn mean_error(mean: Option<f64>, error: Option<f64>) -> String {
     let fmt = |v: f64| {
         if v == 0.0 {
             "0".into()
@@ -118,7 +124,7 @@ fn mean_error_text(n: &PooledNumber) -> String {
             format!("{v:.2e}")
         }
     };
-    match (n.mean, n.error) {
+    match (mean, error) {
         (Some(m), Some(e)) => format!("{} ± {}", fmt(m), fmt(e)),
         (Some(m), None) => fmt(m),
         _ => "–".into(),

@@ -22,7 +22,7 @@
 mod figures;
 mod launch;
 mod local;
-mod merge;
+pub(crate) mod merge;
 mod numbers;
 mod plan;
 mod slurm;
