@@ -2,6 +2,8 @@
 //! the springs at a strain step) and the unjamming guard, on small runs;
 //! the spring loading and extending a run for every shear protocol.
 
+mod common;
+
 use std::path::Path;
 
 use softshear::store::RunDir;
@@ -22,14 +24,6 @@ fn small_config() -> RunConfig {
     c.shear.gamma_max = 0.004;
     c.shear.dgamma = 1e-3;
     c
-}
-
-fn run_in(config: &RunConfig, dir: &Path) -> usize {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
-    pool.install(|| run(config, dir, &mut Silent)).unwrap()
 }
 
 /// The physics of every stored state (cell, disks, springs, log), without
@@ -58,8 +52,8 @@ fn compression_friction_equal_to_the_shear_friction_changes_nothing() {
         ..base
     };
     let (a, b) = (scratch("mu-none"), scratch("mu-same"));
-    run_in(&base, &a);
-    run_in(&explicit, &b);
+    common::run_on(2, &base, &a, &mut Silent);
+    common::run_on(2, &explicit, &b, &mut Silent);
     assert_eq!(states(&a), states(&b));
 }
 
@@ -68,7 +62,7 @@ fn frictionless_compression_shears_from_unloaded_springs_with_friction_on() {
     let mut c = small_config();
     c.compression.mu = Some(0.0);
     let dir = scratch("mu-zero");
-    run_in(&c, &dir);
+    common::run_on(2, &c, &dir, &mut Silent);
     let store = RunDir::new(&dir);
     let s0 = store.load_state(0).unwrap();
     assert!(!s0.history.is_empty());
@@ -83,7 +77,7 @@ fn frictionless_compression_shears_from_unloaded_springs_with_friction_on() {
     assert!(s1.history.iter().any(|h| h.xi != 0.0));
     // And the shear differs from a run compressed with friction.
     let with = scratch("mu-with");
-    run_in(&small_config(), &with);
+    common::run_on(2, &small_config(), &with, &mut Silent);
     assert_ne!(states(&dir)[1], states(&with)[1]);
 }
 
@@ -104,8 +98,8 @@ fn relaxation_only_loading(protocol: ShearProtocol) {
         scratch(&format!("affine-{name}")),
         scratch(&format!("relax-only-{name}")),
     );
-    run_in(&affine, &a);
-    run_in(&relaxed, &b);
+    common::run_on(2, &affine, &a, &mut Silent);
+    common::run_on(2, &relaxed, &b, &mut Silent);
     let (sa, sb) = (states(&a), states(&b));
     assert_eq!(sa[0], sb[0], "the loading acts only at shear steps");
     assert_ne!(sa[1], sb[1]);
@@ -135,7 +129,7 @@ fn fragile() -> RunConfig {
 fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
     let c = fragile();
     let dir = scratch("unjam-stop");
-    let stored = run_in(&c, &dir);
+    let stored = common::run_on(2, &c, &dir, &mut Silent);
     let total = c.shear.steps() + 1;
     assert!(
         stored < total,
@@ -147,7 +141,7 @@ fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
     assert!(!log.last().unwrap().jammed);
     assert!(log[..log.len() - 1].iter().all(|r| r.jammed));
     // Resuming a run that stopped unjammed adds nothing.
-    assert_eq!(run_in(&c, &dir), stored);
+    assert_eq!(common::run_on(2, &c, &dir, &mut Silent), stored);
     assert_eq!(store.stored_states().unwrap().len(), stored);
     let shear_csv = std::fs::read_to_string(dir.join("shear.csv")).unwrap();
     let header: Vec<&str> = shear_csv.lines().next().unwrap().split(',').collect();
@@ -167,7 +161,7 @@ fn an_unjammed_state_stops_the_run_and_no_fit_uses_it() {
     let mut go_on = c;
     go_on.shear.on_unjam = OnUnjam::Continue;
     let dir2 = scratch("unjam-continue");
-    assert_eq!(run_in(&go_on, &dir2), total);
+    assert_eq!(common::run_on(2, &go_on, &dir2, &mut Silent), total);
     let a2 = analyse_run(&dir2, &Default::default()).unwrap();
     assert_eq!(a2.unjammed_at, a.unjammed_at);
     assert_eq!(
@@ -196,9 +190,9 @@ fn extends(protocol: ShearProtocol) {
         scratch(&format!("extend-{name}")),
         scratch(&format!("at-once-{name}")),
     );
-    assert_eq!(run_in(&short, &a), 5);
-    assert_eq!(run_in(&long, &a), 7);
-    assert_eq!(run_in(&long, &b), 7);
+    assert_eq!(common::run_on(2, &short, &a, &mut Silent), 5);
+    assert_eq!(common::run_on(2, &long, &a, &mut Silent), 7);
+    assert_eq!(common::run_on(2, &long, &b, &mut Silent), 7);
     assert_eq!(states(&a), states(&b));
     assert_eq!(
         RunConfig::from_file(RunDir::new(&a).config_path()).unwrap(),
