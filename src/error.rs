@@ -33,20 +33,6 @@ pub enum Error {
         /// Why, and what to change.
         message: String,
     },
-    /// Random placement could not fit the disks.
-    #[error(
-        "could not place disk {index} of {n} without overlap at packing fraction {phi} after {attempts} attempts; lower the starting packing fraction"
-    )]
-    Placement {
-        /// Index of the disk that failed.
-        index: usize,
-        /// Number of disks.
-        n: usize,
-        /// Starting packing fraction.
-        phi: f64,
-        /// Attempts made.
-        attempts: usize,
-    },
     /// The output directory holds a run with a different configuration.
     #[error("{dir}: holds a run with a different configuration ({what}); use another directory")]
     ConfigMismatch {

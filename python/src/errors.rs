@@ -83,9 +83,10 @@ pub fn run_error(e: softshear::Error) -> PyErr {
             PyFileNotFoundError::new_err(msg)
         }
         E::Io { .. } => PyOSError::new_err(msg),
-        E::Relax { .. } | E::Compression { .. } | E::Placement { .. } | E::StressControl { .. } => {
-            SimulationError::new_err(msg)
-        }
+        E::Relax { .. }
+        | E::Compression { .. }
+        | E::Core(softshear::dem_core::CoreError::Placement { .. })
+        | E::StressControl { .. } => SimulationError::new_err(msg),
         E::Stat(s) => stat_error(s),
         _ => SoftshearError::new_err(msg),
     }

@@ -24,8 +24,8 @@ fn available_memory() -> Option<u64> {
 }
 
 /// dem-core's packing errors as the run's: a bad parameter is a
-/// configuration error naming the field, a failed placement says how to
-/// get around it.
+/// configuration error naming the field; others, a failed placement among
+/// them, stay dem-core's ([`Error::Core`]).
 fn run_error(e: CoreError) -> Error {
     match e {
         CoreError::InvalidParameter {
@@ -36,17 +36,6 @@ fn run_error(e: CoreError) -> Error {
             field: name,
             value: value.to_string(),
             reason: reason.into(),
-        },
-        CoreError::Placement {
-            index,
-            n,
-            phi,
-            attempts,
-        } => Error::Placement {
-            index,
-            n,
-            phi,
-            attempts,
         },
         e => e.into(),
     }
@@ -82,7 +71,9 @@ pub fn check_memory(p: &PackingParams) -> Result<()> {
 }
 
 /// The run's starting packing: [`dem_core::packing::random_packing`] after
-/// the checks of [`validate`] and [`check_memory`].
+/// the run's checks: the parameters ([`PackingParams::validate`], as
+/// [`Error::Config`] naming the field), and the memory a run of `n` disks
+/// needs (about `n` · [`BYTES_PER_DISK`] must be available).
 ///
 /// ```
 /// let p = softshear::PackingParams { n: 200, seed: 3, ..Default::default() };
