@@ -22,6 +22,19 @@ mod sensitivity;
 use std::process::{Command, ExitCode};
 use std::time::Instant;
 
+/// Copies the SVG files of `from` into `to` (created): docs/ keeps the
+/// SVGs of a run's or a sweep's figures.
+fn copy_svgs(from: &std::path::Path, to: &std::path::Path) -> Result<(), String> {
+    std::fs::create_dir_all(to).map_err(|e| format!("{}: {e}", to.display()))?;
+    for entry in std::fs::read_dir(from).map_err(|e| format!("{}: {e}", from.display()))? {
+        let p = entry.map_err(|e| e.to_string())?.path();
+        if let (Some("svg"), Some(name)) = (p.extension().and_then(|e| e.to_str()), p.file_name()) {
+            std::fs::copy(&p, to.join(name)).map_err(|e| format!("{}: {e}", p.display()))?;
+        }
+    }
+    Ok(())
+}
+
 fn cargo(args: &[&str], env: &[(&str, &str)]) -> bool {
     eprintln!("$ cargo {}", args.join(" "));
     let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));

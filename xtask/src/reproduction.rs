@@ -130,14 +130,7 @@ fn write_doc(page: &Page, seconds: f64) -> Result<(), String> {
         ],
     )
     .is_empty();
-    let figures = Path::new("docs").join(page.figures);
-    std::fs::create_dir_all(&figures).map_err(|e| e.to_string())?;
-    for entry in std::fs::read_dir(run.join("figures")).map_err(|e| e.to_string())? {
-        let p = entry.map_err(|e| e.to_string())?.path();
-        if p.extension().is_some_and(|e| e == "svg") {
-            std::fs::copy(&p, figures.join(p.file_name().unwrap())).map_err(|e| e.to_string())?;
-        }
-    }
+    crate::copy_svgs(&run.join("figures"), &Path::new("docs").join(page.figures))?;
     let doc = format!(
         "{intro}\n\n\
          The joint fit of Eq. (6), hence a_b(γ), is made by least squares on the binned \

@@ -45,15 +45,7 @@ fn run_calibration(name: &str, spec: &str) -> bool {
 
 /// Copies the SVG figures of `from` into `docs/sensitivity/<name>/`.
 fn copy_figures(from: &Path, name: &str) -> Result<(), String> {
-    let figures = Path::new("docs/sensitivity").join(name);
-    std::fs::create_dir_all(&figures).map_err(|e| e.to_string())?;
-    for entry in std::fs::read_dir(from).map_err(|e| format!("{}: {e}", from.display()))? {
-        let p = entry.map_err(|e| e.to_string())?.path();
-        if p.extension().is_some_and(|e| e == "svg") {
-            std::fs::copy(&p, figures.join(p.file_name().unwrap())).map_err(|e| e.to_string())?;
-        }
-    }
-    Ok(())
+    crate::copy_svgs(from, &Path::new("docs/sensitivity").join(name))
 }
 
 fn write_doc() -> Result<(), String> {
