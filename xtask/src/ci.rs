@@ -68,14 +68,17 @@ fn msrv() -> bool {
     // The rustup proxy on PATH picks the toolchain from `+v`; the outer
     // cargo's own toolchain variables would override it.
     eprintln!("$ cargo +{v} check --workspace --lib --bins");
-    Command::new("cargo")
+    let ok = Command::new("cargo")
         .env_remove("RUSTUP_TOOLCHAIN")
         .env_remove("RUSTC")
         .env_remove("RUSTDOC")
         .env("CARGO_TARGET_DIR", "target/msrv")
         .args([&format!("+{v}"), "check", "--workspace", "--lib", "--bins"])
         .status()
-        .is_ok_and(|s| s.success())
+        .is_ok_and(|s| s.success());
+    // No later step reads it; the disk it holds is better left to the tests.
+    let _ = std::fs::remove_dir_all("target/msrv");
+    ok
 }
 
 /// The README's `pip install ./python` into a fresh virtual environment,
