@@ -16,6 +16,16 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// A field set by its dotted path ([`crate::FieldEdit`]) does not exist
+    /// or cannot take the value.
+    #[error("configuration: `{path}`: {message}")]
+    Field {
+        /// The field's path (or the paths of the edits, when the edited
+        /// configuration as a whole cannot be read).
+        path: String,
+        /// Why.
+        message: String,
+    },
     /// The stress servo could not bring an axis to its target stress
     /// ([`crate::stress_control`]).
     #[error("{stage}: stress control: {message}")]
@@ -172,3 +182,12 @@ impl Error {
 
 /// Result alias of the softshear crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// [`Error::Config`]: `field` = `value` is invalid for `reason`.
+pub(crate) fn invalid(field: &'static str, value: f64, reason: &str) -> Result<()> {
+    Err(Error::Config {
+        field,
+        value: value.to_string(),
+        reason: reason.into(),
+    })
+}

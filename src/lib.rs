@@ -58,6 +58,7 @@ pub use simulation::config::{
     CompressionParams, MAX_SHEAR_STATES, OnUnjam, RelaxerChoice, RunConfig, ShearParams,
     SpringLoading,
 };
+pub use simulation::field_path::FieldEdit;
 pub use simulation::packing::{BYTES_PER_DISK, MAX_DISKS, random_packing};
 pub use simulation::shear::{ShearProtocol, state_strain};
-pub use simulation::{jamming, predictor, stress_control};
+pub use simulation::{field_path, jamming, predictor, stress_control};

@@ -75,6 +75,7 @@ pub fn run_error(e: softshear::Error) -> PyErr {
         E::Config { .. }
         | E::ConfigFile { .. }
         | E::ConfigMismatch { .. }
+        | E::Field { .. }
         | E::SweepSpec { .. } => ConfigError::new_err(msg),
         E::Store { .. } => IntegrityError::new_err(msg),
         E::Locked { .. } => LockedError::new_err(msg),

@@ -4,7 +4,7 @@ use dem_core::ContactParams;
 use dem_relax::{DampedParams, FireParams};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, invalid};
 use crate::simulation::predictor::Predictor;
 use crate::simulation::shear::ShearProtocol;
 use dem_core::packing::PackingParams;
@@ -275,6 +275,14 @@ pub(crate) fn spell_out_unset(config: &mut serde_json::Value) {
             .entry("protocol")
             .or_insert_with(|| ShearProtocol::PureShear.name().into());
     }
+    if let Some(c) = config
+        .get_mut("compression")
+        .and_then(|s| s.as_object_mut())
+    {
+        c.entry("target_pressure")
+            .or_insert(serde_json::Value::Null);
+        c.entry("rolling").or_insert(serde_json::Value::Bool(true));
+    }
     if let Some(contact) = config.get_mut("contact").and_then(|s| s.as_object_mut()) {
         contact
             .entry("law")
@@ -478,31 +486,45 @@ impl RunConfig {
 
     /// Checks the values that the lower crates do not check themselves.
     pub fn validate(&self) -> Result<()> {
-        let bad = |field: &'static str, value: f64, reason: &str| {
-            Err(Error::Config {
-                field,
-                value: value.to_string(),
-                reason: reason.into(),
-            })
-        };
         crate::simulation::packing::validate(&self.packing)?;
         self.contact.validate()?;
-        let c = &self.compression;
+        self.compression.validate(&self.contact)?;
+        self.shear.validate()?;
+        if !(self.skin > 0.0 && self.skin < 2.0) {
+            return invalid("skin", self.skin, "must be in (0, 2)");
+        }
+        let tol = self.relaxer.tolerance();
+        if !(tol > 0.0 && tol < 1.0) {
+            return invalid("relaxer.tolerance", tol, "must be in (0, 1)");
+        }
+        Ok(())
+    }
+}
+
+impl CompressionParams {
+    /// Checks the compression's fields; compressing without rolling
+    /// resistance needs the shear's `contact` to have it.
+    pub fn validate(&self, contact: &ContactParams) -> Result<()> {
+        let c = self;
         if !(c.target_overlap > 0.0 && c.target_overlap < 0.1) {
-            return bad("target_overlap", c.target_overlap, "must be in (0, 0.1)");
+            return invalid(
+                "compression.target_overlap",
+                c.target_overlap,
+                "must be in (0, 0.1)",
+            );
         }
         if let Some(p) = c.target_pressure
             && !(p > 0.0 && p.is_finite())
         {
-            return bad(
+            return invalid(
                 "compression.target_pressure",
                 p,
                 "must be positive and finite",
             );
         }
         if !(c.overlap_tolerance > 0.0 && c.overlap_tolerance < 0.5) {
-            return bad(
-                "overlap_tolerance",
+            return invalid(
+                "compression.overlap_tolerance",
                 c.overlap_tolerance,
                 "must be in (0, 0.5)",
             );
@@ -512,80 +534,45 @@ impl RunConfig {
             && c.initial_step <= c.max_step
             && c.max_step < 0.2)
         {
-            return bad(
-                "initial_step",
+            return invalid(
+                "compression.initial_step",
                 c.initial_step,
                 "need 0 < min_step ≤ initial_step ≤ max_step < 0.2",
             );
         }
         if c.max_steps == 0 {
-            return bad("max_steps", 0.0, "must be at least 1");
+            return invalid("compression.max_steps", 0.0, "must be at least 1");
         }
         if let Some(mu) = c.mu
             && !(mu >= 0.0 && mu.is_finite())
         {
-            return bad("compression.mu", mu, "must be finite and ≥ 0");
+            return invalid("compression.mu", mu, "must be finite and ≥ 0");
         }
-        if !c.rolling && self.contact.rolling.is_none() {
+        if !c.rolling && contact.rolling.is_none() {
             return Err(Error::Config {
                 field: "compression.rolling",
                 value: "false".into(),
                 reason: "compressing without rolling resistance needs contact.rolling".into(),
             });
         }
-        let s = &self.shear;
+        Ok(())
+    }
+}
+
+impl ShearParams {
+    /// Checks the shear's fields: γ_max in the protocol's range, Δγ
+    /// positive and at most γ_max, at most [`MAX_SHEAR_STATES`] states, the
+    /// predictor's scale and bound.
+    pub fn validate(&self) -> Result<()> {
+        let s = self;
         if !(s.dgamma > 0.0 && s.dgamma.is_finite()) {
-            return bad("dgamma", s.dgamma, "must be positive");
+            return invalid("shear.dgamma", s.dgamma, "must be positive");
         }
-        match s.protocol {
-            // a = √(1 + γ²) − γ: from 1 down to 0.41 at γ = 1.
-            ShearProtocol::PureShear => {
-                if !(s.gamma_max >= 0.0 && s.gamma_max < 1.0) {
-                    return bad("gamma_max", s.gamma_max, "must be in [0, 1)");
-                }
-            }
-            // Lees–Edwards flips keep the cell reduced at any strain.
-            ShearProtocol::SimpleShear => {
-                if !(s.gamma_max >= 0.0 && s.gamma_max.is_finite()) {
-                    return bad("gamma_max", s.gamma_max, "must be finite and ≥ 0");
-                }
-            }
-            // L_y = L_y⁰ (1 − γ): at most half the cell's height.
-            ShearProtocol::Biaxial {
-                lateral_stress,
-                tolerance,
-            } => {
-                if !(s.gamma_max >= 0.0 && s.gamma_max <= 0.5) {
-                    return bad("gamma_max", s.gamma_max, "must be in [0, 0.5] for biaxial");
-                }
-                if !(tolerance > 0.0 && tolerance < 0.1) {
-                    return bad(
-                        "shear.protocol.biaxial.tolerance",
-                        tolerance,
-                        "must be in (0, 0.1)",
-                    );
-                }
-                if let Some(p) = lateral_stress
-                    && !(p > 0.0 && p.is_finite())
-                {
-                    return bad(
-                        "shear.protocol.biaxial.lateral_stress",
-                        p,
-                        "must be positive and finite",
-                    );
-                }
-                if let Some(p) = &s.predictor {
-                    return bad(
-                        "shear.predictor",
-                        p.scale,
-                        "a predictor needs the step's affine map, which the biaxial servo changes",
-                    );
-                }
-            }
-        }
+        s.protocol
+            .validate(s.gamma_max, s.predictor.as_ref().map(|p| p.scale))?;
         if s.gamma_max > 0.0 && s.dgamma > s.gamma_max * (1.0 + 1e-9) {
-            return bad(
-                "dgamma",
+            return invalid(
+                "shear.dgamma",
                 s.dgamma,
                 &format!("is larger than gamma_max = {}", s.gamma_max),
             );
@@ -594,8 +581,8 @@ impl RunConfig {
         // maximum passes.
         let states = s.gamma_max / s.dgamma;
         if !states.is_finite() || states >= MAX_SHEAR_STATES as f64 {
-            return bad(
-                "dgamma",
+            return invalid(
+                "shear.dgamma",
                 s.dgamma,
                 &format!(
                     "gives {states:.3e} states up to gamma_max = {}, more than the maximum {MAX_SHEAR_STATES}",
@@ -605,24 +592,17 @@ impl RunConfig {
         }
         if let Some(p) = &s.predictor {
             if !(p.scale.is_finite() && p.scale >= 0.0 && p.scale <= 2.0) {
-                return bad("predictor.scale", p.scale, "must be in [0, 2]");
+                return invalid("shear.predictor.scale", p.scale, "must be in [0, 2]");
             }
             if let Some(m) = p.max_displacement
                 && !(m > 0.0 && m.is_finite())
             {
-                return bad(
-                    "predictor.max_displacement",
+                return invalid(
+                    "shear.predictor.max_displacement",
                     m,
                     "must be positive and finite",
                 );
             }
-        }
-        if !(self.skin > 0.0 && self.skin < 2.0) {
-            return bad("skin", self.skin, "must be in (0, 2)");
-        }
-        let tol = self.relaxer.tolerance();
-        if !(tol > 0.0 && tol < 1.0) {
-            return bad("tolerance", tol, "must be in (0, 1)");
         }
         Ok(())
     }

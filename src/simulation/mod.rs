@@ -4,10 +4,11 @@
 //! sheared, the strain of a state, the map of a step), the seeded packing
 //! ([`packing`]), the jamming criterion ([`jamming`]), the optional
 //! predictor of a shear step ([`predictor`]), the configuration
-//! ([`config`]) and the lateral stress control of the biaxial test
+//! ([`config`]), setting its fields by their paths ([`field_path`]) and the lateral stress control of the biaxial test
 //! ([`stress_control`]).
 
 pub(crate) mod config;
+pub mod field_path;
 pub mod jamming;
 pub(crate) mod packing;
 pub mod predictor;

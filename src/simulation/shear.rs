@@ -9,6 +9,8 @@
 use dem_box::{AffineMap, Cell, CellError, aspect_from_strain};
 use serde::{Deserialize, Serialize};
 
+use crate::error::{Result, invalid};
+
 /// The nominal strain of shear state `step` under steps of `dgamma`:
 /// γ = k Δγ.
 ///
@@ -222,5 +224,63 @@ impl ShearProtocol {
                 cell.stretch_axes(1.0, lambda)
             }
         }
+    }
+}
+
+impl ShearProtocol {
+    /// Checks the protocol's own fields and γ_max against what the
+    /// protocol can reach (and that a biaxial test has no predictor: `predictor_scale`).
+    pub(crate) fn validate(&self, gamma_max: f64, predictor_scale: Option<f64>) -> Result<()> {
+        match *self {
+            // a = √(1 + γ²) − γ: from 1 down to 0.41 at γ = 1.
+            ShearProtocol::PureShear => {
+                if !(0.0..1.0).contains(&gamma_max) {
+                    return invalid("shear.gamma_max", gamma_max, "must be in [0, 1)");
+                }
+            }
+            // Lees–Edwards flips keep the cell reduced at any strain.
+            ShearProtocol::SimpleShear => {
+                if !(gamma_max >= 0.0 && gamma_max.is_finite()) {
+                    return invalid("shear.gamma_max", gamma_max, "must be finite and ≥ 0");
+                }
+            }
+            // L_y = L_y⁰ (1 − γ): at most half the cell's height.
+            ShearProtocol::Biaxial {
+                lateral_stress,
+                tolerance,
+            } => {
+                if !(0.0..=0.5).contains(&gamma_max) {
+                    return invalid(
+                        "shear.gamma_max",
+                        gamma_max,
+                        "must be in [0, 0.5] for biaxial",
+                    );
+                }
+                if !(tolerance > 0.0 && tolerance < 0.1) {
+                    return invalid(
+                        "shear.protocol.biaxial.tolerance",
+                        tolerance,
+                        "must be in (0, 0.1)",
+                    );
+                }
+                if let Some(p) = lateral_stress
+                    && !(p > 0.0 && p.is_finite())
+                {
+                    return invalid(
+                        "shear.protocol.biaxial.lateral_stress",
+                        p,
+                        "must be positive and finite",
+                    );
+                }
+                if let Some(scale) = predictor_scale {
+                    return invalid(
+                        "shear.predictor",
+                        scale,
+                        "a predictor needs the step's affine map, which the biaxial servo changes",
+                    );
+                }
+            }
+        }
+        Ok(())
     }
 }

@@ -8,6 +8,7 @@ use serde_json::Value;
 
 use crate::error::{Error, Result};
 use crate::simulation::config::RunConfig;
+use crate::simulation::field_path::{ConfigFields, FieldEdit};
 
 /// How the axes of a sweep combine into points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -137,8 +138,7 @@ impl SweepSpec {
             .map_err(|e| err("base".into(), e.to_string()))?;
         base.validate()
             .map_err(|e| err("base".into(), e.to_string()))?;
-        let mut base = serde_json::to_value(base).expect("config serialises");
-        crate::simulation::config::spell_out_unset(&mut base);
+        let fields = ConfigFields::of(&base);
         if self.seeds.is_empty() {
             return Err(err("seeds".into(), "no seeds: give at least one".into()));
         }
@@ -166,11 +166,12 @@ impl SweepSpec {
                     format!("`{}` is swept twice", axis.field),
                 ));
             }
-            field_slot(&mut base.clone(), &axis.field)
+            fields
+                .check_path(&axis.field)
                 .map_err(|message| err(format!("{at}.field"), message))?;
             // On a grid a repeated value repeats whole points; zipped, a
             // value may repeat while the other axes differ (checked below).
-            axis.check_values(&base, self.mode == Combine::Grid)
+            axis.check_values(&fields, self.mode == Combine::Grid)
                 .map_err(|(k, message)| err(format!("{at}.values[{k}]"), message))?;
         }
         let combos = self.combinations().map_err(|m| err("axes".into(), m))?;
@@ -180,12 +181,14 @@ impl SweepSpec {
         }
         let mut out = Vec::with_capacity(combos.len() * self.seeds.len());
         for (point, picks) in combos.iter().enumerate() {
-            let mut value = base.clone();
-            for (i, &k) in picks.iter().enumerate() {
-                let axis = &self.axes[i];
-                *field_slot(&mut value, &axis.field).expect("checked above") =
-                    axis.values[k].clone();
-            }
+            let edits: Vec<FieldEdit> = picks
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| FieldEdit {
+                    path: self.axes[i].field.clone(),
+                    value: self.axes[i].values[k].clone(),
+                })
+                .collect();
             let located = |message: String| {
                 let at = picks
                     .iter()
@@ -195,9 +198,7 @@ impl SweepSpec {
                     .join(", ");
                 err(if at.is_empty() { "base".into() } else { at }, message)
             };
-            let config: RunConfig =
-                serde_json::from_value(value).map_err(|e| located(e.to_string()))?;
-            config.validate().map_err(|e| located(e.to_string()))?;
+            let config = fields.apply(&edits).map_err(|e| located(e.to_string()))?;
             let values = picks
                 .iter()
                 .enumerate()
@@ -282,7 +283,7 @@ impl SweepAxis {
     /// and why.
     fn check_values(
         &self,
-        base: &Value,
+        fields: &ConfigFields,
         no_repeats: bool,
     ) -> std::result::Result<(), (usize, String)> {
         for (k, v) in self.values.iter().enumerate() {
@@ -293,53 +294,17 @@ impl SweepAxis {
                     format!("`{}` = {v} is listed twice (values[{j}] too)", self.field),
                 ));
             }
-            if v.is_null() {
-                let mut with_null = base.clone();
-                *field_slot(&mut with_null, &self.field).map_err(|m| (k, m))? = Value::Null;
-                if serde_json::from_value::<RunConfig>(with_null).is_err() {
-                    return Err((
-                        k,
-                        format!(
-                            "`{}` needs a number, not null (a NaN, which TOML allows, reads as \
-                             null: NaN cannot be swept)",
-                            self.field
-                        ),
-                    ));
-                }
+            if v.is_null() && !fields.admits_null(&self.field).map_err(|m| (k, m))? {
+                return Err((
+                    k,
+                    format!(
+                        "`{}` needs a number, not null (a NaN, which TOML allows, reads as \
+                         null: NaN cannot be swept)",
+                        self.field
+                    ),
+                ));
             }
         }
         Ok(())
     }
-}
-
-/// The slot of a dotted field path in a configuration's JSON, or why there
-/// is none (naming the fields that exist where the path went wrong).
-fn field_slot<'a>(value: &'a mut Value, path: &str) -> std::result::Result<&'a mut Value, String> {
-    let mut at = value;
-    let mut walked = String::new();
-    for key in path.split('.') {
-        let Value::Object(map) = at else {
-            return Err(format!(
-                "`{walked}` has no fields, so `{path}` does not exist"
-            ));
-        };
-        if !map.contains_key(key) {
-            let known: Vec<&str> = map.keys().map(String::as_str).collect();
-            let place = if walked.is_empty() {
-                "the configuration".to_string()
-            } else {
-                format!("`{walked}`")
-            };
-            return Err(format!(
-                "unknown field `{key}` in `{path}`: {place} has {}",
-                known.join(", ")
-            ));
-        }
-        at = map.get_mut(key).expect("checked");
-        if !walked.is_empty() {
-            walked.push('.');
-        }
-        walked.push_str(key);
-    }
-    Ok(at)
 }

@@ -8,8 +8,8 @@ use clap::{ArgMatches, Args, ValueEnum};
 
 use super::progress::Bars;
 use dem_relax::{DampedParams, FireInertia, FireParams};
-use softshear::ShearProtocol;
 use softshear::predictor::Predictor;
+use softshear::{FieldEdit, ShearProtocol};
 use softshear::{OnUnjam, RelaxerChoice, RunConfig, SpringLoading};
 
 /// Which relaxer brings every step to force balance.
@@ -272,79 +272,108 @@ fn given(m: &ArgMatches, id: &str) -> bool {
 }
 
 impl RunArgs {
-    /// The configuration: the file (or the defaults), `--paper`, then every
-    /// flag given in `m` (the matches these arguments were parsed from).
+    /// The configuration: the file (or the defaults), then `--paper`,
+    /// `--preset` and every flag given in `m` (the matches these arguments
+    /// were parsed from) as field edits ([`FieldEdit`]), validated merged.
     pub fn config(&self, m: &ArgMatches) -> softshear::Result<RunConfig> {
-        let mut c = match &self.config {
-            // Validated with the flags applied, below.
+        let base = match &self.config {
+            // Validated with the flags applied, by `with_fields`.
             Some(path) => RunConfig::parse_file(path)?,
             None => RunConfig::default(),
         };
+        let mut edits = Vec::new();
         if self.paper {
-            c.packing.n = RunConfig::paper().packing.n;
+            edits.extend(FieldEdit::between(
+                &RunConfig::default(),
+                &RunConfig::paper(),
+            ));
         }
         if let Some(Preset::PaperMatch) = self.preset {
-            let preset = RunConfig::paper_match();
-            c.packing.n = preset.packing.n;
-            c.shear.spring_loading = preset.shear.spring_loading;
-            c.compression.target_overlap = preset.compression.target_overlap;
-            c.compression.mu = preset.compression.mu;
+            edits.extend(FieldEdit::between(
+                &RunConfig::default(),
+                &RunConfig::paper_match(),
+            ));
         }
         if let Some(n) = self.n {
-            c.packing.n = n;
+            edits.push(FieldEdit::new("packing.n", n));
         }
         if let Some(kind) = self.protocol {
-            c.shear.protocol = kind.into();
+            edits.push(FieldEdit::new("shear.protocol", ShearProtocol::from(kind)));
         }
         if given(m, "seed") {
-            c.packing.seed = self.seed;
+            edits.push(FieldEdit::new("packing.seed", self.seed));
         }
         if let Some(law) = self.law {
-            c.contact.law = law.into();
+            edits.push(FieldEdit::new(
+                "contact.law",
+                dem_core::ContactLaw::from(law),
+            ));
         }
         if let Some(RollingFlag(rolling)) = self.rolling {
-            c.contact.rolling = rolling;
+            edits.push(FieldEdit::new("contact.rolling", rolling));
         }
         if given(m, "mu") {
-            c.contact.mu = self.mu;
+            edits.push(FieldEdit::new("contact.mu", self.mu));
         }
         if given(m, "kt_ratio") {
-            c.contact.kt_ratio = self.kt_ratio;
+            edits.push(FieldEdit::new("contact.kt_ratio", self.kt_ratio));
         }
         if given(m, "damping") {
-            c.contact.gamma_n = self.damping;
-            c.contact.gamma_t = 0.5 * self.damping;
+            edits.push(FieldEdit::new("contact.gamma_n", self.damping));
+            edits.push(FieldEdit::new("contact.gamma_t", 0.5 * self.damping));
         }
         if given(m, "target_overlap") {
-            c.compression.target_overlap = self.target_overlap;
+            edits.push(FieldEdit::new(
+                "compression.target_overlap",
+                self.target_overlap,
+            ));
         }
         if let Some(p) = self.target_pressure {
-            c.compression.target_pressure = Some(p);
+            edits.push(FieldEdit::new("compression.target_pressure", p));
         }
         if let Some(mu) = self.mu_compression {
-            c.compression.mu = Some(mu);
+            edits.push(FieldEdit::new("compression.mu", mu));
         }
         if self.compress_without_rolling {
-            c.compression.rolling = false;
+            edits.push(FieldEdit::new("compression.rolling", false));
         }
         if given(m, "spring_loading") {
-            c.shear.spring_loading = self.spring_loading;
+            edits.push(FieldEdit::new("shear.spring_loading", self.spring_loading));
         }
         if given(m, "on_unjam") {
-            c.shear.on_unjam = self.on_unjam;
+            edits.push(FieldEdit::new("shear.on_unjam", self.on_unjam));
         }
-        match self.predictor {
-            Some(PredictorFlag::Off) => c.shear.predictor = None,
-            Some(PredictorFlag::Scale(scale)) => {
-                c.shear.predictor = Some(Predictor {
-                    scale,
-                    ..c.shear.predictor.unwrap_or_default()
-                })
-            }
-            None => {}
+        if self.predictor.is_some() || self.predictor_max_displacement.is_some() {
+            edits.push(FieldEdit::new(
+                "shear.predictor",
+                self.predictor(base.shear.predictor)?,
+            ));
         }
+        if given(m, "gamma_max") {
+            edits.push(FieldEdit::new("shear.gamma_max", self.gamma_max));
+        }
+        if given(m, "dgamma") {
+            edits.push(FieldEdit::new("shear.dgamma", self.dgamma));
+        }
+        if given(m, "relaxer") || given(m, "fire_inertia") || given(m, "tolerance") {
+            edits.push(FieldEdit::new("relaxer", self.relaxer(m, base.relaxer)));
+        }
+        base.with_fields(&edits)
+    }
+
+    /// The predictor of `--predictor` and `--predictor-max-displacement`
+    /// over the file's `predictor`.
+    fn predictor(&self, file: Option<Predictor>) -> softshear::Result<Option<Predictor>> {
+        let mut predictor = match self.predictor {
+            Some(PredictorFlag::Off) => None,
+            Some(PredictorFlag::Scale(scale)) => Some(Predictor {
+                scale,
+                ..file.unwrap_or_default()
+            }),
+            None => file,
+        };
         if let Some(r) = self.predictor_max_displacement {
-            let Some(p) = &mut c.shear.predictor else {
+            let Some(p) = &mut predictor else {
                 return Err(softshear::Error::Config {
                     field: "predictor_max_displacement",
                     value: r.to_string(),
@@ -353,47 +382,44 @@ impl RunArgs {
             };
             p.max_displacement = Some(r);
         }
-        if given(m, "gamma_max") {
-            c.shear.gamma_max = self.gamma_max;
-        }
-        if given(m, "dgamma") {
-            c.shear.dgamma = self.dgamma;
-        }
-        if given(m, "relaxer") || given(m, "fire_inertia") {
-            let kind = if given(m, "relaxer") {
-                self.relaxer
-            } else {
-                match c.relaxer {
-                    RelaxerChoice::Fire(_) => RelaxerKind::Fire,
-                    RelaxerChoice::Damped(_) => RelaxerKind::Damped,
-                }
-            };
-            c.relaxer = match (kind, c.relaxer) {
-                (RelaxerKind::Fire, RelaxerChoice::Fire(p)) => RelaxerChoice::Fire(p),
-                (RelaxerKind::Fire, _) => RelaxerChoice::Fire(FireParams::default()),
-                (RelaxerKind::Damped, RelaxerChoice::Damped(p)) => RelaxerChoice::Damped(p),
-                (RelaxerKind::Damped, _) => RelaxerChoice::Damped(DampedParams::default()),
-            };
-            if let (true, RelaxerChoice::Fire(p)) = (given(m, "fire_inertia"), &mut c.relaxer) {
-                let tolerance = p.tolerance;
-                *p = match self.fire_inertia {
-                    InertiaKind::Stiffness => FireParams::default(),
-                    // α_start 0.25 as before the stiffness-scaled default:
-                    // `own` reproduces the runs of that FIRE.
-                    InertiaKind::Own => FireParams {
-                        inertia: FireInertia::PHYSICAL,
-                        alpha_start: 0.25,
-                        ..FireParams::default()
-                    },
-                };
-                p.tolerance = tolerance;
+        Ok(predictor)
+    }
+
+    /// The relaxer of `--relaxer`, `--fire-inertia` and `--tolerance` over
+    /// the file's `relaxer`.
+    fn relaxer(&self, m: &ArgMatches, file: RelaxerChoice) -> RelaxerChoice {
+        let kind = if given(m, "relaxer") {
+            self.relaxer
+        } else {
+            match file {
+                RelaxerChoice::Fire(_) => RelaxerKind::Fire,
+                RelaxerChoice::Damped(_) => RelaxerKind::Damped,
             }
+        };
+        let mut relaxer = match (kind, file) {
+            (RelaxerKind::Fire, RelaxerChoice::Fire(p)) => RelaxerChoice::Fire(p),
+            (RelaxerKind::Fire, _) => RelaxerChoice::Fire(FireParams::default()),
+            (RelaxerKind::Damped, RelaxerChoice::Damped(p)) => RelaxerChoice::Damped(p),
+            (RelaxerKind::Damped, _) => RelaxerChoice::Damped(DampedParams::default()),
+        };
+        if let (true, RelaxerChoice::Fire(p)) = (given(m, "fire_inertia"), &mut relaxer) {
+            let tolerance = p.tolerance;
+            *p = match self.fire_inertia {
+                InertiaKind::Stiffness => FireParams::default(),
+                // α_start 0.25 as before the stiffness-scaled default:
+                // `own` reproduces the runs of that FIRE.
+                InertiaKind::Own => FireParams {
+                    inertia: FireInertia::PHYSICAL,
+                    alpha_start: 0.25,
+                    ..FireParams::default()
+                },
+            };
+            p.tolerance = tolerance;
         }
         if given(m, "tolerance") {
-            c.relaxer.set_tolerance(self.tolerance);
+            relaxer.set_tolerance(self.tolerance);
         }
-        c.validate()?;
-        Ok(c)
+        relaxer
     }
 
     /// The output directory for `config`.
