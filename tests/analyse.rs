@@ -1,12 +1,17 @@
 //! `softshear analyse`: contact data from CSV go through the same analysis
 //! as a simulated run, and give its numbers back.
 
-use std::path::PathBuf;
+use std::fmt::Debug;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use softshear::contact_data::{ContactDataOptions, analyse_contact_data};
 use softshear::export::{ExportFormat, export_run};
-use softshear::store::RunDir;
+use softshear::store::{RunDir, field_names};
+use softshear::tables::{
+    AnisotropyRow, ConditionalRow, FtRatioRow, ImpliedAnRow, ParamsVsAlphaRow, ParamsVsGammaRow,
+    PfnRow, PftRow, PolarRow, Table, TableRow, write_tables,
+};
 use softshear::{AnalysisOptions, RunConfig, Silent, analyse_run, run};
 use test_support::scratch;
 
@@ -158,4 +163,72 @@ fn missing_branch_vectors_and_mixed_strains_are_named() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("more than one value"), "{e}");
+}
+
+/// The table of record `R` in `dir`, as written for the analysis `a`: its
+/// columns are the header the csv crate writes for `R` and the file's, and
+/// its rows, read back into `R`, are `R::rows(a)` to the last bit (`{:?}`
+/// of an f64 is its shortest round-trip text; NaN is NaN).
+fn check_table<R: TableRow + Debug>(table: Table, a: &softshear::RunAnalysis, dir: &Path) {
+    let name = table.file();
+    assert_eq!(table.columns(), field_names::<R>(), "{name}");
+    let rows = R::rows(a);
+    assert!(!rows.is_empty(), "{name}");
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.serialize(&rows[0]).unwrap();
+    let auto = String::from_utf8(w.into_inner().unwrap()).unwrap();
+    assert_eq!(
+        auto.lines().next(),
+        Some(table.columns().join(",").as_str()),
+        "{name}"
+    );
+    let mut r = csv::Reader::from_path(dir.join(name)).unwrap();
+    assert_eq!(r.headers().unwrap(), table.columns(), "{name}");
+    let back: Vec<R> = r.deserialize().collect::<Result<_, _>>().unwrap();
+    assert_eq!(format!("{back:?}"), format!("{rows:?}"), "{name}");
+}
+
+#[test]
+fn every_table_has_its_records_columns_and_reads_back_to_the_same_bits() {
+    // Contact data: no disk count, so Z and more are NaN.
+    let a = analyse_contact_data(
+        &stored_run().join("csv"),
+        &ContactDataOptions::default(),
+        &AnalysisOptions::default(),
+    )
+    .unwrap();
+    assert!(a.states.iter().all(|s| s.z.is_nan()));
+    let out = test_support::scratch_dir("tables");
+    write_tables(&a, &out).unwrap();
+    check_table::<AnisotropyRow>(Table::Anisotropies, &a, &out);
+    check_table::<PolarRow>(Table::Polar, &a, &out);
+    check_table::<PfnRow>(Table::Pfn, &a, &out);
+    check_table::<ConditionalRow>(Table::Conditional, &a, &out);
+    check_table::<ParamsVsAlphaRow>(Table::ParamsVsAlpha, &a, &out);
+    check_table::<ParamsVsGammaRow>(Table::ParamsVsGamma, &a, &out);
+    check_table::<ImpliedAnRow>(Table::ImpliedAn, &a, &out);
+    check_table::<PftRow>(Table::Pft, &a, &out);
+    check_table::<FtRatioRow>(Table::FtRatio, &a, &out);
+    // Every CSV table's file starts with its columns, none of them twice.
+    for table in Table::ALL {
+        let text = std::fs::read_to_string(out.join(table.file())).unwrap();
+        if table == Table::Summary {
+            assert!(table.columns().is_empty());
+            // A JSON object (its NaNs are nulls, which `Summary` does not
+            // read back).
+            let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(summary["states"], a.states.len());
+            continue;
+        }
+        assert_eq!(
+            text.lines().next(),
+            Some(table.columns().join(",").as_str())
+        );
+        let mut names = table.columns().to_vec();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), table.columns().len(), "{}", table.file());
+        assert!(table.has_column("gamma") && !table.has_column("no such column"));
+    }
+    std::fs::remove_dir_all(&out).unwrap();
 }

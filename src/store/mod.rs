@@ -27,11 +27,14 @@ use crate::error::{Error, Result};
 use crate::simulation::config::RunConfig;
 
 pub mod audit;
+mod csv_text;
 mod fault;
 mod lock;
 mod records;
 pub mod snapshot;
 
+pub use csv_text::field_names;
+pub(crate) use csv_text::{csv_bytes, exp, records_csv};
 pub use lock::{LockHolder, LockState, RunLock, host_name};
 pub use records::{CompressionRecord, CompressionState, ShearRecord};
 pub use snapshot::{FORMAT_VERSION, SNAPSHOT_MAGIC, Snapshot, SnapshotHeader, Stage};
@@ -60,17 +63,7 @@ pub fn remove_temporaries_in(dir: &Path) -> Result<Vec<PathBuf>> {
 /// field names (in declaration order; none for no rows), unless the file
 /// holds exactly that already. Returns whether the file changed.
 pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<bool> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for r in rows {
-        w.serialize(r).map_err(|e| Error::Store {
-            path: path.to_path_buf(),
-            message: format!("cannot write a CSV row: {e}"),
-        })?;
-    }
-    let bytes = w.into_inner().map_err(|e| Error::Store {
-        path: path.to_path_buf(),
-        message: format!("cannot write CSV: {e}"),
-    })?;
+    let bytes = csv_bytes(path, None, rows)?;
     if std::fs::read(path).is_ok_and(|old| old == bytes) {
         return Ok(false);
     }
