@@ -4,8 +4,8 @@
 //! |---|---|---|
 //! | [`ExportFormat::LammpsDump`] | `dump.lammpstrj` (disks: `id type radius x y z vx vy omegaz fx fy tqz`, one frame per state, the cell as a triclinic box) and `contacts.lammpstrj` (`ITEM: ENTRIES i j fn ft xi overlap lx ly`, like `compute pair/local`) | OVITO, LAMMPS tools |
 //! | [`ExportFormat::Vtu`] | `disks_NNNN.vtu` (points with radius, velocity, force, ω, torque), `contacts_NNNN.vtu` (lines from each disk centre i to x_i − l, cell data f_n, f_t, ξ, overlap, sliding) and `disks.pvd`, `contacts.pvd` (time series keyed by γ) | ParaView, meshio, VTK |
-//! | [`ExportFormat::Csv`] | `contacts_NNNN.csv` (`gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding`: what `softshear analyse` and `forcestat::csv::read_csv` read) and `disks_NNNN.csv` | pandas, R, spreadsheets |
-//! | [`ExportFormat::LammpsData`] | `state_NNNN.data` (atom_style sphere) and `state_NNNN.history.csv` | LAMMPS `read_data` |
+//! | [`ExportFormat::Csv`] | `contacts_NNNN.csv` ([`ContactRow`]: `gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding`, what `softshear analyse` and `forcestat::csv::read_csv` read) and `disks_NNNN.csv` ([`DiskRow`]: `id,radius,x,y,theta,vx,vy,omega,fx,fy,torque`) | pandas, R, spreadsheets |
+//! | [`ExportFormat::LammpsData`] | `state_NNNN.data` (atom_style sphere) and `state_NNNN.history.csv` ([`HistoryRow`]) | LAMMPS `read_data` |
 //!
 //! Disk ids are 1-based in the LAMMPS formats (as LAMMPS requires) and
 //! 0-based (the snapshot's indices) in CSV and VTU. The branch vector l
@@ -15,7 +15,7 @@
 //! **LAMMPS data files carry no tangential history**: a `read_data` of
 //! `state_NNNN.data` restarts every contact with ξ = 0 and a different
 //! relaxed state. The export therefore writes the history beside it,
-//! `state_NNNN.history.csv` (`i,j,key_x,key_y,xi,n_prev_x,n_prev_y`: the
+//! `state_NNNN.history.csv` ([`HistoryRow`]: `i,j,key_x,key_y,xi,n_prev_x,n_prev_y`, the
 //! spring ξ and the normal of its last evaluation for every touching pair,
 //! keyed by the image-invariant label K), which is everything
 //! [`dem_core::System::from_parts`] needs to continue exactly.
@@ -26,9 +26,11 @@ use std::path::{Path, PathBuf};
 
 use dem_core::observables::ContactRecord;
 use dem_core::{Dashpots, System};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::store::{RunDir, Snapshot, remove_temporaries_in, write_atomic};
+use crate::store::{RunDir, Snapshot, debug, records_csv, remove_temporaries_in, write_atomic};
 
 /// A format [`export_run`] writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -139,13 +141,9 @@ pub fn export_ranges(
         Some(ranges) => select(&store, stored.len(), ranges)?,
     };
     remove_temporaries_in(out_dir.as_ref())?;
-    let out = out_dir.as_ref();
-    let mut files = Vec::new();
-    let mut put = |name: String, text: String| -> Result<()> {
-        let p = out.join(name);
-        write_atomic(&p, text.as_bytes())?;
-        files.push(p);
-        Ok(())
+    let mut out = Files {
+        dir: out_dir.as_ref(),
+        written: Vec::new(),
     };
     let mut dump = String::new();
     let mut local = String::new();
@@ -158,38 +156,61 @@ pub fn export_ranges(
                 local.push_str(&lammps_local_frame(&st));
             }
             ExportFormat::Vtu => {
-                put(format!("disks_{:04}.vtu", st.step), vtu_disks(&st))?;
-                put(format!("contacts_{:04}.vtu", st.step), vtu_contacts(&st))?;
+                out.text(format!("disks_{:04}.vtu", st.step), vtu_disks(&st))?;
+                out.text(format!("contacts_{:04}.vtu", st.step), vtu_contacts(&st))?;
                 series.push((st.step, st.gamma));
             }
             ExportFormat::Csv => {
-                put(format!("contacts_{:04}.csv", st.step), csv_contacts(&st))?;
-                put(format!("disks_{:04}.csv", st.step), csv_disks(&st))?;
+                let contacts = ContactRow::all(&st.contacts, st.gamma);
+                out.csv(format!("contacts_{:04}.csv", st.step), &contacts)?;
+                out.csv(format!("disks_{:04}.csv", st.step), &DiskRow::all(&st.sys))?;
             }
             ExportFormat::LammpsData => {
-                put(
-                    format!("state_{:04}.data", st.step),
-                    dem_core::lammps::format_data(st.sys.cell(), st.sys.particles(), None),
-                )?;
-                put(
-                    format!("state_{:04}.history.csv", st.step),
-                    csv_history(&st.sys),
-                )?;
+                let data = dem_core::lammps::format_data(st.sys.cell(), st.sys.particles(), None);
+                out.text(format!("state_{:04}.data", st.step), data)?;
+                let history = HistoryRow::all(&st.sys);
+                out.csv(format!("state_{:04}.history.csv", st.step), &history)?;
             }
         }
     }
     match format {
         ExportFormat::LammpsDump => {
-            put("dump.lammpstrj".into(), dump)?;
-            put("contacts.lammpstrj".into(), local)?;
+            out.text("dump.lammpstrj".into(), dump)?;
+            out.text("contacts.lammpstrj".into(), local)?;
         }
         ExportFormat::Vtu => {
-            put("disks.pvd".into(), pvd("disks", &series))?;
-            put("contacts.pvd".into(), pvd("contacts", &series))?;
+            out.text("disks.pvd".into(), pvd("disks", &series))?;
+            out.text("contacts.pvd".into(), pvd("contacts", &series))?;
         }
         _ => {}
     }
-    Ok(files)
+    Ok(out.written)
+}
+
+/// The directory an export writes into, and the files it has written.
+struct Files<'a> {
+    dir: &'a Path,
+    written: Vec<PathBuf>,
+}
+
+impl Files<'_> {
+    /// Writes the file `name` atomically.
+    fn put(&mut self, name: String, bytes: impl FnOnce(&Path) -> Result<Vec<u8>>) -> Result<()> {
+        let p = self.dir.join(name);
+        write_atomic(&p, &bytes(&p)?)?;
+        self.written.push(p);
+        Ok(())
+    }
+
+    /// Writes the text file `name`.
+    fn text(&mut self, name: String, text: String) -> Result<()> {
+        self.put(name, |_| Ok(text.into_bytes()))
+    }
+
+    /// Writes the CSV file `name` of the records `rows`.
+    fn csv<R: Serialize + DeserializeOwned>(&mut self, name: String, rows: &[R]) -> Result<()> {
+        self.put(name, |p| records_csv(p, rows))
+    }
 }
 
 /// The states of `ranges` among the `stored` states 0 … stored − 1, each
@@ -228,25 +249,24 @@ fn lammps_header(out: &mut String, st: &ExportState, count_item: &str, count: us
 }
 
 fn lammps_dump_frame(st: &ExportState) -> String {
-    let p = st.sys.particles();
+    let disks = DiskRow::all(&st.sys);
     let mut s = String::new();
-    lammps_header(&mut s, st, "NUMBER OF ATOMS", p.len());
+    lammps_header(&mut s, st, "NUMBER OF ATOMS", disks.len());
     s.push_str("ITEM: ATOMS id type radius x y z vx vy omegaz fx fy tqz\n");
-    for k in 0..p.len() {
-        let (r, v, f) = (p.positions()[k], p.velocities()[k], p.forces()[k]);
+    for d in &disks {
         let _ = writeln!(
             s,
             "{} 1 {:?} {:?} {:?} 0 {:?} {:?} {:?} {:?} {:?} {:?}",
-            k + 1,
-            p.radii()[k],
-            r.x,
-            r.y,
-            v.x,
-            v.y,
-            p.angular_velocities()[k],
-            f.x,
-            f.y,
-            p.torques()[k]
+            d.id + 1,
+            d.radius,
+            d.x,
+            d.y,
+            d.vx,
+            d.vy,
+            d.omega,
+            d.fx,
+            d.fy,
+            d.torque
         );
     }
     s
@@ -273,64 +293,171 @@ fn lammps_local_frame(st: &ExportState) -> String {
     s
 }
 
-/// The header of a contacts CSV ([`forcestat::csv::read_csv`] reads it).
-pub const CONTACTS_CSV_HEADER: &str = "gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding";
-
-fn csv_contacts(st: &ExportState) -> String {
-    let mut s = format!("{CONTACTS_CSV_HEADER}\n");
-    for c in &st.contacts {
-        let _ = writeln!(
-            s,
-            "{:?},{},{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{}",
-            st.gamma,
-            c.i,
-            c.j,
-            c.fn_,
-            c.ft,
-            c.alpha,
-            c.branch.x,
-            c.branch.y,
-            c.overlap,
-            c.xi,
-            c.sliding as u8
-        );
-    }
-    s
+/// A row of `contacts_NNNN.csv`: one contact of a state, what
+/// [`forcestat::csv::read_csv`] and `softshear analyse` read. Numbers as
+/// `{:?}` (`0.25`, `1e-7`): the shortest digits that read back to the
+/// same bits. Lengths in the mean radius r̄, forces in k_n r̄.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactRow {
+    /// Strain γ of the state.
+    #[serde(serialize_with = "debug")]
+    pub gamma: f64,
+    /// First disk (0-based).
+    pub i: u32,
+    /// Second disk.
+    pub j: u32,
+    /// Normal force f_n = k_n δ.
+    #[serde(serialize_with = "debug")]
+    pub f_n: f64,
+    /// Signed tangential force f_t along t = ẑ × n.
+    #[serde(serialize_with = "debug")]
+    pub f_t: f64,
+    /// Orientation α = atan2(n_y, n_x) folded into [0, π), radians from x.
+    #[serde(serialize_with = "debug")]
+    pub alpha: f64,
+    /// Branch vector l from j to i (minimum image), x.
+    #[serde(serialize_with = "debug")]
+    pub l_x: f64,
+    /// Branch vector l, y.
+    #[serde(serialize_with = "debug")]
+    pub l_y: f64,
+    /// Overlap δ.
+    #[serde(serialize_with = "debug")]
+    pub overlap: f64,
+    /// Tangential spring ξ.
+    #[serde(serialize_with = "debug")]
+    pub xi: f64,
+    /// 1 if the contact slides (|f_t| = μ f_n), else 0.
+    pub sliding: u8,
 }
 
-fn csv_disks(st: &ExportState) -> String {
-    let p = st.sys.particles();
-    let mut s = String::from("id,radius,x,y,theta,vx,vy,omega,fx,fy,torque\n");
-    for k in 0..p.len() {
-        let (r, v, f) = (p.positions()[k], p.velocities()[k], p.forces()[k]);
-        let _ = writeln!(
-            s,
-            "{k},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}",
-            p.radii()[k],
-            r.x,
-            r.y,
-            p.angles()[k],
-            v.x,
-            v.y,
-            p.angular_velocities()[k],
-            f.x,
-            f.y,
-            p.torques()[k]
-        );
+impl ContactRow {
+    /// The rows of the contacts of a state at strain `gamma`.
+    pub fn all(contacts: &[ContactRecord], gamma: f64) -> Vec<ContactRow> {
+        contacts
+            .iter()
+            .map(|c| ContactRow {
+                gamma,
+                i: c.i,
+                j: c.j,
+                f_n: c.fn_,
+                f_t: c.ft,
+                alpha: c.alpha,
+                l_x: c.branch.x,
+                l_y: c.branch.y,
+                overlap: c.overlap,
+                xi: c.xi,
+                sliding: c.sliding.into(),
+            })
+            .collect()
     }
-    s
 }
 
-fn csv_history(sys: &System) -> String {
-    let mut s = String::from("i,j,key_x,key_y,xi,n_prev_x,n_prev_y\n");
-    for h in sys.history() {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{:?},{:?},{:?}",
-            h.i, h.j, h.key_image.x, h.key_image.y, h.xi, h.n_prev.x, h.n_prev.y
-        );
+/// A row of `disks_NNNN.csv`: one disk of a state, its forces evaluated
+/// (the elastic forces at rest); also what a frame of `dump.lammpstrj`
+/// writes. Numbers as `{:?}`. Lengths in r̄, forces in k_n r̄, torques in
+/// k_n r̄².
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DiskRow {
+    /// Index of the disk in the snapshot (0-based).
+    pub id: usize,
+    /// Radius.
+    #[serde(serialize_with = "debug")]
+    pub radius: f64,
+    /// Position, x.
+    #[serde(serialize_with = "debug")]
+    pub x: f64,
+    /// Position, y.
+    #[serde(serialize_with = "debug")]
+    pub y: f64,
+    /// Rotation angle θ, radians.
+    #[serde(serialize_with = "debug")]
+    pub theta: f64,
+    /// Velocity, x.
+    #[serde(serialize_with = "debug")]
+    pub vx: f64,
+    /// Velocity, y.
+    #[serde(serialize_with = "debug")]
+    pub vy: f64,
+    /// Angular velocity ω.
+    #[serde(serialize_with = "debug")]
+    pub omega: f64,
+    /// Force, x.
+    #[serde(serialize_with = "debug")]
+    pub fx: f64,
+    /// Force, y.
+    #[serde(serialize_with = "debug")]
+    pub fy: f64,
+    /// Torque.
+    #[serde(serialize_with = "debug")]
+    pub torque: f64,
+}
+
+impl DiskRow {
+    /// The rows of the disks of `sys`.
+    pub fn all(sys: &System) -> Vec<DiskRow> {
+        let p = sys.particles();
+        (0..p.len())
+            .map(|k| {
+                let (r, v, f) = (p.positions()[k], p.velocities()[k], p.forces()[k]);
+                DiskRow {
+                    id: k,
+                    radius: p.radii()[k],
+                    x: r.x,
+                    y: r.y,
+                    theta: p.angles()[k],
+                    vx: v.x,
+                    vy: v.y,
+                    omega: p.angular_velocities()[k],
+                    fx: f.x,
+                    fy: f.y,
+                    torque: p.torques()[k],
+                }
+            })
+            .collect()
     }
-    s
+}
+
+/// A row of `state_NNNN.history.csv`: the tangential spring of one
+/// touching pair, keyed as [`dem_core::System::from_parts`] takes it.
+/// Numbers as `{:?}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HistoryRow {
+    /// First disk (i < j, 0-based).
+    pub i: u32,
+    /// Second disk.
+    pub j: u32,
+    /// Image-invariant label K = k + n_i − n_j, x.
+    pub key_x: i32,
+    /// K, y.
+    pub key_y: i32,
+    /// Signed tangential spring ξ, in r̄.
+    #[serde(serialize_with = "debug")]
+    pub xi: f64,
+    /// Unit normal at the spring's last evaluation, x.
+    #[serde(serialize_with = "debug")]
+    pub n_prev_x: f64,
+    /// The normal, y.
+    #[serde(serialize_with = "debug")]
+    pub n_prev_y: f64,
+}
+
+impl HistoryRow {
+    /// The rows of the contact history of `sys`.
+    pub fn all(sys: &System) -> Vec<HistoryRow> {
+        sys.history()
+            .iter()
+            .map(|h| HistoryRow {
+                i: h.i,
+                j: h.j,
+                key_x: h.key_image.x,
+                key_y: h.key_image.y,
+                xi: h.xi,
+                n_prev_x: h.n_prev.x,
+                n_prev_y: h.n_prev.y,
+            })
+            .collect()
+    }
 }
 
 /// A `<DataArray>` of `Float64` values with `components` per tuple.
@@ -455,4 +582,42 @@ fn pvd(stem: &str, series: &[(usize, f64)]) -> String {
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::field_names;
+
+    /// The columns of the export CSVs, as the module documents them and
+    /// their readers (forcestat, pandas, the Python tests) take them.
+    #[test]
+    fn the_export_csvs_keep_their_columns() {
+        let header = |names: &[&str]| names.join(",");
+        assert_eq!(
+            header(field_names::<ContactRow>()),
+            "gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding"
+        );
+        assert_eq!(
+            header(field_names::<DiskRow>()),
+            "id,radius,x,y,theta,vx,vy,omega,fx,fy,torque"
+        );
+        assert_eq!(
+            header(field_names::<HistoryRow>()),
+            "i,j,key_x,key_y,xi,n_prev_x,n_prev_y"
+        );
+    }
+
+    /// A state without contacts still has the header, which is what
+    /// [`forcestat::csv::read_csv`] needs to read it as empty.
+    #[test]
+    fn a_contacts_csv_of_no_contacts_is_its_header() {
+        let text = records_csv(Path::new("contacts_0000.csv"), &ContactRow::all(&[], 0.0)).unwrap();
+        assert_eq!(
+            text,
+            b"gamma,i,j,f_n,f_t,alpha,l_x,l_y,overlap,xi,sliding\n"
+        );
+        let set = forcestat::csv::read_csv(text.as_slice()).unwrap();
+        assert!(set.is_empty());
+    }
 }

@@ -1,7 +1,7 @@
 //! CSV text of typed records (the csv crate): the one writer behind every
 //! CSV file softshear writes (the logs, the analysis tables, the export
-//! CSVs), the record's field names as its header, and the number format
-//! of the analysis tables.
+//! CSVs), the record's field names as its header, and the two number
+//! formats of those files.
 
 use std::fmt::Display;
 use std::path::Path;
@@ -129,6 +129,14 @@ pub(crate) mod exp {
     }
 }
 
+/// A number in the export CSVs' format, `{:?}` (Rust's `Debug`: the
+/// shortest digits that read back to the same bits, `1.0`, `0.25`,
+/// `1e-7`, `NaN`, `inf`); for `#[serde(serialize_with = "debug")]` on
+/// `f64` fields (an `f64` reads it back as it is).
+pub(crate) fn debug<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.collect_str(&format_args!("{v:?}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,7 +147,7 @@ mod tests {
         step: usize,
         #[serde(rename = "x (m)", with = "exp")]
         x: f64,
-        #[serde(with = "exp")]
+        #[serde(serialize_with = "debug")]
         y: f64,
     }
 
@@ -174,7 +182,7 @@ mod tests {
     }
 
     #[test]
-    fn the_format_is_rusts_and_reads_back_to_the_same_bits() {
+    fn both_formats_are_those_of_rust_and_read_back_to_the_same_bits() {
         let values = [
             0.0,
             -0.0,
@@ -206,7 +214,7 @@ mod tests {
                 values
                     .iter()
                     .enumerate()
-                    .map(|(k, v)| format!("{:e},{v:e},{v:e}\n", k as f64)),
+                    .map(|(k, v)| format!("{:e},{v:e},{v:?}\n", k as f64)),
             )
             .collect();
         assert_eq!(String::from_utf8(text.clone()).unwrap(), expected);
@@ -225,7 +233,7 @@ mod tests {
     #[test]
     fn a_count_reads_back_only_as_a_whole_number() {
         for bad in ["1.5e0", "-1e0", "NaN", "1e300"] {
-            let text = format!("step,x (m),y\n{bad},0e0,0e0\n");
+            let text = format!("step,x (m),y\n{bad},0e0,0.0\n");
             let r: Result<Vec<Row>, _> = csv::Reader::from_reader(text.as_bytes())
                 .deserialize()
                 .collect();

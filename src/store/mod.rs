@@ -34,7 +34,7 @@ mod records;
 pub mod snapshot;
 
 pub use csv_text::field_names;
-pub(crate) use csv_text::{csv_bytes, exp, records_csv};
+pub(crate) use csv_text::{csv_bytes, debug, exp, records_csv};
 pub use lock::{LockHolder, LockState, RunLock, host_name};
 pub use records::{CompressionRecord, CompressionState, ShearRecord};
 pub use snapshot::{FORMAT_VERSION, SNAPSHOT_MAGIC, Snapshot, SnapshotHeader, Stage};
