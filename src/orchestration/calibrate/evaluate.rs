@@ -15,6 +15,7 @@ use super::evaluation::{Evaluation, PACKING_COLUMNS, distance};
 use super::search::{Observation, propose};
 use super::spec::CalibrationSpec;
 use crate::analysis::ensemble::MeanError;
+use crate::analysis::tables::AnisotropyRow;
 use crate::error::{Error, Result};
 use crate::orchestration::sweep::{
     LocalOptions, RunNumbers, SbatchOptions, SweepPlan, TaskDir, TaskStatus, run_local, submit,
@@ -66,33 +67,22 @@ fn packing_of(run: &crate::store::RunDir) -> Result<[f64; 5]> {
         message: m,
     };
     let mut r = csv::Reader::from_path(&path).map_err(|e| bad(e.to_string()))?;
-    let header = r.headers().map_err(|e| bad(e.to_string()))?.clone();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| bad(format!("no column `{name}`")))
-    };
-    let (g, sr, z, znr, sl) = (
-        col("gamma")?,
-        col("stress_ratio")?,
-        col("z")?,
-        col("z_without_rattlers")?,
-        col("sliding_fraction")?,
-    );
-    let rows: Vec<Vec<f64>> = r
-        .records()
+    let rows: Vec<AnisotropyRow> = r
+        .deserialize()
         .take(2)
-        .map(|rec| {
-            let rec = rec.map_err(|e| bad(e.to_string()))?;
-            Ok(rec.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect())
-        })
-        .collect::<Result<_>>()?;
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| bad(e.to_string()))?;
     let [first, second] = rows.as_slice() else {
         return Err(bad("fewer than two states".into()));
     };
-    let slope = (second[sr] - first[sr]) / (second[g] - first[g]);
-    Ok([phi, first[z], first[znr], first[sl], slope])
+    let slope = (second.stress_ratio - first.stress_ratio) / (second.gamma - first.gamma);
+    Ok([
+        phi,
+        first.z,
+        first.z_without_rattlers,
+        first.sliding_fraction,
+        slope,
+    ])
 }
 
 /// The directory of evaluation `index`, relative to the calibration's.

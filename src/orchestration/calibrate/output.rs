@@ -12,7 +12,7 @@ use super::spec::CalibrationSpec;
 use crate::error::{Error, Result};
 use crate::orchestration::sweep::merge::mean_error;
 use crate::orchestration::sweep::{RunNumbers, value_text};
-use crate::store::write_atomic;
+use crate::store::{csv_bytes, write_atomic};
 
 /// `DIR/calibration.csv`: one row per evaluation (index, the knobs'
 /// values, distance ± error, seeds, task time, every quantity ± error,
@@ -29,31 +29,28 @@ pub fn write_table(spec: &CalibrationSpec, dir: &Path, evals: &[Evaluation]) -> 
         header.push(c.to_string());
         header.push(format!("{c}_err"));
     }
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let csv_err = |e: csv::Error| Error::io(dir.join("calibration.csv"), std::io::Error::other(e));
-    w.write_record(&header).map_err(csv_err)?;
-    for e in evals {
-        let mut row: Vec<String> = vec![e.index.to_string()];
-        row.extend(e.values.iter().map(value_text));
-        row.extend([
-            format!("{:?}", e.distance),
-            format!("{:?}", e.distance_err),
-            e.seeds.to_string(),
-            format!("{:.1}", e.task_time_s),
-        ]);
-        for q in e.quantities.iter().chain(&e.packing) {
-            row.push(format!("{:?}", q.mean));
-            row.push(format!("{:?}", q.error));
-        }
-        w.write_record(&row).map_err(csv_err)?;
-    }
-    let bytes = w.into_inner().map_err(|e| {
-        Error::io(
-            dir.join("calibration.csv"),
-            std::io::Error::other(e.to_string()),
-        )
-    })?;
-    write_atomic(&dir.join("calibration.csv"), &bytes)
+    let rows: Vec<Vec<String>> = evals
+        .iter()
+        .map(|e| {
+            let mut row: Vec<String> = vec![e.index.to_string()];
+            row.extend(e.values.iter().map(value_text));
+            row.extend([
+                format!("{:?}", e.distance),
+                format!("{:?}", e.distance_err),
+                e.seeds.to_string(),
+                format!("{:.1}", e.task_time_s),
+            ]);
+            for q in e.quantities.iter().chain(&e.packing) {
+                row.push(format!("{:?}", q.mean));
+                row.push(format!("{:?}", q.error));
+            }
+            row
+        })
+        .collect();
+    let path = dir.join("calibration.csv");
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    let bytes = csv_bytes(&path, Some(&header), &rows)?;
+    write_atomic(&path, &bytes)
 }
 
 /// The best point's configuration (the first seed's packing).
