@@ -25,7 +25,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{RunDir, Snapshot, SnapshotHeader, Stage, remove_temporaries_in};
+use super::files::{remove_temporaries_in, write_atomic};
+use super::run_dir::RunDir;
+use super::snapshot::{Snapshot, SnapshotHeader, Stage};
 use crate::error::{Error, Result};
 use crate::simulation::config::RunConfig;
 
@@ -115,7 +117,7 @@ impl RunDir {
         std::fs::rename(file, &moved_to).map_err(|e| Error::io(file, e))?;
         let mut why = moved_to.clone().into_os_string();
         why.push(".reason");
-        super::write_atomic(Path::new(&why), format!("{reason}\n").as_bytes())?;
+        write_atomic(Path::new(&why), format!("{reason}\n").as_bytes())?;
         Ok(IntegrityEvent::Quarantined {
             file: file.to_path_buf(),
             moved_to,

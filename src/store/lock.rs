@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use fs4::TryLockError;
 use serde::{Deserialize, Serialize};
 
-use super::RunDir;
+use super::run_dir::RunDir;
 use crate::error::{Error, Result};
 
 /// Who holds a run directory: written into its `run.lock`.

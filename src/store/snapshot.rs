@@ -462,7 +462,7 @@ impl Snapshot {
 
     /// Writes the snapshot atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
-        super::write_atomic(path, &self.to_bytes())
+        super::files::write_atomic(path, &self.to_bytes())
     }
 
     /// The stage that the snapshot in `bytes` holds, from the first fields
