@@ -3,7 +3,7 @@
 use glam::{DMat2, DVec2, IVec2};
 use serde::{Deserialize, Serialize};
 
-use crate::CellError;
+use crate::error::CellError;
 
 /// Relative slack on the tilt bound |tilt| ≤ lx/2, so that a cell exactly at
 /// the bound after rounding is still accepted.
@@ -231,7 +231,7 @@ impl Cell {
     /// Pure-shear strain γ = (1 − a²)/(2a) of the current aspect ratio
     /// (see [`crate::strain_from_aspect`]).
     pub fn pure_shear_strain(&self) -> f64 {
-        crate::strain_from_aspect(self.aspect_ratio())
+        crate::strain::strain_from_aspect(self.aspect_ratio())
     }
 
     /// Perpendicular widths (w₁, w₂): the distance between the two faces

@@ -3,8 +3,8 @@
 use glam::{DMat2, DVec2, IVec2};
 use serde::{Deserialize, Serialize};
 
-use crate::cell::check_params;
-use crate::{Cell, CellError};
+use crate::cell::{Cell, check_params};
+use crate::error::CellError;
 
 /// Largest |m| of a Lees–Edwards flip χ′ = χ − m L_x that one deformation
 /// step may do (2^20): a larger step is an error, so that image labels
@@ -231,7 +231,7 @@ impl Cell {
                 reason: "must be finite",
             });
         }
-        self.pure_shear_to_aspect(crate::aspect_from_strain(gamma))
+        self.pure_shear_to_aspect(crate::strain::aspect_from_strain(gamma))
     }
 
     /// Simple shear by engineering strain increment Δγ_s along x:
