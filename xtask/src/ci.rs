@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-use crate::cargo;
+use crate::tools::cargo;
 
 /// Whether CI is running (`CI` set and not empty).
 fn under_ci() -> bool {

@@ -130,7 +130,7 @@ fn write_doc(page: &Page, seconds: f64) -> Result<(), String> {
         ],
     )
     .is_empty();
-    crate::copy_svgs(&run.join("figures"), &Path::new("docs").join(page.figures))?;
+    crate::tools::copy_svgs(&run.join("figures"), &Path::new("docs").join(page.figures))?;
     let doc = format!(
         "{intro}\n\n\
          The joint fit of Eq. (6), hence a_b(γ), is made by least squares on the binned \
@@ -168,7 +168,7 @@ fn write_doc(page: &Page, seconds: f64) -> Result<(), String> {
 /// Runs the paper-size protocols and regenerates their pages.
 pub fn reproduction() -> bool {
     PAGES.iter().all(|page| {
-        let Some(seconds) = crate::paper_run(page.flags, page.run) else {
+        let Some(seconds) = crate::tools::paper_run(page.flags, page.run) else {
             return false;
         };
         match write_doc(page, seconds) {

@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use crate::cargo;
+use crate::tools::cargo;
 
 /// The sweeps, in the order they run (`examples/sweeps/<name>.toml`).
 const SWEEPS: [&str; 5] = [
@@ -45,7 +45,7 @@ fn run_calibration(name: &str, spec: &str) -> bool {
 
 /// Copies the SVG figures of `from` into `docs/sensitivity/<name>/`.
 fn copy_figures(from: &Path, name: &str) -> Result<(), String> {
-    crate::copy_svgs(from, &Path::new("docs/sensitivity").join(name))
+    crate::tools::copy_svgs(from, &Path::new("docs/sensitivity").join(name))
 }
 
 fn write_doc() -> Result<(), String> {
