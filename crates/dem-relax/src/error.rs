@@ -46,4 +46,10 @@ pub enum RelaxError {
     /// An error of the underlying system (e.g. the cell became too small).
     #[error(transparent)]
     Core(#[from] dem_core::CoreError),
+    /// The deformation of a quasi-static step (or the preparation after
+    /// it) failed before the relaxation started
+    /// ([`crate::quasistatic::deform_then_relax`]). A failed deformation
+    /// leaves the system as it was; a failed preparation leaves it deformed.
+    #[error("the quasi-static step's deformation failed: {0}")]
+    Deform(#[source] dem_core::CoreError),
 }

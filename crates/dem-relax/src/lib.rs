@@ -9,6 +9,13 @@
 //! observers can drive it. [`DampedDynamics`] relaxes with viscous damped dynamics behind the
 //! same [`Relaxer`] interface, for cross-checks.
 //!
+//! On top of any [`Relaxer`], [`quasistatic`] offers one quasi-static step
+//! (deform the cell and the disks affinely, relax, report:
+//! [`quasistatic::deform_then_relax`]) and the isotropic compression to a
+//! target mean overlap ⟨δ⟩ or pressure p ([`quasistatic::compress_to`],
+//! step by step [`quasistatic::compression_step`]), so that a downstream
+//! crate can write its own protocol.
+//!
 //! ## Criterion
 //! A state is relaxed when
 //!
@@ -35,6 +42,7 @@ mod damped;
 mod error;
 mod fire;
 mod inertia;
+pub mod quasistatic;
 mod report;
 
 #[cfg(feature = "argmin")]
