@@ -9,8 +9,10 @@
 //! running system is rebuilt from every state it stores, so the resumed and
 //! the uninterrupted run continue from identical data.
 
-use dem_core::System;
-use dem_relax::{DampedDynamics, Fire, RelaxReport};
+use dem_box::AffineMap;
+use dem_core::{CoreError, System};
+use dem_relax::quasistatic::{self, CompressionError, CompressionTarget, deform_prepare_relax};
+use dem_relax::{RelaxError, RelaxReport, Relaxer};
 
 use crate::error::{Error, Result};
 use crate::simulation::config::{
@@ -20,7 +22,7 @@ use crate::simulation::jamming::is_jammed_state;
 use crate::simulation::packing::random_packing;
 use crate::simulation::predictor::{NonAffineField, Predictor};
 use crate::simulation::shear::{ShearProtocol, state_strain};
-use crate::simulation::stress_control::{AxisTarget, hold_x_stress};
+use crate::simulation::stress_control::{AxisTarget, hold_x_stress_from};
 use crate::store::audit::IntegrityEvent;
 use crate::store::{CompressionRecord, CompressionState, RunDir, ShearRecord, Snapshot, Stage};
 
@@ -67,14 +69,20 @@ fn relax(
     choice: &RelaxerChoice,
     stage: impl Fn() -> String,
 ) -> Result<RelaxReport> {
-    let res = match choice {
-        RelaxerChoice::Fire(p) => Fire { params: *p }.relax(sys),
-        RelaxerChoice::Damped(p) => DampedDynamics { params: *p }.relax(sys),
-    };
-    res.map_err(|source| Error::Relax {
-        stage: stage(),
-        source,
-    })
+    choice.relax(sys).map_err(|e| step_error(e, stage))
+}
+
+/// The error of a quasi-static step of `stage`: a failed deformation (or
+/// preparation) as [`Error::Core`], the error [`System::deform`]'s own
+/// would be, a failed relaxation as [`Error::Relax`].
+fn step_error(e: RelaxError, stage: impl FnOnce() -> String) -> Error {
+    match e {
+        RelaxError::Deform(e) => Error::Core(e),
+        source => Error::Relax {
+            stage: stage(),
+            source,
+        },
+    }
 }
 
 /// The record of shear state `step` of `config`; `p0` is the pressure of
@@ -215,14 +223,28 @@ pub fn run_locked(config: &RunConfig, store: &RunDir, obs: &mut dyn Observer) ->
         step += 1;
         let mut sys = snap.system()?;
         let gamma = state_strain(step, config.shear.dgamma);
-        sys.deform(|c| config.shear.step_map(step, c))?;
-        if config.shear.spring_loading == SpringLoading::RelaxationOnly {
-            sys.rereference_springs();
-        }
-        if let (Some(predictor), Some(prev)) = (config.shear.predictor, &before) {
-            predict(config, &predictor, prev, &snap, step, &mut sys)?;
-        }
+        let field = match (config.shear.predictor, &before) {
+            (Some(predictor), Some(prev)) => prediction(config, &predictor, prev, &snap, step)?,
+            _ => None,
+        };
+        // Between the step's affine map and its relaxation.
+        let prepare = |sys: &mut System, _: &AffineMap| -> Result<(), CoreError> {
+            if config.shear.spring_loading == SpringLoading::RelaxationOnly {
+                sys.rereference_springs();
+            }
+            match &field {
+                Some((field, scale)) => field.apply(sys, *scale),
+                None => Ok(()),
+            }
+        };
         let stage = || format!("shear state {step} (γ = {gamma})");
+        let relaxed = deform_prepare_relax(
+            &mut sys,
+            &config.relaxer,
+            |c| config.shear.step_map(step, c),
+            prepare,
+        )
+        .map_err(|e| step_error(e, stage))?;
         let report = match (config.shear.protocol, p0) {
             (
                 ShearProtocol::Biaxial {
@@ -236,9 +258,10 @@ pub fn run_locked(config: &RunConfig, store: &RunDir, obs: &mut dyn Observer) ->
                     tolerance,
                     max_trials: SERVO_TRIALS,
                 };
-                let servo = hold_x_stress(
+                let servo = hold_x_stress_from(
                     &mut sys,
                     &target,
+                    relaxed,
                     |s| relax(s, &config.relaxer, stage),
                     stage,
                 )?;
@@ -248,7 +271,7 @@ pub fn run_locked(config: &RunConfig, store: &RunDir, obs: &mut dyn Observer) ->
                     ..servo.last
                 }
             }
-            _ => relax(&mut sys, &config.relaxer, stage)?,
+            _ => relaxed,
         };
         let mut log = snap.shear_log.clone();
         let record = shear_record(config, &sys, step, Some(&report), p0);
@@ -274,19 +297,18 @@ pub fn run_locked(config: &RunConfig, store: &RunDir, obs: &mut dyn Observer) ->
     Ok(step + 1)
 }
 
-/// Starts the relaxation of shear step `step` (its affine map already
-/// applied to `sys`) from the prediction of `predictor`: the non-affine
-/// field of the step from `prev` (state step − 2) to `last` (state
-/// step − 1), scaled ([`crate::predictor`]). Skipped when the field's
-/// largest displacement exceeds [`Predictor::max_displacement`].
-fn predict(
+/// Where the relaxation of shear step `step` starts by the prediction of
+/// `predictor` (added to the step's affine map): the non-affine field of
+/// the step from `prev` (state step − 2) to `last` (state step − 1) and
+/// its scale ([`crate::predictor`]). `None` when the field's largest
+/// displacement exceeds [`Predictor::max_displacement`].
+fn prediction(
     config: &RunConfig,
     predictor: &Predictor,
     prev: &Snapshot,
     last: &Snapshot,
     step: usize,
-    sys: &mut System,
-) -> Result<()> {
+) -> Result<Option<(NonAffineField, f64)>> {
     let mut cell = prev.cell.clone();
     let map = config.shear.step_map(step - 1, &mut cell)?;
     let field = NonAffineField::between(&prev.particles, &map, &last.particles, &last.cell)?;
@@ -294,9 +316,9 @@ fn predict(
         .max_displacement
         .is_some_and(|m| field.max_displacement() > m)
     {
-        return Ok(());
+        return Ok(None);
     }
-    field.apply(sys, predictor.scale)
+    Ok(Some((field, predictor.scale)))
 }
 
 /// Compression from the random packing (or the checkpoint) to the target
@@ -332,7 +354,10 @@ fn untrusted_checkpoint(
             "written by a run of another configuration".to_string()
         }
         Ok(c) if c.compression == last.compression => return Ok(None),
-        Ok(c) if !c.compression.done && last.compression.log.starts_with(&c.compression.log) => {
+        Ok(c)
+            if !c.compression.state.done
+                && last.compression.log.starts_with(&c.compression.log) =>
+        {
             return Ok(Some(IntegrityEvent::Restored {
                 file: path,
                 reason: "an interrupted recomputation".into(),
@@ -388,8 +413,7 @@ fn compress_to_target(
         snap.particles.disk_area() / snap.cell.area(),
         &config.compression,
     );
-    while !snap.compression.done {
-        check_step_budget(&config.compression, &snap)?;
+    while !snap.compression.state.done {
         let record = compression_step(config, &mut snap)?;
         snap.save(&store.compression_path())?;
         store.write_logs(&snap)?;
@@ -420,8 +444,8 @@ fn compression_start(
     let mut sys = System::new(cell, particles, config.compression_contact(), config.skin)?;
     let report = relax(&mut sys, &config.relaxer, || "the random packing".into())?;
     let state = CompressionState {
-        next_step: config.compression.initial_step,
-        ..Default::default()
+        state: quasistatic::CompressionState::new(&config.compression.quasistatic()),
+        log: Vec::new(),
     };
     Ok(Snapshot::of(
         &sys,
@@ -433,129 +457,77 @@ fn compression_start(
     ))
 }
 
-/// [`Error::Compression`] once `max_steps` steps were tried.
-fn check_step_budget(c: &CompressionParams, snap: &Snapshot) -> Result<()> {
-    if snap.compression.steps < c.max_steps {
-        return Ok(());
-    }
-    let name = c.target_name();
-    Err(Error::Compression {
-        step: snap.compression.steps,
-        message: format!(
-            "did not reach {name} = {} within max_steps = {} steps ({name} = {:.4e} at φ = {:.6}); \
-             a packing compressed to so small an overlap is barely jammed (each step needs \
-             tens of thousands of iterations and {name} jumps by orders of magnitude): use a \
-             larger target, or raise compression.max_steps",
-            c.target(),
-            c.max_steps,
-            snap_measure(c, snap),
-            snap.particles.disk_area() / snap.cell.area(),
-        ),
-    })
-}
-
-/// The relative step dφ/φ to try from `sys`: the adaptive step, and once
-/// jammed at most the linear extrapolation of ⟨δ⟩(φ) (or p(φ)) to the
-/// target.
-fn relative_step(c: &CompressionParams, state: &CompressionState, sys: &System) -> f64 {
-    let phi0 = sys.packing_fraction();
-    let mut rel = state.next_step;
-    // Once jammed, ⟨δ⟩ grows about linearly in φ: aim at the target.
-    if let Some((phi_j, delta_j)) = state.last_jammed {
-        let s = sys.summary();
-        let delta_now = c.measure(s.mean_overlap, s.stress.pressure);
-        if delta_now > 0.0 && phi0 > phi_j && delta_now > delta_j {
-            let slope = (delta_now - delta_j) / (phi0 - phi_j);
-            rel = rel.min((c.target() - delta_now) / slope / phi0);
-        } else if delta_now > 0.0 && delta_now < c.target() {
-            rel = rel.min(c.max_step);
-        }
-    }
-    rel.clamp(c.min_step, c.max_step)
-}
-
-/// One compression step from `snap`: compress by [`relative_step`], relax,
-/// and keep the state (or, past the target, undo it and halve the step).
-/// Returns the step's log record.
+/// One compression step from `snap` (dem-relax's
+/// [`quasistatic::compression_step`] on the state rebuilt from it): keeps
+/// the compressed state, or (past the target) only the step's record and
+/// the halved step. Returns the step's log record.
 fn compression_step(config: &RunConfig, snap: &mut Snapshot) -> Result<CompressionRecord> {
-    let c = &config.compression;
-    let target = c.target();
-    let mut state = snap.compression.clone();
+    let params = config.compression.quasistatic();
     let mut sys = snap.system()?;
     let sys_rolls = sys.params().rolling.is_some();
-    let phi0 = sys.packing_fraction();
-    let rel = relative_step(c, &state, &sys);
-    // φ → φ(1 + rel): lengths scale by 1/√(1 + rel).
-    sys.deform(|cell| cell.scale(1.0 / (1.0 + rel).sqrt()))?;
-    state.steps += 1;
-    let step = state.steps;
-    let report = relax(&mut sys, &config.relaxer, || {
-        format!("compression step {step}")
-    })
-    .map_err(|e| match e {
-        Error::Relax {
-            stage,
-            source: source @ dem_relax::RelaxError::NotConverged { .. },
-        } if sys_rolls => Error::Relax {
+    let mut state = snap.compression.state;
+    let measure = snap_measure(&params.target, snap);
+    let step =
+        quasistatic::compression_step(&mut sys, &config.relaxer, &params, &mut state, measure)
+            .map_err(|e| compression_error(e, state.steps, sys_rolls))?;
+    let mut log = snap.compression.log.clone();
+    log.push(step.record);
+    let compression = CompressionState { state, log };
+    if step.record.accepted {
+        *snap = Snapshot::of(
+            &sys,
+            config,
+            Stage::Compression {
+                step: step.record.step,
+            },
+            &compression,
+            &[],
+            Some(step.report),
+        );
+    } else {
+        snap.compression = compression;
+    }
+    Ok(step.record)
+}
+
+/// softshear's error of a compression step that failed after `steps`
+/// steps, with what to change: the relaxation's (with a hint on rolling
+/// resistance when the system `rolls`), the spent step budget's, the
+/// others as they are.
+fn compression_error(e: CompressionError, steps: usize, rolls: bool) -> Error {
+    match e {
+        CompressionError::Relax {
+            step,
+            source: source @ RelaxError::NotConverged { .. },
+        } if rolls => Error::Relax {
             stage: format!(
-                "{stage} (with rolling resistance, which can hold loose packings that creep \
+                "compression step {step} (with rolling resistance, which can hold loose packings that creep \
                      near jamming; compression.rolling = false, or --compress-without-rolling, \
                      compresses without it)"
             ),
             source,
         },
-        e => e,
-    })?;
-    let s = sys.summary();
-    let measure = c.measure(s.mean_overlap, s.stress.pressure);
-    let overshoot = measure > target * (1.0 + c.overlap_tolerance);
-    let record = CompressionRecord {
-        step,
-        packing_fraction: sys.packing_fraction(),
-        relative_step: rel,
-        pressure: s.stress.pressure,
-        z: s.coordination.z,
-        z_without_rattlers: s.coordination.z_without_rattlers,
-        mean_overlap: s.mean_overlap,
-        iterations: report.iterations,
-        accepted: !overshoot,
-    };
-    state.log.push(record);
-    if overshoot {
-        if rel <= c.min_step {
-            return Err(Error::Compression {
-                step,
-                message: format!(
-                    "cannot approach {} = {target}: reached {measure:.4e} at the smallest step dφ/φ = min_step = {:e}",
-                    c.target_name(),
-                    c.min_step
-                ),
-            });
+        CompressionError::Relax { step, source } => {
+            step_error(source, || format!("compression step {step}"))
         }
-        // Undo: keep the previous state, retry with half the step.
-        state.next_step = 0.5 * rel;
-        snap.compression = state;
-    } else {
-        let jammed = s.mean_overlap > 0.0 && s.coordination.z_without_rattlers > 2.0;
-        if jammed {
-            state.last_jammed = Some((phi0, snap_measure(c, snap)));
-        }
-        state.done = measure >= target * (1.0 - c.overlap_tolerance);
-        state.next_step = if jammed {
-            rel.max(c.min_step)
-        } else {
-            (1.5 * rel).min(c.max_step)
-        };
-        *snap = Snapshot::of(
-            &sys,
-            config,
-            Stage::Compression { step },
-            &state,
-            &[],
-            Some(report),
-        );
+        CompressionError::StepBudget { steps, target, .. } => Error::Compression {
+            step: steps,
+            message: format!(
+                "{e}; a packing compressed to so small an overlap is barely jammed (each step needs \
+                 tens of thousands of iterations and {name} jumps by orders of magnitude): use a \
+                 larger target, or raise compression.max_steps",
+                name = target.name(),
+            ),
+        },
+        CompressionError::Overshoot { step, .. } => Error::Compression {
+            step,
+            message: e.to_string(),
+        },
+        e => Error::Compression {
+            step: steps,
+            message: e.to_string(),
+        },
     }
-    Ok(record)
 }
 
 /// The compressed state as shear state 0, with the shear's friction.
@@ -574,12 +546,13 @@ fn shear_state_zero(config: &RunConfig, mut snap: Snapshot) -> Result<Snapshot> 
 }
 
 /// The compression's measure (⟨δ⟩ or p) of the last accepted state of
-/// `snap`'s log (0 before any).
-fn snap_measure(c: &CompressionParams, snap: &Snapshot) -> f64 {
+/// `snap`'s log (0 before any), as it was recorded when the state was
+/// relaxed.
+fn snap_measure(target: &CompressionTarget, snap: &Snapshot) -> f64 {
     snap.compression
         .log
         .iter()
         .rev()
         .find(|r| r.accepted)
-        .map_or(0.0, |r| c.measure(r.mean_overlap, r.pressure))
+        .map_or(0.0, |r| r.measure(target))
 }

@@ -1,7 +1,10 @@
 //! The configuration of a run: everything that determines its result.
 
-use dem_core::ContactParams;
-use dem_relax::{DampedParams, FireParams};
+use dem_core::{ContactParams, System};
+use dem_relax::quasistatic::CompressionTarget;
+use dem_relax::{
+    DampedDynamics, DampedParams, Fire, FireParams, RelaxError, RelaxReport, Relaxer, quasistatic,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -33,6 +36,17 @@ impl RelaxerChoice {
         match self {
             RelaxerChoice::Fire(p) => p.tolerance = tol,
             RelaxerChoice::Damped(p) => p.tolerance = tol,
+        }
+    }
+}
+
+/// The chosen relaxer, with its parameters as given (not checked again:
+/// [`RunConfig::validate`] checks them).
+impl Relaxer for RelaxerChoice {
+    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError> {
+        match self {
+            RelaxerChoice::Fire(p) => Fire { params: *p }.relax(sys),
+            RelaxerChoice::Damped(p) => DampedDynamics { params: *p }.relax(sys),
         }
     }
 }
@@ -103,26 +117,42 @@ fn is_true(b: &bool) -> bool {
 impl CompressionParams {
     /// The compression's target: the pressure if given, else the mean
     /// overlap.
+    pub fn compression_target(&self) -> CompressionTarget {
+        match self.target_pressure {
+            Some(p) => CompressionTarget::Pressure(p),
+            None => CompressionTarget::MeanOverlap(self.target_overlap),
+        }
+    }
+
+    /// The target's value: the pressure if given, else the mean overlap.
     pub fn target(&self) -> f64 {
-        self.target_pressure.unwrap_or(self.target_overlap)
+        self.compression_target().value()
     }
 
     /// What the target is on, for messages: `p` or `⟨δ⟩`.
     pub fn target_name(&self) -> &'static str {
-        if self.target_pressure.is_some() {
-            "p"
-        } else {
-            "⟨δ⟩"
-        }
+        self.compression_target().name()
     }
 
     /// The quantity the target is on, of a state with mean overlap ⟨δ⟩ and
     /// pressure p.
     pub fn measure(&self, mean_overlap: f64, pressure: f64) -> f64 {
-        if self.target_pressure.is_some() {
-            pressure
-        } else {
-            mean_overlap
+        self.compression_target().measure(mean_overlap, pressure)
+    }
+
+    /// The parameters of dem-relax's compression
+    /// ([`dem_relax::quasistatic`]), which the protocol compresses with:
+    /// the target, the tolerance, the steps and the step budget (the
+    /// friction and rolling switches act on the contact law instead,
+    /// [`RunConfig::compression_contact`]).
+    pub fn quasistatic(&self) -> quasistatic::CompressionParams {
+        quasistatic::CompressionParams {
+            target: self.compression_target(),
+            tolerance: self.overlap_tolerance,
+            initial_step: self.initial_step,
+            max_step: self.max_step,
+            min_step: self.min_step,
+            max_steps: self.max_steps,
         }
     }
 }

@@ -219,23 +219,21 @@ impl NonAffineField {
     /// u.apply(&mut sys, 0.5).unwrap();
     /// assert!((sys.particles().positions()[1].x - 6.85).abs() < 1e-12);
     /// ```
-    pub fn apply(&self, sys: &mut System, scale: Real) -> Result<()> {
+    pub fn apply(&self, sys: &mut System, scale: Real) -> Result<(), CoreError> {
         let n = sys.particles().len();
         if self.displacements.len() != n {
             return Err(CoreError::LengthMismatch {
                 what: "non-affine field",
                 got: self.displacements.len(),
                 expected: n,
-            }
-            .into());
+            });
         }
         if !scale.is_finite() {
             return Err(CoreError::InvalidParameter {
                 name: "predictor scale",
                 value: scale,
                 reason: "must be finite",
-            }
-            .into());
+            });
         }
         // 1. The springs take what moved the disks since the last
         //    evaluation (the affine step), as the relaxation's first

@@ -92,7 +92,22 @@ pub fn hold_x_stress(
     mut relax: impl FnMut(&mut System) -> Result<RelaxReport>,
     stage: impl Fn() -> String,
 ) -> Result<ServoReport> {
-    let mut last = relax(sys)?;
+    let relaxed = relax(sys)?;
+    hold_x_stress_from(sys, target, relaxed, relax, stage)
+}
+
+/// [`hold_x_stress`] of a `sys` that is relaxed already, by the
+/// relaxation that reported `relaxed` (e.g. a quasi-static step's,
+/// [`dem_relax::quasistatic::deform_then_relax`]): the servo's trials
+/// start from it, and the report counts its iterations.
+pub fn hold_x_stress_from(
+    sys: &mut System,
+    target: &AxisTarget,
+    relaxed: RelaxReport,
+    mut relax: impl FnMut(&mut System) -> Result<RelaxReport>,
+    stage: impl Fn() -> String,
+) -> Result<ServoReport> {
+    let mut last = relaxed;
     let mut relax_iterations = last.iterations;
     let mut stress = sys.stress().tensor[0][0];
     let mut modulus = affine_modulus(sys);

@@ -1,47 +1,28 @@
 //! The records a run persists beside its states: one line of the
-//! compression log, the compression's adaptive-step state, one line of the
-//! shear log. They are fields of every [`super::Snapshot`] (so the
-//! snapshots alone rebuild the CSV logs) and the rows of `compression.csv`
-//! and `shear.csv`, whose headers are their field names
+//! compression log and the compression's adaptive-step state (both
+//! dem-relax's, [`dem_relax::quasistatic`]), one line of the shear log.
+//! They are fields of every [`super::Snapshot`] (so the snapshots alone
+//! rebuild the CSV logs) and the rows of `compression.csv` and
+//! `shear.csv`, whose headers are their field names
 //! ([`super::write_csv`]).
 
 use dem_relax::StopReason;
+use dem_relax::quasistatic;
 use serde::{Deserialize, Serialize};
 
-/// One line of the compression log.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct CompressionRecord {
-    /// Step number (accepted and rejected steps count).
-    pub step: usize,
-    /// Packing fraction φ after the step.
-    pub packing_fraction: f64,
-    /// Relative step dφ/φ tried.
-    pub relative_step: f64,
-    /// Pressure after relaxation.
-    pub pressure: f64,
-    /// Coordination number Z over all disks.
-    pub z: f64,
-    /// Coordination number without rattlers.
-    pub z_without_rattlers: f64,
-    /// Mean overlap ⟨δ⟩.
-    pub mean_overlap: f64,
-    /// Relaxation iterations.
-    pub iterations: usize,
-    /// Whether the step was kept (false: overshot the target, undone).
-    pub accepted: bool,
-}
+/// One line of the compression log: dem-relax's record of a compression
+/// step ([`quasistatic::compression_step`]).
+pub use dem_relax::quasistatic::CompressionRecord;
 
-/// The compression's adaptive-step state and log.
+/// The compression's adaptive-step state and log. Stored in this order
+/// (the state's fields, then the log: the layout of the snapshots before
+/// the state moved to dem-relax).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct CompressionState {
-    /// Steps tried so far.
-    pub steps: usize,
-    /// Relative step to try next.
-    pub next_step: f64,
-    /// Last accepted jammed state (φ, ⟨δ⟩), for the linear extrapolation.
-    pub last_jammed: Option<(f64, f64)>,
-    /// Whether the target is reached.
-    pub done: bool,
+    /// The state between steps: steps tried, the next relative step, the
+    /// last jammed state for the extrapolation, whether the target is
+    /// reached.
+    pub state: quasistatic::CompressionState,
     /// Every step tried.
     pub log: Vec<CompressionRecord>,
 }

@@ -426,11 +426,11 @@ impl Snapshot {
         if shear.protocol == ShearProtocol::SimpleShear {
             check_simple_shear_cell(&self.cell, self.gamma)?;
         }
-        let c = &self.compression;
-        if c.log.len() != c.steps {
+        let (c, log) = (&self.compression.state, &self.compression.log);
+        if log.len() != c.steps {
             return Err(format!(
                 "the compression log has {} records for {} steps",
-                c.log.len(),
+                log.len(),
                 c.steps
             ));
         }
