@@ -1,8 +1,9 @@
 //! The crates composed directly, as a downstream program would, without the
 //! `softshear` crate's protocol: a random packing (dem-core's `packing`),
-//! compressed in steps with FIRE (dem-relax) until the mean overlap reaches
-//! a target, then sheared in simple shear with Lees–Edwards flips
-//! (dem-box), relaxed after every step, and the contacts of each state
+//! compressed with FIRE until the mean overlap reaches a target
+//! (dem-relax's `quasistatic::compress_to`), then sheared in simple shear
+//! with Lees–Edwards flips (dem-box), each step relaxed
+//! (`quasistatic::deform_then_relax`), and the contacts of each state
 //! turned into force statistics (forcestat) through
 //! `ContactSet::from_records`.
 //!
@@ -17,6 +18,9 @@
 
 use dem_core::packing::{PackingParams, random_packing};
 use dem_core::{ContactParams, Dashpots, System};
+use dem_relax::quasistatic::{
+    CompressionParams, CompressionTarget, compress_to, deform_then_relax,
+};
 use dem_relax::{Fire, FireParams};
 use forcestat::anisotropy::fourier_anisotropies;
 use forcestat::sample::ContactSet;
@@ -35,28 +39,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     })?;
     let mut sys = System::new(cell, disks, ContactParams::default(), 0.3)?;
-    let fire = Fire {
-        params: FireParams::default(),
-    };
+    let fire = Fire::new(FireParams::default())?;
     fire.relax(&mut sys)?;
 
-    // Compression: φ → φ(1 + s), relax; past the target, undo and halve s.
-    let mut step: f64 = 0.01;
-    loop {
-        let before = sys.clone();
-        sys.deform(|c| c.scale(1.0 / (1.0 + step).sqrt()))?;
-        fire.relax(&mut sys)?;
-        let overlap = sys.summary().mean_overlap;
-        if overlap > TARGET_OVERLAP * 1.05 {
-            sys = before;
-            step /= 2.0;
-        } else if overlap >= TARGET_OVERLAP * 0.95 {
-            break;
-        }
-    }
+    // Compression: φ → φ(1 + s), relax; past the target, undo and halve s
+    // (once jammed, s aims at the target by extrapolation).
+    let compression = CompressionParams {
+        target: CompressionTarget::MeanOverlap(TARGET_OVERLAP),
+        tolerance: 0.05,
+        ..Default::default()
+    };
+    let done = compress_to(&mut sys, &fire, &compression)?;
     let p0 = sys.summary().stress.pressure;
     println!(
-        "compressed: phi = {:.4}, <delta> = {:.4}, p = {p0:.3e}",
+        "compressed in {} steps: phi = {:.4}, <delta> = {:.4}, p = {p0:.3e}",
+        done.state.steps,
         sys.packing_fraction(),
         sys.summary().mean_overlap
     );
@@ -65,8 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // the tilt leaves its range), relax, measure.
     println!("gamma    tau/p    a(fabric)  a_n     (a+a_n+a_t)/2  jammed");
     for k in 1..=STEPS {
-        sys.deform(|c| c.simple_shear(DGAMMA))?;
-        fire.relax(&mut sys)?;
+        deform_then_relax(&mut sys, &fire, |c| c.simple_shear(DGAMMA))?;
         sys.compute_forces(Dashpots::Off)?;
         let summary = sys.summary();
         let set = ContactSet::from_records(&sys.contacts())?;
