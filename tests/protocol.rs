@@ -324,11 +324,9 @@ fn fire_and_damped_dynamics_agree_on_a_frictionless_packing() {
         ..Default::default()
     })
     .unwrap();
-    let disk_area = disks.disk_area();
     let mut sys = System::new(cell, disks, params, 0.3).unwrap();
     // Compress well past frictionless jamming (φ_J ≈ 0.84) and relax.
-    sys.deform(|c| c.scale_to_packing_fraction(0.86, disk_area))
-        .unwrap();
+    sys.scale_to_packing_fraction(0.86).unwrap();
     let fire = Fire::new(FireParams::default()).unwrap();
     fire.relax(&mut sys).unwrap();
     // One quasi-static step, relaxed both ways from the same state.

@@ -271,6 +271,34 @@ impl System {
         Ok(map)
     }
 
+    /// Scales the cell and the disks isotropically (radii fixed) to packing
+    /// fraction φ = `phi`: with the disks' area A_d = Σ_i π R_i², the cell
+    /// area becomes A = A_d/φ, every length scaling by λ = √(A/A₀)
+    /// ([`Cell::scale_to_packing_fraction`], through [`System::deform`]).
+    /// A φ that is not positive and finite, or a cell that would become
+    /// degenerate, is an error and leaves the system unchanged.
+    ///
+    /// ```
+    /// use dem_box::Cell;
+    /// use dem_core::{ContactParams, Particles, System, Vector};
+    /// // Two unit disks (A_d = 2π) in a 10 × 10 cell: φ = 2π/100.
+    /// let p = Particles::new(vec![Vector::new(2.0, 2.0), Vector::new(6.0, 6.0)], vec![1.0; 2]).unwrap();
+    /// let mut sys = System::new(Cell::square(10.0).unwrap(), p, ContactParams::default(), 0.3).unwrap();
+    /// let map = sys.scale_to_packing_fraction(0.5).unwrap();
+    /// // A = 2π/0.5 = 4π, so L = 2√π and λ = 2√π/10.
+    /// let lambda = 2.0 * std::f64::consts::PI.sqrt() / 10.0;
+    /// assert!((sys.cell().area() - 4.0 * std::f64::consts::PI).abs() < 1e-12);
+    /// assert!((sys.packing_fraction() - 0.5).abs() < 1e-15);
+    /// assert!((map.gradient.x_axis.x - lambda).abs() < 1e-15);
+    /// assert!((sys.particles().positions()[1].x - 6.0 * lambda).abs() < 1e-12);
+    /// assert!(sys.scale_to_packing_fraction(-0.5).is_err());
+    /// assert!((sys.packing_fraction() - 0.5).abs() < 1e-15);
+    /// ```
+    pub fn scale_to_packing_fraction(&mut self, phi: Real) -> Result<AffineMap, CoreError> {
+        let disk_area = self.particles.disk_area();
+        self.deform(|c| c.scale_to_packing_fraction(phi, disk_area))
+    }
+
     /// Re-references every touching contact's spring to its current branch
     /// vector: the stored normal n_prev becomes (r_i − r_j − h k)/d, so the
     /// motion since the last force evaluation (e.g. the affine map of a
