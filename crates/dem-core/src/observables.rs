@@ -64,7 +64,21 @@ pub fn fold_angle(alpha: Real) -> Real {
     if a >= std::f64::consts::PI { 0.0 } else { a }
 }
 
-/// Stress tensor and its invariants, σ_ab = (1/A) Σ_c F_a l_b.
+/// Stress tensor and its invariants, σ_ab = (1/A) Σ_c F_a l_b (F the
+/// force on i, l = r_i − r_j the branch vector: compression positive).
+///
+/// Layout: `tensor[a][b]` = σ_ab with a, b ∈ {x = 0, y = 1}, row by row;
+/// the invariants are those of the symmetric part, with σ_xy taken as
+/// (σ_xy + σ_yx)/2:
+///
+/// p = (σ_xx + σ_yy)/2,  τ = √(((σ_xx − σ_yy)/2)² + σ_xy²),
+/// σ₁,₂ = p ∓ τ,  θ = ½ atan2(2σ_xy, σ_xx − σ_yy) ∈ (−π/2, π/2].
+///
+/// forcestat's `StressInvariants` holds the same p, τ, σ₁ and σ₂ with the
+/// axis folded into [0, π) (θ_σ = θ mod π); with its feature `dem-core` it
+/// converts from this type (`StressInvariants::try_from(&stress)`).
+/// Under simple shear by positive steps σ_xy < 0 (dem-box's
+/// `Cell::simple_shear`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stress {
     /// The tensor as computed (may carry a tiny antisymmetric part), as
@@ -77,7 +91,7 @@ pub struct Stress {
     /// Shear stress τ = (σ₂ − σ₁)/2.
     pub shear: Real,
     /// Direction of the major principal stress σ₂,
-    /// θ = ½ atan2(2σ_xy, σ_xx − σ_yy), in (−π/2, π/2].
+    /// θ = ½ atan2(2σ_xy, σ_xx − σ_yy), in radians in (−π/2, π/2].
     pub major_axis: Real,
     /// Antisymmetric part (σ_xy − σ_yx)/2, zero in torque balance.
     pub antisymmetric: Real,

@@ -152,7 +152,18 @@ pub fn fourier_anisotropies(set: &ContactSet) -> Result<FourierAnisotropies> {
     })
 }
 
-/// Pressure, shear stress and principal direction of a 2D stress tensor.
+/// Pressure, shear stress and principal direction of a 2D stress tensor
+/// (compression positive), of its symmetric part:
+///
+/// `p = (σ_xx + σ_yy)/2`, `τ = √((σ_xx − σ_yy)²/4 + σ_xy²)`,
+/// `σ₁,₂ = p ∓ τ`, `θ_σ = ½ atan2(2σ_xy, σ_xx − σ_yy)` folded into `[0, π)`.
+///
+/// Built from a tensor by [`stress_invariants`] (layout
+/// `sigma[a][b] = σ_ab`, a, b ∈ {x = 0, y = 1}, row by row; σ_xy taken as
+/// `(σ_xy + σ_yx)/2`). With the feature `dem-core`, also from dem-core's
+/// `observables::Stress` by `StressInvariants::try_from(&stress)`: the same
+/// p, τ, σ₁, σ₂, and its `major_axis`, which lies in `(−π/2, π/2]`, folded
+/// into `[0, π)` (`θ_σ = major_axis mod π`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StressInvariants {
     /// Smaller eigenvalue `σ₁` (of the symmetrised tensor).
@@ -165,7 +176,8 @@ pub struct StressInvariants {
     pub tau: f64,
     /// `τ/p`.
     pub tau_over_p: f64,
-    /// Direction of the major principal stress `σ₂`, `½ atan2(2σ_xy, σ_xx − σ_yy)` in `[0, π)`.
+    /// Direction of the major principal stress `σ₂`, `½ atan2(2σ_xy, σ_xx − σ_yy)`
+    /// in radians, folded into `[0, π)`.
     pub theta_sigma: f64,
 }
 
@@ -177,6 +189,16 @@ pub struct StressInvariants {
 /// assert!((s.theta_sigma - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
 /// ```
 pub fn stress_invariants(sigma: [[f64; 2]; 2]) -> Result<StressInvariants> {
+    check_finite(&sigma)?;
+    let sxy = 0.5 * (sigma[0][1] + sigma[1][0]);
+    let p = 0.5 * (sigma[0][0] + sigma[1][1]);
+    let tau = (0.25 * (sigma[0][0] - sigma[1][1]).powi(2) + sxy * sxy).sqrt();
+    StressInvariants::from_invariants(p, tau, 0.5 * (2.0 * sxy).atan2(sigma[0][0] - sigma[1][1]))
+}
+
+/// [`crate::ForcestatError::InvalidParameter`] unless every component of
+/// the tensor is finite.
+pub(crate) fn check_finite(sigma: &[[f64; 2]; 2]) -> Result<()> {
     if sigma.iter().flatten().any(|v| !v.is_finite()) {
         return Err(ForcestatError::InvalidParameter {
             name: "stress",
@@ -184,24 +206,29 @@ pub fn stress_invariants(sigma: [[f64; 2]; 2]) -> Result<StressInvariants> {
             reason: "stress tensor components must be finite",
         });
     }
-    let sxy = 0.5 * (sigma[0][1] + sigma[1][0]);
-    let p = 0.5 * (sigma[0][0] + sigma[1][1]);
-    let tau = (0.25 * (sigma[0][0] - sigma[1][1]).powi(2) + sxy * sxy).sqrt();
-    if p <= 0.0 {
-        return Err(ForcestatError::InvalidParameter {
-            name: "pressure",
-            value: p,
-            reason: "need p > 0 (compression positive)",
-        });
+    Ok(())
+}
+
+impl StressInvariants {
+    /// The invariants of p, τ and the major axis `axis` (any angle: it is
+    /// folded into `[0, π)`); p ≤ 0 is an error.
+    pub(crate) fn from_invariants(p: f64, tau: f64, axis: f64) -> Result<StressInvariants> {
+        if p <= 0.0 {
+            return Err(ForcestatError::InvalidParameter {
+                name: "pressure",
+                value: p,
+                reason: "need p > 0 (compression positive)",
+            });
+        }
+        Ok(StressInvariants {
+            sigma_1: p - tau,
+            sigma_2: p + tau,
+            p,
+            tau,
+            tau_over_p: tau / p,
+            theta_sigma: fold_angle(axis),
+        })
     }
-    Ok(StressInvariants {
-        sigma_1: p - tau,
-        sigma_2: p + tau,
-        p,
-        tau,
-        tau_over_p: tau / p,
-        theta_sigma: fold_angle(0.5 * (2.0 * sxy).atan2(sigma[0][0] - sigma[1][1])),
-    })
 }
 
 /// Signed anisotropies in the principal frame of a stress tensor.
