@@ -238,6 +238,17 @@ impl Cell {
     /// F = [[1, Δγ_s], [0, 1]], χ → χ + Δγ_s L_y. If the tilt leaves
     /// [−L_x/2, L_x/2] the cell is flipped and the returned map reports it.
     ///
+    /// **Sign of the shear stress.** The strain increment
+    /// ε = (F + Fᵀ)/2 − I = [[0, Δγ_s/2], [Δγ_s/2, 0]] stretches the
+    /// direction (1, 1)/√2 and shortens (1, −1)/√2, at −45° from x, by
+    /// Δγ_s/2. With the stress σ_ab = (1/A) Σ_c F_a l_b of the contacts
+    /// (force F on i, branch vector l = r_i − r_j; compression positive,
+    /// dem-core's `Stress`), a packing sheared by positive steps (a
+    /// positive accumulated tilt) is loaded most along the shortened
+    /// direction: σ_xy < 0, and the major principal stress axis
+    /// θ_σ = ½ atan2(2σ_xy, σ_xx − σ_yy) tends to −45° (135° in [0, π)).
+    /// A negative Δγ_s gives σ_xy > 0, θ_σ → +45°.
+    ///
     /// ```
     /// use dem_box::Cell;
     /// let mut cell = Cell::square(10.0).unwrap();
