@@ -11,7 +11,7 @@ use dem_relax::quasistatic::{
     CompressionError, CompressionParams, CompressionState, CompressionTarget, compress_to,
     compression_step, deform_then_relax,
 };
-use dem_relax::{Fire, FireParams, RelaxError, Relaxer};
+use dem_relax::{Fire, FireParams, RelaxError};
 use proptest::prelude::*;
 
 fn packing(n: usize, seed: u64) -> System {
