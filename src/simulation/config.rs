@@ -1,7 +1,7 @@
 //! The configuration of a run: everything that determines its result.
 
 use dem_core::{ContactParams, System};
-use dem_relax::quasistatic::{CompressionError, CompressionTarget};
+use dem_relax::quasistatic::CompressionTarget;
 use dem_relax::{
     DampedDynamics, DampedParams, Fire, FireParams, RelaxError, RelaxReport, Relaxer, quasistatic,
 };
@@ -548,19 +548,9 @@ impl RunConfig {
                 "need 0 < min_step ≤ initial_step ≤ max_step < 0.2",
             );
         }
-        // And what dem-relax's compression checks (the steps' budget).
-        c.quasistatic().validate().or_else(|e| match e {
-            CompressionError::InvalidParameter {
-                name,
-                value,
-                reason,
-            } => bad(name, value, reason),
-            e => Err(Error::Config {
-                field: "compression",
-                value: String::new(),
-                reason: e.to_string(),
-            }),
-        })?;
+        if c.max_steps == 0 {
+            return bad("max_steps", 0.0, "must be at least 1");
+        }
         if let Some(mu) = c.mu
             && !(mu >= 0.0 && mu.is_finite())
         {
