@@ -36,7 +36,8 @@ use argmin::core::{
 };
 use dem_core::System;
 
-use crate::{Fire, FireParams, FireState, RelaxError};
+use crate::error::RelaxError;
+use crate::fire::{Fire, FireParams, FireState};
 
 /// argmin state of [`FireSolver`]: only the cost (the residual) is used.
 pub type FireIterState = IterState<(), (), (), (), (), f64>;

@@ -4,7 +4,27 @@ use dem_core::reduce::fixed_order_sum_max;
 use dem_core::{ForceTotals, Particles, Real, System};
 use serde::{Deserialize, Serialize};
 
-use crate::StopReason;
+/// Why a relaxation stopped: which convergence criterion the state met,
+/// or (inside an error) why it did not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// Both relative residuals reached the tolerance: max|F|/⟨f_n⟩ ≤ tol
+    /// and max(|T|/R)/⟨f_n⟩ ≤ tol.
+    Converged,
+    /// The relative residuals are above the tolerance, but every force and
+    /// torque is below the absolute floor ([`effective_floor`]):
+    /// the forces are at the rounding level of the overlaps, where a
+    /// relative residual means nothing (an unjammed packing keeps contacts
+    /// of overlap ~ε L whose forces no relaxer can remove).
+    ForceFloor,
+    /// The state has no contacts: relaxed by definition.
+    NoContacts,
+    /// The iteration budget ran out (only inside an error).
+    IterationBudget,
+    /// FIRE went uphill too many times in a row (only inside an error).
+    Stuck,
+}
 
 /// The absolute force floor below which a state counts as relaxed:
 /// max(`floor`, 32 ε k_n L_max), k_n the normal tangent stiffness of a

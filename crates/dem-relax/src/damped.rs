@@ -7,7 +7,10 @@
 use dem_core::{Dashpots, DynamicsParams, Real, System};
 use serde::{Deserialize, Serialize};
 
-use crate::{RelaxError, RelaxReport, Residuals, StopReason};
+use crate::criterion::Residuals;
+use crate::criterion::StopReason;
+use crate::error::RelaxError;
+use crate::report::RelaxReport;
 
 /// Parameters of the damped-dynamics relaxer.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -69,7 +72,7 @@ impl DampedDynamics {
         let mut totals = sys.compute_forces(Dashpots::Off)?;
         let mut iterations = 0;
         let check = p.check_every.max(1);
-        let floor = crate::effective_floor(sys, 1e-14);
+        let floor = crate::criterion::effective_floor(sys, 1e-14);
         loop {
             let residuals = Residuals::of(sys, &totals);
             let reason = residuals

@@ -1,6 +1,6 @@
 //! Errors of the relaxers.
 
-use crate::RelaxReport;
+use crate::report::RelaxReport;
 
 /// Why a relaxation failed.
 #[derive(Debug, thiserror::Error)]

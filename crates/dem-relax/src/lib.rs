@@ -43,33 +43,15 @@ mod error;
 mod fire;
 mod inertia;
 pub mod quasistatic;
+mod relaxer;
 mod report;
 
 #[cfg(feature = "argmin")]
 pub use argmin_solver::{FireIterState, FireSolver};
-pub use criterion::{Residuals, effective_floor};
+pub use criterion::{Residuals, StopReason, effective_floor};
 pub use damped::{DampedDynamics, DampedParams};
 pub use error::RelaxError;
 pub use fire::{Fire, FireParams, FireState, FireSums, KickBound, Mixing};
 pub use inertia::{FireInertia, MASS_REFRESH_INTERVAL};
-pub use report::{RelaxReport, StopReason};
-
-use dem_core::System;
-
-/// Anything that brings a system to force balance.
-pub trait Relaxer {
-    /// Relaxes `sys` in place, leaving it at rest.
-    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError>;
-}
-
-impl Relaxer for Fire {
-    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError> {
-        Fire::relax(self, sys)
-    }
-}
-
-impl Relaxer for DampedDynamics {
-    fn relax(&self, sys: &mut System) -> Result<RelaxReport, RelaxError> {
-        DampedDynamics::relax(self, sys)
-    }
-}
+pub use relaxer::Relaxer;
+pub use report::RelaxReport;

@@ -23,7 +23,7 @@ use dem_core::Real;
 use serde::{Deserialize, Serialize};
 
 use super::MixCoefficients;
-use crate::Residuals;
+use crate::criterion::Residuals;
 
 /// What bounds the contact-point speeds of FIRE's next kick (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -148,7 +148,8 @@ pub(super) mod probe {
 #[cfg(test)]
 mod tests {
     use super::probe::{FUSED, SEEN, SEPARATE};
-    use crate::{Fire, FireInertia, FireParams, Mixing};
+    use crate::fire::{Fire, FireParams, Mixing};
+    use crate::inertia::FireInertia;
     use dem_box::Cell;
     use dem_core::{ContactParams, Particles, System, Vector};
     use rand::{Rng, SeedableRng};

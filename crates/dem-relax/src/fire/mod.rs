@@ -39,7 +39,11 @@ use dem_core::{Dashpots, ForceTotals, ParticlesMut, Real, System, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::{FireInertia, MASS_REFRESH_INTERVAL, RelaxError, RelaxReport, Residuals, StopReason};
+use crate::criterion::Residuals;
+use crate::criterion::StopReason;
+use crate::error::RelaxError;
+use crate::inertia::{FireInertia, MASS_REFRESH_INTERVAL};
+use crate::report::RelaxReport;
 
 mod kick_bound;
 mod passes;
@@ -395,7 +399,7 @@ impl Fire {
             restarts: 0,
             residuals,
             builds_at_start: sys.neighbors().builds(),
-            force_floor: crate::effective_floor(sys, self.params.force_floor),
+            force_floor: crate::criterion::effective_floor(sys, self.params.force_floor),
             sums,
             mass,
             inertia,

@@ -16,7 +16,7 @@ use dem_core::{ForceTotals, Real, System, Vector};
 use wide::f64x4;
 
 use super::{FireSums, MixCoefficients};
-use crate::Residuals;
+use crate::criterion::Residuals;
 
 /// Lanes `a[i..i + 4]`.
 #[inline(always)]

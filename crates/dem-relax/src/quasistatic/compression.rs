@@ -5,8 +5,8 @@ use dem_core::System;
 use serde::{Deserialize, Serialize};
 
 use super::deform_then_relax;
-use crate::Relaxer;
 use crate::error::RelaxError;
+use crate::relaxer::Relaxer;
 use crate::report::RelaxReport;
 
 /// What a compression aims at: the mean normal overlap or the pressure of

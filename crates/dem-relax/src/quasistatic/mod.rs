@@ -63,8 +63,8 @@ pub use compression::{
 use dem_box::{AffineMap, Cell, CellError};
 use dem_core::{CoreError, System};
 
-use crate::Relaxer;
 use crate::error::RelaxError;
+use crate::relaxer::Relaxer;
 use crate::report::RelaxReport;
 
 /// One quasi-static step: deforms `sys` with `map` (any dem-box
