@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::numbers::RunNumbers;
-use super::plan::{SweepPlan, TaskPlan};
+use super::plan::{SweepPlan, TaskPlan, task_dir};
 use crate::analysis::pipeline::AnalysisOptions;
 use crate::error::{Error, Result};
 use crate::protocol::Observer;
@@ -98,10 +98,10 @@ pub struct TaskDir {
 
 impl TaskDir {
     /// The directory of `task` in the sweep directory `sweep_dir`, from its
-    /// index ([`super::task_dir`]), never from a path read from a file.
+    /// index ([`task_dir`]), never from a path read from a file.
     pub fn new(sweep_dir: &Path, task: &TaskPlan) -> TaskDir {
         TaskDir {
-            run: RunDir::new(sweep_dir.join(super::task_dir(task.index))),
+            run: RunDir::new(sweep_dir.join(task_dir(task.index))),
         }
     }
 
